@@ -1,0 +1,74 @@
+"""Simulator throughput: single-environment steps/s, batched env-steps/s, reset cost.
+
+    python benchmarks/bench_sim.py [--num-envs 256] [--seconds 3]
+
+Goals on the project's 2-core machine (issue 2): batched ≥ 500 000 env-steps/s at N = 256, single step
+≤ 30 µs, reset ≤ 1 ms. Actions are uniformly random among the valid ones (drawn ahead, outside the timing).
+"""
+
+import argparse
+import time
+
+import numpy as np
+
+from uav_morl.sim.batch import HarvestBatch
+from uav_morl.sim.env import HarvestEnv
+
+
+def _valid_random(rng: np.random.Generator, mask: np.ndarray) -> np.ndarray:
+    scores = rng.random(mask.shape) * mask
+    return scores.argmax(axis=-1)
+
+
+def bench_single(seconds: float) -> tuple[float, float]:
+    env = HarvestEnv()
+    rng = np.random.default_rng(0)
+    obs, info = env.reset(seed=0)
+    steps, step_time = 0, 0.0
+    resets, reset_time = 0, 0.0
+    deadline = time.perf_counter() + seconds
+    while time.perf_counter() < deadline:
+        action = int(_valid_random(rng, info["action_mask"]))
+        t0 = time.perf_counter()
+        obs, _, terminated, truncated, info = env.step(action)
+        step_time += time.perf_counter() - t0
+        steps += 1
+        if terminated or truncated:
+            t0 = time.perf_counter()
+            obs, info = env.reset()
+            reset_time += time.perf_counter() - t0
+            resets += 1
+    return step_time / steps, reset_time / max(resets, 1)
+
+
+def bench_batch(num_envs: int, seconds: float) -> float:
+    batch = HarvestBatch(num_envs)
+    rng = np.random.default_rng(0)
+    _, info = batch.reset(seed=0)
+    mask = info["action_mask"]
+    steps, elapsed = 0, 0.0
+    while elapsed < seconds:
+        actions = _valid_random(rng, mask)
+        t0 = time.perf_counter()
+        _, _, _, _, info = batch.step(actions)
+        elapsed += time.perf_counter() - t0
+        mask = info["action_mask"]
+        steps += 1
+    return steps * num_envs / elapsed
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--num-envs", type=int, default=256)
+    parser.add_argument("--seconds", type=float, default=3.0)
+    args = parser.parse_args()
+    bench_single(0.2), bench_batch(8, 0.2)  # compile and warm up
+    step, reset = bench_single(args.seconds)
+    rate = bench_batch(args.num_envs, args.seconds)
+    print(f"single env step : {step * 1e6:8.1f} µs  ({1 / step:,.0f} steps/s)   goal ≤ 30 µs")
+    print(f"single env reset: {reset * 1e6:8.1f} µs                       goal ≤ 1000 µs")
+    print(f"batched N={args.num_envs:<5d}: {rate:,.0f} env-steps/s              goal ≥ 500,000")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# The README's test command: set up .venv, then run the whole suite. pytest's exit code 5 ("no tests
+# collected") is a failure here: a suite that collects nothing is broken, not green.
+set -uo pipefail
+cd "$(dirname "$0")/.."
+./scripts/bootstrap.sh || exit 1
+.venv/bin/python -m pytest -q "$@"
+rc=$?
+if [ "$rc" -eq 5 ]; then
+  echo "pytest collected no tests: treating as failure" >&2
+  exit 1
+fi
+exit "$rc"

@@ -1,0 +1,46 @@
+"""uav_morl: an ament_python package that also installs with plain pip (DESIGN.md §9).
+
+Install torch first (``pip install torch==2.13.0`` takes the CPU build on this project's machines), then
+``pip install -e .[test]``; ``scripts/bootstrap.sh`` does both.
+"""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "uav_morl"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    description="Multi-objective UAV data harvesting with MOSAC: simulator, learner, ROS 2 node graph, bags",
+    license="Apache-2.0",
+    python_requires=">=3.10",
+    packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*", "msg_adapters", "msg_adapters.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/launch", glob("launch/*.py")),
+        (f"share/{PACKAGE}/params", glob("params/*.yaml") + glob("params/*.npz")),
+    ],
+    install_requires=[
+        "numpy>=1.26",
+        "numba>=0.60",
+        "gymnasium>=1.0",
+        "pyyaml>=6",
+        "matplotlib>=3.8",
+        "rich>=13",
+        "tqdm>=4.66",
+        # torch is installed first, pinned, by scripts/bootstrap.sh (a bare requirement pulls a CUDA build)
+        "torch>=2.4",
+    ],
+    extras_require={
+        "test": ["pytest>=8", "hypothesis>=6.100"],
+    },
+    entry_points={
+        "console_scripts": [
+            "uav-morl = uav_morl.cli:main",
+        ],
+    },
+    zip_safe=False,
+)

@@ -1,0 +1,100 @@
+"""N harvesting scenarios stepped at once, with auto-reset: the training form of ``Harvest-v0``.
+
+Scenario ``e`` owns its generator, seeded like a single :class:`~uav_morl.sim.env.HarvestEnv` reset with the
+same seed, and draws its placements in the same order, so the trajectories equal those of N single
+environments that reset themselves after each episode (``test_batch.py`` checks this bit for bit).
+
+Auto-reset happens in the same step: where an episode ends, ``step`` returns the first observation of the next
+one and puts the last observation of the finished one (and its mask) in ``info["final_obs"]`` and
+``info["final_mask"]``, which is what a replay buffer stores as s'.
+"""
+
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+from gymnasium.utils import seeding
+
+from uav_morl.scenario import Scenario
+from uav_morl.sim.env import resolve_scenario
+from uav_morl.sim.observation import observation_size
+from uav_morl.sim.transition import BatchState, advance, begin
+from uav_morl.sim.uav import NUM_ACTIONS
+from uav_morl.sim.world import World, world_for
+
+
+class HarvestBatch:
+    """``num_envs`` independent episodes of one scenario, advanced by one compiled call per step."""
+
+    def __init__(self, num_envs: int, scenario: Scenario | str | Path | None = None, world: World | None = None):
+        if int(num_envs) != num_envs or num_envs <= 0:
+            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        self.scenario = resolve_scenario(scenario) if world is None else world.scenario
+        self.world = world if world is not None else world_for(self.scenario)
+        n, k, s = int(num_envs), self.scenario.num_devices, self.scenario
+        self.num_envs = n
+        self.state = BatchState.empty(n, k, s.max_steps)
+        self.obs = np.zeros((n, observation_size(k)), np.float32)
+        self.mask = np.zeros((n, NUM_ACTIONS), np.uint8)
+        self._reward = np.zeros((n, 2), np.float64)
+        self._terminated = np.zeros(n, np.bool_)
+        self._truncated = np.zeros(n, np.bool_)
+        self._refused = np.zeros(n, np.bool_)
+        self._collected = np.zeros(n)
+        self._energy = np.zeros(n)
+        self._granted = np.zeros(n, np.int64)
+        self._applied = np.zeros(n, np.int64)
+        self._episode = np.zeros((n, 3))  # data, battery used, length of the running episodes
+        self._rngs: list[np.random.Generator] = []
+
+    def reset(self, seed: int | Sequence[int] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start every scenario; ``seed`` = s gives scenario e the seed s + e (a list gives one each)."""
+        if seed is None:
+            seeds: list[int | None] = [None] * self.num_envs
+        elif np.isscalar(seed):
+            seeds = [int(seed) + e for e in range(self.num_envs)]
+        else:
+            seeds = [int(v) for v in seed]
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"seed list has {len(seeds)} entries for num_envs = {self.num_envs}")
+        self._rngs = [seeding.np_random(v)[0] for v in seeds]
+        self._restart(np.arange(self.num_envs))
+        return self.obs.copy(), {"action_mask": self.mask.copy()}
+
+    def _restart(self, which: np.ndarray) -> None:
+        st, s = self.state, self.scenario
+        for e in which:
+            cells, shadowing = self.world.draw_episode(self._rngs[e])
+            st.device_cell[e] = cells
+            st.device_xy[e] = self.world.free_xy[cells]
+            st.shadowing[e] = shadowing
+        st.position[which] = s.start_index
+        st.battery[which] = s.battery_capacity
+        st.remaining[which] = s.initial_data
+        st.step[which] = 0
+        self._episode[which] = 0.0
+        begin(which.astype(np.int64), *st.arrays(), self.world.los, self.world.physics, self.obs, self.mask)
+
+    def step(self, actions: np.ndarray):
+        """Advance every scenario one slot. Returns ``obs, reward (N, 2) float32, terminated, truncated, info``."""
+        actions = np.asarray(actions, dtype=np.int64)
+        if actions.shape != (self.num_envs,):
+            raise ValueError(f"actions must have shape ({self.num_envs},), got {actions.shape}")
+        advance(actions, *self.state.arrays(), self.world.los, self.world.physics, self.obs, self.mask,
+                self._reward, self._terminated, self._truncated, self._collected, self._energy, self._granted,
+                self._applied, self._refused)
+        self._episode[:, 0] += self._collected
+        self._episode[:, 1] += self._energy
+        self._episode[:, 2] += 1.0
+        done = self._terminated | self._truncated
+        info: dict[str, Any] = {"final_obs": self.obs.copy(), "final_mask": self.mask.copy(),
+                                "collected": self._collected.copy(), "energy": self._energy.copy(),
+                                "granted": self._granted.copy(), "refused": self._refused.copy()}
+        if done.any():
+            which = np.flatnonzero(done)
+            info["episode_done"] = which
+            info["episode"] = self._episode[which].copy()   # columns: data, battery used, length
+            self._restart(which)
+        info["action_mask"] = self.mask.copy()
+        return (self.obs.copy(), self._reward.astype(np.float32), self._terminated.copy(),
+                self._truncated.copy(), info)
