@@ -65,6 +65,39 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _scenario_of_config(config_path: Path, cfg) -> "Scenario":  # noqa: F821
+    from uav_morl.scenario import Scenario
+
+    path = Path(cfg.scenario)
+    return Scenario.load(path if path.is_absolute() else config_path.parent / path)
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from uav_morl.learn.config import TrainConfig
+    from uav_morl.learn.trainer import resume_or_start
+
+    config_path = Path(args.config)
+    cfg = TrainConfig.load(config_path)
+    if args.total_steps is not None:
+        cfg = TrainConfig.from_mapping({**cfg.parameters(), "total_steps": args.total_steps})
+    scenario = _scenario_of_config(config_path, cfg)
+    trainer = resume_or_start(cfg, scenario, args.out, resume=not args.no_resume)
+    if trainer.progress.step:
+        print(f"resuming {args.out} at step {trainer.progress.step:,}")
+    out = trainer.run(show_progress=not args.quiet)
+    print(f"trained {cfg.name} to {trainer.progress.step:,} steps ({trainer.progress.updates:,} updates, "
+          f"{trainer.progress.wall_s / 60:.1f} min); policy: {out / 'policy.pt'}, metrics: {out / 'metrics.csv'}")
+    return 0
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from uav_morl.learn.report import evaluate_checkpoint
+
+    evaluate_checkpoint(args.checkpoint, args.out, params=args.params, placements=args.placements,
+                        trajectory_seed=args.seed)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="uav-morl", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -75,6 +108,22 @@ def build_parser() -> argparse.ArgumentParser:
     city.add_argument("--out", default=None, help="output .npz (default: the scenario's city_file)")
     city.add_argument("--placement-seed", type=int, default=0, help="placement drawn on the PNG")
     city.set_defaults(func=_cmd_city)
+
+    train = sub.add_parser("train", help="train MOSAC / MOSAC-τ from a config (resumes an interrupted run)")
+    train.add_argument("--config", required=True, help="training config, e.g. params/train/mosac_tau.yaml")
+    train.add_argument("--out", required=True, help="run folder, e.g. runs/NAME")
+    train.add_argument("--total-steps", type=int, default=None, help="override the config's total_steps")
+    train.add_argument("--no-resume", action="store_true", help="ignore a trainer_state.pt in --out")
+    train.add_argument("--quiet", action="store_true", help="no progress bar")
+    train.set_defaults(func=_cmd_train)
+
+    evaluate = sub.add_parser("evaluate", help="the paper's evaluation of a checkpoint, with Naive, and figures")
+    evaluate.add_argument("--checkpoint", required=True, help="policy checkpoint (.pt)")
+    evaluate.add_argument("--out", default=None, help="output folder (default: beside the checkpoint)")
+    evaluate.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")
+    evaluate.add_argument("--placements", type=int, default=20, help="held-out placements per preference")
+    evaluate.add_argument("--seed", type=int, default=1_000_000, help="placement of the trajectory figure")
+    evaluate.set_defaults(func=_cmd_evaluate)
 
     demo = sub.add_parser("demo", help="fly missions and write their pictures (the README's main job)")
     demo.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")

@@ -1,0 +1,122 @@
+"""Each of MOSAC's equations against values computed by hand on tiny tensors."""
+
+import math
+
+import pytest
+import torch
+
+from uav_morl.learn.config import TrainConfig
+from uav_morl.learn.mosac import (Mosac, MosacHyperparameters, actor_loss, alpha_loss, critic_loss,
+                                  masked_policy, sample_preferences, soft_target, target_entropy)
+
+
+def test_masked_policy_zeroes_invalid_actions():
+    logits = torch.tensor([[1.0, 2.0, 3.0]])
+    mask = torch.tensor([[True, False, True]])
+    pi, log_pi = masked_policy(logits, mask)
+    z = math.exp(1) + math.exp(3)
+    assert pi[0].tolist() == pytest.approx([math.exp(1) / z, 0.0, math.exp(3) / z])
+    assert float((pi * log_pi)[0, 1]) == 0.0
+    hot, _ = masked_policy(logits, torch.ones(1, 3, dtype=torch.bool), temperature=2.0)
+    z2 = sum(math.exp(v / 2) for v in (1, 2, 3))
+    assert hot[0].tolist() == pytest.approx([math.exp(v / 2) / z2 for v in (1, 2, 3)])
+
+
+def test_soft_target_eq20():
+    # one transition, M = 2, |A| = 2; critic 0 is lower on action 0 under w, critic 1 on action 1
+    reward = torch.tensor([[0.5, -0.1]])
+    w = torch.tensor([[0.5, 0.5]])
+    target_q = torch.tensor([[[[1.0, 4.0], [1.0, 0.0]]],      # critic 0: Q(a0) = (1, 1), Q(a1) = (4, 0)
+                             [[[2.0, 1.0], [2.0, 1.0]]]])     # critic 1: Q(a0) = (2, 2), Q(a1) = (1, 1)
+    pi = torch.tensor([[0.25, 0.75]])
+    log_pi = pi.log()
+    alpha = torch.tensor(0.2)
+    y = soft_target(reward, torch.tensor([1.0]), pi, log_pi, target_q, w, alpha, gamma=0.9)
+    # chosen: a0 -> critic 0 (w.Q = 1 < 2): (1, 1); a1 -> critic 1 (w.Q = 1 < 2): (1, 1)
+    soft = [0.25 * (1 - 0.2 * math.log(0.25)) + 0.75 * (1 - 0.2 * math.log(0.75))] * 2
+    assert y[0].tolist() == pytest.approx([0.5 + 0.9 * soft[0], -0.1 + 0.9 * soft[1]])
+    done = soft_target(reward, torch.tensor([0.0]), pi, log_pi, target_q, w, alpha, gamma=0.9)
+    assert done[0].tolist() == pytest.approx([0.5, -0.1])
+
+
+def test_critic_loss_eq19():
+    q = torch.zeros(2, 2, 2, 3)
+    q[0, 0, :, 1] = torch.tensor([1.0, 2.0])    # critic 0, row 0, action 1
+    q[1, 0, :, 1] = torch.tensor([0.0, 0.0])
+    q[0, 1, :, 2] = torch.tensor([3.0, 0.0])    # row 1, action 2
+    q[1, 1, :, 2] = torch.tensor([1.0, 1.0])
+    y = torch.tensor([[1.0, 1.0], [1.0, 1.0]])
+    loss = critic_loss(q, torch.tensor([1, 2]), y)
+    # critic 0: rows 0.5*(0 + 1) and 0.5*(4 + 1) -> mean 1.5; critic 1: 0.5*(1+1), 0 -> mean 0.5
+    assert float(loss) == pytest.approx(1.5 + 0.5)
+
+
+def test_actor_loss_eq22():
+    pi = torch.tensor([[0.5, 0.5]])
+    log_pi = pi.log()
+    w = torch.tensor([[1.0, 0.0]])
+    q = torch.tensor([[[[1.0, 3.0], [9.0, 9.0]]], [[[2.0, 2.0], [0.0, 0.0]]]])   # w.Q: c0 (1, 3), c1 (2, 2)
+    alpha = torch.tensor(0.1)
+    loss = actor_loss(pi, log_pi, q, w, alpha)
+    # min over critics: (1, 2); E_pi[alpha log pi - Q] = 0.5(0.1 ln .5 - 1) + 0.5(0.1 ln .5 - 2)
+    assert float(loss) == pytest.approx(0.1 * math.log(0.5) - 1.5)
+
+
+def test_alpha_loss_eq24_and_its_gradient_sign():
+    pi = torch.tensor([[0.5, 0.5]])
+    log_pi = pi.log()
+    log_alpha = torch.tensor(math.log(0.2), requires_grad=True)
+    h0 = torch.tensor([0.3])
+    loss = alpha_loss(pi, log_pi, log_alpha, h0)
+    assert loss.item() == pytest.approx(-0.2 * (math.log(0.5) + 0.3))
+    loss.backward()
+    # entropy ln 2 = 0.69 exceeds the target 0.3: descending the gradient lowers alpha
+    assert float(log_alpha.grad) > 0
+
+
+def test_target_entropy_follows_the_valid_actions():
+    mask = torch.tensor([[1, 1, 1, 1, 1], [1, 1, 0, 0, 0], [0, 1, 0, 0, 0]], dtype=torch.bool)
+    assert target_entropy(mask, 0.6).tolist() == pytest.approx([0.6 * math.log(5), 0.6 * math.log(2), 0.0])
+
+
+def test_preferences_are_uniform_on_the_simplex():
+    w = sample_preferences(20000, 2, torch.Generator().manual_seed(0))
+    assert torch.allclose(w.sum(1), torch.ones(20000)) and (w >= 0).all()
+    assert float(w[:, 0].mean()) == pytest.approx(0.5, abs=0.01)
+    assert float(w[:, 0].var()) == pytest.approx(1 / 12, abs=0.005)     # U(0, 1) on the first coordinate
+
+
+def test_masked_actions_are_never_sampled():
+    agent = Mosac(6, 5, 2, MosacHyperparameters(hidden=[16]), seed=0)
+    gen = torch.Generator().manual_seed(1)
+    obs = torch.randn(4000, 6)
+    w = sample_preferences(4000, 2, gen)
+    mask = torch.rand(4000, 5, generator=gen) < 0.5
+    mask[:, 3] = True
+    for temperature in (1.0, 5.0):
+        actions = agent.act(obs, w, mask, temperature=temperature, generator=gen)
+        assert mask[torch.arange(4000), actions].all()
+    assert mask[torch.arange(4000), agent.act(obs, w, mask, greedy=True)].all()
+
+
+def test_update_moves_parameters_and_targets_slowly():
+    agent = Mosac(6, 5, 2, MosacHyperparameters(hidden=[16], polyak=0.1), seed=0)
+    b = 8
+    batch = (torch.randn(b, 6), torch.randint(0, 5, (b,)), torch.rand(b, 2), torch.randn(b, 6), torch.ones(b),
+             torch.ones(b, 5, dtype=torch.bool), torch.ones(b, 5, dtype=torch.bool))
+    before = [p.clone() for p in agent.critic.parameters()]
+    target_before = [p.clone() for p in agent.target_critic.parameters()]
+    out = agent.update(*batch, entropy_fraction=0.5)
+    assert {"loss_q", "loss_pi", "alpha", "entropy"} <= set(out)
+    for p0, p, t0, t in zip(before, agent.critic.parameters(), target_before, agent.target_critic.parameters()):
+        assert not torch.equal(p0, p)
+        assert torch.allclose(t, t0 + 0.1 * (p - t0))           # Polyak: θ̄ ← θ̄ + ρ(θ − θ̄)
+
+
+def test_schedules():
+    cfg = TrainConfig(temperature_start=5.0, temperature_end=1.5, temperature_decay_steps=100_000,
+                      entropy_start=0.6, entropy_end=0.3, entropy_decay_steps=200_000)
+    assert cfg.temperature(0) == 5.0 and cfg.temperature(50_000) == pytest.approx(3.25)
+    assert cfg.temperature(100_000) == 1.5 and cfg.temperature(400_000) == 1.5
+    assert cfg.entropy_fraction(0) == 0.6 and cfg.entropy_fraction(100_000) == pytest.approx(0.45)
+    assert cfg.entropy_fraction(10**7) == pytest.approx(0.3)

@@ -1,0 +1,100 @@
+"""Trainer: checkpoints load safely and refuse another scenario; an interrupted run resumes bit for bit."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from uav_morl.learn import checkpoint
+from uav_morl.learn.config import ConfigError, TrainConfig
+from uav_morl.learn.policy import MosacPolicy
+from uav_morl.learn.trainer import Trainer, resume_or_start
+
+TINY = dict(name="tiny", total_steps=400, num_envs=2, warmup_steps=100, updates_per_step=0.5, batch_size=16,
+            buffer_size=1000, hidden=[16], eval_every=400, eval_placements=1, checkpoint_every=200, threads=1,
+            temperature_start=3.0, temperature_end=1.0, temperature_decay_steps=300, entropy_start=0.6,
+            entropy_end=0.3, entropy_decay_steps=300)
+
+
+def test_interrupted_run_resumes_exactly(tmp_path, scenario, world):
+    cfg = TrainConfig(**TINY)
+    straight = Trainer(cfg, scenario, tmp_path / "straight", world=world)
+    straight.run(show_progress=False)
+
+    first = Trainer(cfg, scenario, tmp_path / "split", world=world)
+    first.run(show_progress=False, stop_after=200)
+    assert first.progress.step == 200
+    second = resume_or_start(cfg, scenario, tmp_path / "split")
+    assert second.progress.step == 200 and second.progress.updates == first.progress.updates
+    second.run(show_progress=False)
+
+    for a, b in zip(straight.agent.state_dict().values(), second.agent.state_dict().values()):
+        assert torch.equal(a, b)
+    assert torch.equal(straight.buffer.obs, second.buffer.obs)
+    assert np.array_equal(straight.obs, second.obs)
+    rows_a = [json.loads(line) for line in (tmp_path / "straight" / "metrics.jsonl").read_text().splitlines()]
+    rows_b = [json.loads(line) for line in (tmp_path / "split" / "metrics.jsonl").read_text().splitlines()]
+    keys = [k for k in rows_a[-1] if k.startswith(("greedy", "stochastic"))]
+    assert [rows_a[-1][k] for k in keys] == [rows_b[-1][k] for k in keys]
+    assert (tmp_path / "split" / "metrics.csv").read_text().count("\n") == 2   # header + one evaluation
+
+
+def test_resume_with_another_config_is_refused(tmp_path, scenario, world):
+    cfg = TrainConfig(**TINY)
+    Trainer(cfg, scenario, tmp_path / "run", world=world).run(show_progress=False, stop_after=100)
+    other = TrainConfig(**{**TINY, "batch_size": 32})
+    with pytest.raises(ValueError, match="differs in: batch_size"):
+        resume_or_start(other, scenario, tmp_path / "run")
+
+
+def test_policy_checkpoint_round_trip_and_mismatch(tmp_path, scenario, world):
+    cfg = TrainConfig(**TINY)
+    trainer = Trainer(cfg, scenario, tmp_path / "run", world=world)
+    trainer.run(show_progress=False, stop_after=200)
+    policy = MosacPolicy.load(tmp_path / "run" / "policy.pt", scenario)
+    assert policy.meta["observation_layout"][:2] == ["b_sc", "battery"] and policy.meta["num_devices"] == 6
+    obs = np.random.default_rng(0).normal(size=(7, 40)).astype(np.float32)
+    mask = np.ones((7, 5), np.uint8)
+    w = np.tile([[0.3, 0.7]], (7, 1)).astype(np.float32)
+    expected = trainer.agent.act(torch.from_numpy(obs), torch.from_numpy(w), torch.ones(7, 5, dtype=torch.bool),
+                                 greedy=True).numpy()
+    assert np.array_equal(policy.act_batch(obs, mask, w), expected)
+    with pytest.raises(checkpoint.CheckpointMismatch, match="initial_data = 3000.0 in the checkpoint, 2000.0"):
+        MosacPolicy.load(tmp_path / "run" / "policy.pt", scenario.replace(initial_data=2000.0))
+    with pytest.raises(checkpoint.CheckpointMismatch, match="K = 6 in the checkpoint, 4 in the scenario"):
+        MosacPolicy.load(tmp_path / "run" / "policy.pt", scenario.replace(num_devices=4))
+
+
+class NotATensor:
+    pass
+
+
+def test_unsafe_or_corrupt_checkpoints_are_refused(tmp_path):
+    torch.save({"meta": NotATensor()}, tmp_path / "evil.pt")
+    with pytest.raises(ValueError, match="not a readable uav_morl checkpoint"):
+        checkpoint.load(tmp_path / "evil.pt")
+    (tmp_path / "broken.pt").write_bytes(b"garbage")
+    with pytest.raises(ValueError, match="broken.pt: not a readable"):
+        checkpoint.load(tmp_path / "broken.pt")
+
+
+@pytest.mark.parametrize("key, value, message", [
+    ("batch_size", 0, "'batch_size' must be a positive integer, got 0"),
+    ("gamma", 1.0, "'gamma' must lie in [0, 1), got 1.0"),
+    ("entropy_start", 1.5, "'entropy_start' must be a fraction of H_max in [0, 1], got 1.5"),
+    ("hidden", [], "'hidden' must be a list of positive widths"),
+    ("critic_lr", -1.0, "'critic_lr' must be a positive number, got -1.0"),
+])
+def test_config_validation(key, value, message):
+    with pytest.raises(ConfigError) as err:
+        TrainConfig(**{key: value})
+    assert message in str(err.value)
+    with pytest.raises(ConfigError, match="unknown training parameter 'batchsize'"):
+        TrainConfig.from_mapping({"batchsize": 3})
+
+
+def test_shipped_configs_load():
+    from pathlib import Path
+    for path in sorted(Path(__file__).parent.parent.joinpath("params", "train").glob("*.yaml")):
+        assert TrainConfig.load(path).total_steps > 0

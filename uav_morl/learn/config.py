@@ -1,0 +1,131 @@
+"""Training configuration: every hyperparameter, typed and documented, read from ``params/*.yaml``.
+
+Configs are ROS 2 parameter files (section ``mosac_trainer`` or ``/**``), like the scenario, and are validated
+at load: an unknown key or a bad value fails naming the key and the value.
+"""
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from uav_morl.learn.mosac import MosacHyperparameters
+from uav_morl.ros_params import node_parameters
+
+TRAINER_NODE = "mosac_trainer"
+
+
+class ConfigError(ValueError):
+    """A training parameter with an invalid value."""
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    name: str = "mosac-tau"
+    """Run label (appears in logs and plots)."""
+    scenario: str = "scenario.yaml"
+    """Scenario parameter file, relative to this config's folder."""
+    seed: int = 0
+    """Seeds networks, preferences, replay sampling and the training placements."""
+    total_steps: int = 500_000
+    """Environment steps (summed over the parallel scenarios)."""
+    num_envs: int = 16
+    """Scenarios collected in parallel by the batched simulator."""
+    warmup_steps: int = 5_000
+    """Steps of uniformly random valid actions before the first update."""
+    updates_per_step: float = 1.0
+    """Gradient updates per environment step (the paper's protocol: 1)."""
+    batch_size: int = 256
+    """Transitions per update; each is paired with J preferences, so an update sees batch × J rows."""
+    buffer_size: int = 500_000
+    hidden: list[int] = field(default_factory=lambda: [256, 256])
+    gamma: float = 0.99
+    critic_lr: float = 3e-4
+    actor_lr: float = 3e-4
+    alpha_lr: float = 3e-4
+    polyak: float = 0.005
+    num_preferences: int = 3
+    initial_alpha: float = 0.1
+    entropy_start: float = 0.3
+    """Target entropy H0 at the start, as a fraction of the largest entropy a state allows (H_max = log |A|)."""
+    entropy_end: float = 0.3
+    """H_final, the same fraction at the end of the decay."""
+    entropy_decay_steps: int = 100_000
+    """Environment steps over which the target entropy decays linearly."""
+    temperature_start: float = 1.0
+    """τ0 of the heated-up softmax π^τ (behaviour only)."""
+    temperature_end: float = 1.0
+    """τ_final."""
+    temperature_decay_steps: int = 100_000
+    """μ_τ, environment steps of the linear decay of τ."""
+    eval_every: int = 10_000
+    """Environment steps between evaluations (W_test × held-out placements)."""
+    eval_placements: int = 10
+    """Held-out placements per evaluation."""
+    checkpoint_every: int = 20_000
+    threads: int = 2
+    """torch intra-op threads."""
+
+    def __post_init__(self) -> None:
+        positive_int = ("total_steps", "num_envs", "batch_size", "buffer_size", "num_preferences", "eval_every",
+                        "eval_placements", "checkpoint_every", "threads", "entropy_decay_steps",
+                        "temperature_decay_steps")
+        for key in positive_int:
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+                raise ConfigError(f"training parameter {key!r} must be a positive integer, got {value!r}")
+        for key in ("warmup_steps", "seed"):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ConfigError(f"training parameter {key!r} must be a non-negative integer, got {value!r}")
+        for key in ("critic_lr", "actor_lr", "alpha_lr", "polyak", "initial_alpha", "updates_per_step",
+                    "temperature_start", "temperature_end"):
+            value = getattr(self, key)
+            if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+                raise ConfigError(f"training parameter {key!r} must be a positive number, got {value!r}")
+        if not 0 <= self.gamma < 1:
+            raise ConfigError(f"training parameter 'gamma' must lie in [0, 1), got {self.gamma!r}")
+        if not 0 < self.polyak <= 1:
+            raise ConfigError(f"training parameter 'polyak' must lie in (0, 1], got {self.polyak!r}")
+        for key in ("entropy_start", "entropy_end"):
+            if not 0 <= getattr(self, key) <= 1:
+                raise ConfigError(f"training parameter {key!r} must be a fraction of H_max in [0, 1], got "
+                                  f"{getattr(self, key)!r}")
+        if not self.hidden or not all(isinstance(h, int) and h > 0 for h in self.hidden):
+            raise ConfigError(f"training parameter 'hidden' must be a list of positive widths, got {self.hidden!r}")
+        if self.seed + self.num_envs >= 1_000_000:
+            raise ConfigError(f"training parameter 'seed' = {self.seed} would reach the evaluation seeds (1e6)")
+
+    def hyperparameters(self) -> MosacHyperparameters:
+        return MosacHyperparameters(hidden=list(self.hidden), gamma=self.gamma, critic_lr=self.critic_lr,
+                                    actor_lr=self.actor_lr, alpha_lr=self.alpha_lr, polyak=self.polyak,
+                                    num_preferences=self.num_preferences, initial_alpha=self.initial_alpha)
+
+    def temperature(self, step: int) -> float:
+        """τ at an environment step: linear from τ0 to τ_final over μ_τ steps (Sec. III-D)."""
+        return linear(self.temperature_start, self.temperature_end, step, self.temperature_decay_steps)
+
+    def entropy_fraction(self, step: int) -> float:
+        """Target entropy (fraction of the state's H_max) at an environment step: H0 → H_final, linearly."""
+        return linear(self.entropy_start, self.entropy_end, step, self.entropy_decay_steps)
+
+    def parameters(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_mapping(cls, values: dict[str, Any]) -> "TrainConfig":
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ConfigError(f"unknown training parameter {unknown[0]!r} (value {values[unknown[0]]!r})")
+        return cls(**values)
+
+    @classmethod
+    def load(cls, path: str | Path) -> "TrainConfig":
+        return cls.from_mapping(node_parameters(path, TRAINER_NODE))
+
+
+def linear(start: float, end: float, step: int, duration: int) -> float:
+    fraction = min(max(step / duration, 0.0), 1.0)
+    return start + (end - start) * fraction

@@ -1,0 +1,185 @@
+"""MOSAC: the preference-conditioned, discrete, multi-objective Soft Actor-Critic (paper Sec. III-C/D, Alg. 1).
+
+The four equations the learner is made of are the four functions below, named after the paper:
+
+* :func:`soft_target` — the critic target y(s, a, w), eq. (20);
+* :func:`critic_loss` — J_Q(θ), eq. (19);
+* :func:`actor_loss` — J_π(φ), eq. (22);
+* :func:`alpha_loss` — J(α), eq. (24).
+
+Choices the paper leaves open, and why:
+
+* **Twin critics in the multi-objective sense.** The paper trains two critics (Alg. 1 step 15) but writes eq.
+  (20) with one target. Per action we take the vector of the target critic whose *scalarised* value w·Q̄ is
+  lower: the usual clipped double-Q, applied where the actor's decision is made, without mixing the two
+  critics' objectives.
+* **Masked policy.** Invalid actions get logit −1e9, so π(a) = 0 exactly and π·log π = 0.
+* **Target entropy per state.** A state with n valid actions cannot exceed entropy log n, so the target is the
+  configured fraction of log n (H0 = fraction · H_max with H_max = log |A| when all actions are valid). A fixed
+  target above log n would drive α up without bound near the end of every mission, where the safety
+  controller leaves one or two moves.
+* **Heated-up softmax π^τ for behaviour only.** The environment is sampled from softmax(l/τ) (Alg. 1 step 8);
+  the losses use π = softmax(l) (τ = 1), which is the policy that is learned and deployed.
+* **One critic pass.** The actor's loss uses the critics' values computed for the critic loss in the same
+  update (detached), as in the simultaneous-update form of SAC: two critic forward passes saved per update.
+* The Polyak rate (``polyak``) and the softmax temperature (``temperature``) are separate names; the paper
+  calls both τ.
+"""
+
+import math
+from dataclasses import dataclass, field
+
+import torch
+from torch import nn
+
+from uav_morl.learn.networks import Actor, TwinCritic
+
+MASKED_LOGIT = -1e9
+
+
+@dataclass
+class MosacHyperparameters:
+    """The agent's hyperparameters (the trainer's live in :class:`uav_morl.learn.config.TrainConfig`)."""
+
+    hidden: list[int] = field(default_factory=lambda: [256, 256])
+    """Hidden layer widths of the actor and of each critic (paper: 2 × 256)."""
+    gamma: float = 0.99
+    """Discount factor (not in the paper)."""
+    critic_lr: float = 3e-4
+    actor_lr: float = 3e-4
+    alpha_lr: float = 3e-4
+    polyak: float = 0.005
+    """Polyak rate of the target critics (Alg. 1 step 18's τ)."""
+    num_preferences: int = 3
+    """J, preferences sampled per transition per update (Alg. 1 step 14)."""
+    initial_alpha: float = 0.1
+    """Initial entropy coefficient α."""
+
+
+# ---- the paper's equations ---------------------------------------------------------------------------------
+def masked_policy(logits: torch.Tensor, mask: torch.Tensor, temperature: float = 1.0):
+    """π^τ(·|s, w) and its log over the valid actions; ``mask`` is boolean (True = valid)."""
+    logits = (logits / temperature).masked_fill(~mask, MASKED_LOGIT)
+    log_pi = torch.log_softmax(logits, dim=-1)
+    return log_pi.exp(), log_pi
+
+
+def scalarise(q: torch.Tensor, preference: torch.Tensor) -> torch.Tensor:
+    """w·Q for critics shaped (..., B, M, A) and preferences (B, M): returns (..., B, A)."""
+    return (q * preference.unsqueeze(-1)).sum(dim=-2)
+
+
+def soft_target(reward: torch.Tensor, not_done: torch.Tensor, next_pi: torch.Tensor, next_log_pi: torch.Tensor,
+                target_q: torch.Tensor, preference: torch.Tensor, alpha: torch.Tensor, gamma: float):
+    """Eq. (20): y = r + γ·π(s', w)ᵀ[Q̄(s', ·, w) − α·1_M log π(s', w)ᵀ], a vector per row (B, M).
+
+    ``target_q`` holds both target critics (2, B, M, A); per action the one with the lower w·Q̄ is used.
+    """
+    value = scalarise(target_q, preference)                                     # (2, B, A)
+    q_next = torch.where((value[0] <= value[1]).unsqueeze(1), target_q[0], target_q[1])  # (B, M, A)
+    soft_value = ((q_next - alpha * next_log_pi.unsqueeze(1)) * next_pi.unsqueeze(1)).sum(dim=-1)
+    return reward + gamma * not_done.unsqueeze(1) * soft_value
+
+
+def critic_loss(q: torch.Tensor, action: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """Eq. (19): E ½‖Q_θk(s, a, w) − y(s, a, w)‖², summed over the two critics k."""
+    index = action.view(1, -1, 1, 1).expand(q.shape[0], -1, q.shape[2], 1)
+    q_taken = q.gather(-1, index).squeeze(-1)                                   # (2, B, M)
+    return 0.5 * ((q_taken - y.unsqueeze(0)) ** 2).sum(dim=-1).mean(dim=-1).sum()
+
+
+def actor_loss(pi: torch.Tensor, log_pi: torch.Tensor, q: torch.Tensor, preference: torch.Tensor,
+               alpha: torch.Tensor) -> torch.Tensor:
+    """Eq. (22): E π(s, w)ᵀ[α log π(s, w) − Q(s, ·, w)ᵀw], with the lower of the two critics' w·Q."""
+    value = scalarise(q, preference).min(dim=0).values                          # (B, A)
+    return (pi * (alpha * log_pi - value)).sum(dim=-1).mean()
+
+
+def alpha_loss(pi: torch.Tensor, log_pi: torch.Tensor, log_alpha: torch.Tensor,
+               target_entropy: torch.Tensor) -> torch.Tensor:
+    """Eq. (24): E π(s, w)ᵀ[−α(log π(s, w) + H0·1)]; ``target_entropy`` is per row (B,)."""
+    gap = (pi * (log_pi + target_entropy.unsqueeze(-1))).sum(dim=-1)
+    return -(log_alpha.exp() * gap.detach()).mean()
+
+
+def target_entropy(mask: torch.Tensor, fraction: float) -> torch.Tensor:
+    """H0 per state: ``fraction`` of the largest entropy its valid actions allow, log(n_valid)."""
+    return fraction * torch.log(mask.sum(dim=-1).clamp(min=1).to(torch.float32))
+
+
+def sample_preferences(count: int, num_objectives: int, generator: torch.Generator) -> torch.Tensor:
+    """w ~ D_W, uniform on the simplex (Dirichlet(1)): normalised exponential draws."""
+    e = -torch.log(torch.rand(count, num_objectives, generator=generator).clamp_min(1e-12))
+    return e / e.sum(dim=1, keepdim=True)
+
+
+# ---- the agent ---------------------------------------------------------------------------------------------
+class Mosac(nn.Module):
+    """Actor, twin critics with Polyak targets, α, and their optimizers; :meth:`update` is Alg. 1 steps 13–18."""
+
+    def __init__(self, obs_dim: int, num_actions: int, num_objectives: int = 2,
+                 hp: MosacHyperparameters | None = None, seed: int = 0):
+        super().__init__()
+        self.hp = hp or MosacHyperparameters()
+        self.obs_dim, self.num_actions, self.num_objectives = obs_dim, num_actions, num_objectives
+        torch.manual_seed(seed)
+        self.actor = Actor(obs_dim, num_objectives, num_actions, self.hp.hidden)
+        self.critic = TwinCritic(obs_dim, num_objectives, num_actions, self.hp.hidden)
+        self.target_critic = TwinCritic(obs_dim, num_objectives, num_actions, self.hp.hidden)
+        self.target_critic.load_state_dict(self.critic.state_dict())            # Alg. 1 step 3
+        self.target_critic.requires_grad_(False)
+        self.log_alpha = nn.Parameter(torch.tensor(math.log(self.hp.initial_alpha)))
+        # fused Adam: one kernel per optimizer step instead of a dozen elementwise passes per tensor
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=self.hp.critic_lr, fused=True)
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=self.hp.actor_lr, fused=True)
+        self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=self.hp.alpha_lr, fused=True)
+        self.generator = torch.Generator().manual_seed(seed)
+        self._online = list(self.critic.parameters())
+        self._target = list(self.target_critic.parameters())
+
+    @property
+    def alpha(self) -> float:
+        return float(self.log_alpha.detach().exp())
+
+    def update(self, obs, action, reward, next_obs, not_done, mask, next_mask, entropy_fraction: float) -> dict:
+        """One gradient step on a batch of B transitions, each paired with J sampled preferences."""
+        j = self.hp.num_preferences
+        w = sample_preferences(obs.shape[0] * j, self.num_objectives, self.generator)
+        obs, action, reward, next_obs, not_done, mask, next_mask = (
+            t.repeat_interleave(j, dim=0) for t in (obs, action, reward, next_obs, not_done, mask, next_mask))
+        alpha = self.log_alpha.exp().detach()
+        with torch.no_grad():
+            next_pi, next_log_pi = masked_policy(self.actor(next_obs, w), next_mask)
+            y = soft_target(reward, not_done, next_pi, next_log_pi, self.target_critic(next_obs, w), w, alpha,
+                            self.hp.gamma)
+        q = self.critic(obs, w)
+        loss_q = critic_loss(q, action, y)
+        self.critic_opt.zero_grad(set_to_none=True)
+        loss_q.backward()
+        self.critic_opt.step()
+
+        pi, log_pi = masked_policy(self.actor(obs, w), mask)
+        loss_pi = actor_loss(pi, log_pi, q.detach(), w, alpha)
+        self.actor_opt.zero_grad(set_to_none=True)
+        loss_pi.backward()
+        self.actor_opt.step()
+
+        loss_alpha = alpha_loss(pi.detach(), log_pi.detach(), self.log_alpha, target_entropy(mask, entropy_fraction))
+        self.alpha_opt.zero_grad(set_to_none=True)
+        loss_alpha.backward()
+        self.alpha_opt.step()
+
+        with torch.no_grad():
+            torch._foreach_lerp_(self._target, self._online, self.hp.polyak)      # Alg. 1 step 18
+        return {"loss_q": loss_q.detach(), "loss_pi": loss_pi.detach(), "alpha": alpha,
+                "entropy": -(pi.detach() * log_pi.detach()).sum(-1).mean()}
+
+    @torch.no_grad()
+    def act(self, obs: torch.Tensor, preference: torch.Tensor, mask: torch.Tensor, temperature: float = 1.0,
+            greedy: bool = False, generator: torch.Generator | None = None) -> torch.Tensor:
+        """Actions for a batch: a ~ π^τ(·|s, w) over the valid actions, or the most likely valid one."""
+        logits = self.actor(obs, preference)
+        if greedy:
+            return logits.masked_fill(~mask, MASKED_LOGIT).argmax(dim=-1)
+        pi, _ = masked_policy(logits, mask, temperature)
+        return torch.multinomial(pi, 1, generator=generator or self.generator).squeeze(-1)

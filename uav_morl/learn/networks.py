@@ -1,0 +1,64 @@
+"""The function approximators: the actor π(·|s, w) and the twin critics Q(s, w) ∈ R^{M×|A|}.
+
+Both take the observation concatenated with the preference. The twin critics are one module with stacked
+weights, evaluated by a batched matrix product (``torch.baddbmm``): one kernel per layer for both critics
+instead of two, and one optimizer and one Polyak update over three tensors instead of six.
+"""
+
+import math
+
+import torch
+from torch import nn
+
+
+class EnsembleLinear(nn.Module):
+    """``members`` independent affine maps applied to a (members, batch, in) tensor."""
+
+    def __init__(self, members: int, in_features: int, out_features: int):
+        super().__init__()
+        self.weight = nn.Parameter(torch.empty(members, in_features, out_features))
+        self.bias = nn.Parameter(torch.empty(members, 1, out_features))
+        bound = 1.0 / math.sqrt(in_features)   # nn.Linear's default initialisation, member by member
+        nn.init.uniform_(self.weight, -bound, bound)
+        nn.init.uniform_(self.bias, -bound, bound)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.baddbmm(self.bias, x, self.weight)
+
+
+def mlp(in_features: int, hidden: list[int], out_features: int) -> nn.Sequential:
+    layers: list[nn.Module] = []
+    for width in hidden:
+        layers += [nn.Linear(in_features, width), nn.ReLU()]
+        in_features = width
+    layers.append(nn.Linear(in_features, out_features))
+    return nn.Sequential(*layers)
+
+
+class Actor(nn.Module):
+    """Logits l(s, w) over the actions; masking and the temperature are applied by the caller."""
+
+    def __init__(self, obs_dim: int, num_objectives: int, num_actions: int, hidden: list[int]):
+        super().__init__()
+        self.net = mlp(obs_dim + num_objectives, hidden, num_actions)
+
+    def forward(self, obs: torch.Tensor, preference: torch.Tensor) -> torch.Tensor:
+        return self.net(torch.cat([obs, preference], dim=-1))
+
+
+class TwinCritic(nn.Module):
+    """Two vector critics, Q_k(s, ·, w) for k = 1, 2, as a (2, batch, M, |A|) tensor."""
+
+    def __init__(self, obs_dim: int, num_objectives: int, num_actions: int, hidden: list[int]):
+        super().__init__()
+        self.num_objectives, self.num_actions = num_objectives, num_actions
+        sizes = [obs_dim + num_objectives] + list(hidden)
+        self.hidden = nn.ModuleList(EnsembleLinear(2, a, b) for a, b in zip(sizes[:-1], sizes[1:]))
+        self.out = EnsembleLinear(2, sizes[-1], num_objectives * num_actions)
+
+    def forward(self, obs: torch.Tensor, preference: torch.Tensor) -> torch.Tensor:
+        x = torch.cat([obs, preference], dim=-1).expand(2, -1, -1)
+        for layer in self.hidden:
+            x = torch.relu(layer(x))
+        q = self.out(x)
+        return q.view(2, q.shape[1], self.num_objectives, self.num_actions)

@@ -1,0 +1,93 @@
+"""``uav-morl evaluate``: a checkpoint's metric table (greedy and stochastic, beside Naive), its front as CSV and
+PNG, and its trajectories for w = (0, 1), (0.8, 0.2), (1, 0) on the city map (the paper's Fig. 3)."""
+
+import csv
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+from uav_morl.learn.evaluation import FrontReport, evaluate_naive, evaluate_preference_policy
+from uav_morl.learn.figures import front_figure
+from uav_morl.learn.policy import MosacPolicy
+from uav_morl.rollout import fly
+from uav_morl.scenario import DEFAULT_SCENARIO_FILE, Scenario
+from uav_morl.sim.env import HarvestEnv
+from uav_morl.sim.render import save_map
+from uav_morl.sim.world import world_for
+
+FIGURE_PREFERENCES = ((0.0, 1.0), (0.8, 0.2), (1.0, 0.0))
+
+
+def metric_table(reports: list[FrontReport], title: str) -> Table:
+    table = Table(title=title)
+    for column in ("policy", "hypervolume", "EUM (paper)", "EU max-over-front", "sparsity", "front points",
+                   "data at w=(1,0)", "battery at w=(0,1)"):
+        table.add_column(column, justify="right")
+    for r in reports:
+        eum = f"{r.metrics['eum']:.4f}" if "eum" in r.metrics else "—"
+        if r.weights is not None:
+            data_w10, battery_w01 = f"{r.returns[-1, 0]:.1%}", f"{r.battery[0]:.1f}"
+        else:
+            data_w10, battery_w01 = f"{r.returns[:, 0].max():.1%} (N=K)", f"{r.battery[0]:.1f} (N=0)"
+        table.add_row(r.name, f"{r.metrics['hypervolume']:.4f}", eum, f"{r.metrics['eu_max']:.4f}",
+                      f"{r.metrics['sparsity']:.5f}", f"{int(r.metrics['front_size'])}", data_w10, battery_w01)
+    return table
+
+
+def write_front_csv(path: Path, reports: list[FrontReport]) -> None:
+    with open(path, "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["policy", "w_data", "w_energy", "data_fraction", "battery_fraction", "data_units",
+                         "battery_units", "arrived"])
+        for r in reports:
+            for i in range(len(r.returns)):
+                w = r.weights[i] if r.weights is not None else (np.nan, np.nan)
+                writer.writerow([r.name if r.weights is not None else f"{r.name} N={i}", f"{w[0]:.2f}",
+                                 f"{w[1]:.2f}", f"{r.returns[i, 0]:.6f}", f"{-r.returns[i, 1]:.6f}",
+                                 f"{r.data[i]:.2f}", f"{r.battery[i]:.2f}", f"{r.arrived[i]:.3f}"])
+
+
+def evaluate_checkpoint(checkpoint: str | Path, out: str | Path | None = None,
+                        params: str | Path = DEFAULT_SCENARIO_FILE, placements: int = 20,
+                        trajectory_seed: int = 1_000_000, console: Console | None = None) -> dict:
+    console = console or Console()
+    checkpoint = Path(checkpoint)
+    out = Path(out) if out else checkpoint.parent / f"eval-{checkpoint.stem}"
+    out.mkdir(parents=True, exist_ok=True)
+    scenario = Scenario.load(params)
+    world = world_for(scenario)
+    start = time.perf_counter()
+    reports = []
+    name = MosacPolicy.load(checkpoint, scenario).meta["algorithm"]
+    for greedy in (True, False):
+        policy = MosacPolicy.load(checkpoint, scenario, greedy=greedy)
+        reports.append(evaluate_preference_policy(world, policy.act_batch, f"{name} ({'greedy' if greedy else 'stochastic'})",
+                                                  placements=placements))
+    reports.append(evaluate_naive(world, placements=placements))
+    console.print(metric_table(reports, f"{checkpoint} on {placements} held-out placements × 101 preferences"))
+    write_front_csv(out / "front.csv", reports)
+    front_png = front_figure(out / "front.png", reports, f"{name}: fronts on {placements} held-out placements")
+    # the paper's Fig. 3: trajectories for three preferences on one held-out placement
+    policy = MosacPolicy.load(checkpoint, scenario, greedy=True)
+    env = HarvestEnv(world=world)
+    paths, labels, summary = [], [], []
+    for w in FIGURE_PREFERENCES:
+        episode = fly(env, lambda obs, mask: policy.act(obs, mask, w), seed=trajectory_seed)
+        paths.append(episode.path)
+        labels.append(f"w={w}: {episode.data / scenario.total_data:.0%} data, {episode.battery_used:g} battery")
+        summary.append({"preference": list(w), "data": episode.data, "battery_used": episode.battery_used,
+                        "steps": episode.length})
+    traj_png = save_map(out / "trajectories.png", world, episode.devices, paths, labels,
+                        title=f"{name} (greedy), placement seed {trajectory_seed}")
+    result = {"checkpoint": str(checkpoint), "placements": placements, "wall_s": round(time.perf_counter() - start, 1),
+              "reports": {r.name: {"metrics": r.metrics, "returns": r.returns.tolist(), "data": r.data.tolist(),
+                                   "battery": r.battery.tolist()} for r in reports},
+              "trajectories": summary}
+    (out / "evaluation.json").write_text(json.dumps(result, indent=1))
+    console.print(f"wrote {out / 'front.csv'}, {front_png}, {traj_png}, {out / 'evaluation.json'} "
+                  f"({result['wall_s']} s)")
+    return result

@@ -1,0 +1,246 @@
+"""Training MOSAC / MOSAC-τ on the batched simulator (Alg. 1), with evaluation, checkpoints and exact resume.
+
+The run folder holds ``config.yaml`` (the config as run), ``metrics.jsonl`` and ``metrics.csv`` (one row per
+evaluation), ``policy.pt`` (the latest actor and critics with metadata, what ``evaluate`` and the policy server
+load), ``best.pt`` (the evaluation with the highest greedy hypervolume) and ``trainer_state.pt`` (the replay
+buffer, the scenarios in flight and every generator: resuming from it continues the run bit for bit).
+"""
+
+import csv
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import yaml
+from tqdm import tqdm
+
+from uav_morl.learn import checkpoint
+from uav_morl.learn.config import TRAINER_NODE, TrainConfig
+from uav_morl.learn.evaluation import evaluate_preference_policy
+from uav_morl.learn.mosac import Mosac
+from uav_morl.learn.replay import ReplayBuffer
+from uav_morl.scenario import Scenario
+from uav_morl.sim.batch import HarvestBatch
+from uav_morl.sim.observation import observation_size
+from uav_morl.sim.uav import NUM_ACTIONS
+from uav_morl.sim.world import World, world_for
+
+METRIC_COLUMNS = ["step", "updates", "wall_s", "steps_per_s", "updates_per_s", "temperature", "entropy_target",
+                  "alpha", "loss_q", "loss_pi", "train_data", "train_battery",
+                  "greedy_hypervolume", "greedy_eum", "greedy_eu_max", "greedy_sparsity",
+                  "stochastic_hypervolume", "stochastic_eum", "stochastic_eu_max", "stochastic_sparsity"]
+
+
+@dataclass
+class Progress:
+    step: int = 0
+    updates: int = 0
+    update_credit: float = 0.0
+    wall_s: float = 0.0
+    best_hv: float = -1.0
+
+
+def agent_policy(agent: Mosac, greedy: bool, generator: torch.Generator | None = None):
+    """A batch policy ``act(obs, mask, preference)`` from the agent's actor (τ = 1)."""
+
+    def act(obs, mask, preference):
+        with torch.no_grad():
+            return agent.act(torch.from_numpy(obs), torch.from_numpy(np.asarray(preference, np.float32)),
+                             torch.from_numpy(mask).bool(), greedy=greedy, generator=generator).numpy()
+    return act
+
+
+class Trainer:
+    def __init__(self, config: TrainConfig, scenario: Scenario, out: str | Path, world: World | None = None):
+        self.cfg, self.scenario, self.out = config, scenario, Path(out)
+        self.world = world if world is not None else world_for(scenario)
+        torch.set_num_threads(config.threads)
+        obs_dim = observation_size(scenario.num_devices)
+        self.agent = Mosac(obs_dim, NUM_ACTIONS, 2, config.hyperparameters(), seed=config.seed)
+        self.buffer = ReplayBuffer(config.buffer_size, obs_dim, NUM_ACTIONS, 2, seed=config.seed + 1)
+        self.batch = HarvestBatch(config.num_envs, world=self.world)
+        self.rng = np.random.default_rng(config.seed + 2)            # warm-up actions, behaviour preferences
+        self.act_generator = torch.Generator().manual_seed(config.seed + 3)
+        self.eval_generator = torch.Generator().manual_seed(config.seed + 4)
+        self.obs, info = self.batch.reset(seed=config.seed * config.num_envs)
+        self.mask = info["action_mask"]
+        self.preference = self._draw_preferences(config.num_envs)
+        self.progress = Progress()
+        self.last_losses: dict[str, torch.Tensor] = {}
+        self.train_episodes: list[tuple[float, float]] = []
+
+    # --- Alg. 1 -------------------------------------------------------------------------------------------
+    def _draw_preferences(self, n: int) -> np.ndarray:
+        e = self.rng.exponential(size=(n, 2))
+        return (e / e.sum(axis=1, keepdims=True)).astype(np.float32)
+
+    def _behaviour(self) -> np.ndarray:
+        p = self.progress
+        if p.step < self.cfg.warmup_steps:
+            scores = self.rng.random(self.mask.shape) * self.mask
+            return scores.argmax(axis=1)
+        return self.agent.act(torch.from_numpy(self.obs), torch.from_numpy(self.preference),
+                              torch.from_numpy(self.mask).bool(), temperature=self.cfg.temperature(p.step),
+                              generator=self.act_generator).numpy()
+
+    def collect_and_update(self) -> None:
+        """One step of every scenario (Alg. 1 steps 7–11), then the updates it pays for (steps 12–18)."""
+        cfg, p = self.cfg, self.progress
+        actions = self._behaviour()
+        obs, reward, terminated, truncated, info = self.batch.step(actions)
+        self.buffer.add(self.obs, actions, reward, info["final_obs"], terminated, self.mask, info["final_mask"])
+        self.obs, self.mask = obs, info["action_mask"]
+        if "episode_done" in info:
+            done = info["episode_done"]
+            self.preference[done] = self._draw_preferences(len(done))      # Alg. 1 step 5, per scenario
+            self.train_episodes += [(float(r[0]), float(r[1])) for r in info["episode"]]
+            self.train_episodes = self.train_episodes[-200:]
+        p.step += cfg.num_envs
+        if p.step < cfg.warmup_steps:
+            return
+        p.update_credit += cfg.num_envs * cfg.updates_per_step
+        fraction = cfg.entropy_fraction(p.step)
+        while p.update_credit >= 1.0:
+            self.last_losses = self.agent.update(*self.buffer.sample(cfg.batch_size), entropy_fraction=fraction)
+            p.update_credit -= 1.0
+            p.updates += 1
+
+    # --- evaluation ---------------------------------------------------------------------------------------
+    def evaluate(self) -> dict[str, Any]:
+        row: dict[str, Any] = {}
+        for mode, greedy in (("greedy", True), ("stochastic", False)):
+            report = evaluate_preference_policy(self.world, agent_policy(self.agent, greedy, self.eval_generator),
+                                                f"{self.cfg.name} ({mode})", placements=self.cfg.eval_placements)
+            for key in ("hypervolume", "eum", "eu_max", "sparsity"):
+                row[f"{mode}_{key}"] = report.metrics[key]
+        return row
+
+    # --- persistence --------------------------------------------------------------------------------------
+    def policy_payload(self) -> dict[str, Any]:
+        meta = checkpoint.policy_metadata(self.scenario, self.cfg.hidden, self.cfg.name, self.progress.step)
+        meta["config"] = self.cfg.parameters()
+        return {"meta": meta, "actor": self.agent.actor.state_dict(), "critic": self.agent.critic.state_dict()}
+
+    def state_dict(self) -> dict[str, Any]:
+        st = self.batch.state
+        return {
+            "agent": self.agent.state_dict(),
+            "optimizers": {"critic": self.agent.critic_opt.state_dict(), "actor": self.agent.actor_opt.state_dict(),
+                           "alpha": self.agent.alpha_opt.state_dict()},
+            "agent_generator": self.agent.generator.get_state(),
+            "act_generator": self.act_generator.get_state(),
+            "eval_generator": self.eval_generator.get_state(),
+            "buffer": self.buffer.state_dict(),
+            "batch": {name: torch.from_numpy(np.ascontiguousarray(a)) for name, a in
+                      zip(("position", "battery", "remaining", "step", "device_cell", "device_xy", "shadowing",
+                           "snr_db", "los"), st.arrays())},
+            "batch_rngs": [g.bit_generator.state for g in self.batch._rngs],
+            "batch_episode": torch.from_numpy(self.batch._episode.copy()),
+            "rng": self.rng.bit_generator.state,
+            "obs": torch.from_numpy(self.obs.copy()), "mask": torch.from_numpy(self.mask.copy()),
+            "preference": torch.from_numpy(self.preference.copy()),
+            "progress": vars(self.progress).copy(),
+            "train_episodes": [list(e) for e in self.train_episodes],
+            "config": self.cfg.parameters(),
+            "scenario_fingerprint": self.scenario.fingerprint(),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        if state["scenario_fingerprint"] != self.scenario.fingerprint():
+            raise checkpoint.CheckpointMismatch("trainer state was saved for another scenario")
+        self.agent.load_state_dict(state["agent"])
+        self.agent.critic_opt.load_state_dict(state["optimizers"]["critic"])
+        self.agent.actor_opt.load_state_dict(state["optimizers"]["actor"])
+        self.agent.alpha_opt.load_state_dict(state["optimizers"]["alpha"])
+        self.agent.generator.set_state(state["agent_generator"])
+        self.act_generator.set_state(state["act_generator"])
+        self.eval_generator.set_state(state["eval_generator"])
+        self.buffer.load_state_dict(state["buffer"])
+        for name, array in zip(("position", "battery", "remaining", "step", "device_cell", "device_xy", "shadowing",
+                                "snr_db", "los"), self.batch.state.arrays()):
+            array[...] = state["batch"][name].numpy()
+        for g, s in zip(self.batch._rngs, state["batch_rngs"]):
+            g.bit_generator.state = s
+        self.batch._episode[...] = state["batch_episode"].numpy()
+        self.rng.bit_generator.state = state["rng"]
+        self.obs, self.mask = state["obs"].numpy().copy(), state["mask"].numpy().copy()
+        self.batch.obs[...] = self.obs
+        self.batch.mask[...] = self.mask
+        self.preference = state["preference"].numpy().copy()
+        self.progress = Progress(**state["progress"])
+        self.train_episodes = [tuple(e) for e in state["train_episodes"]]
+
+    def save(self) -> None:
+        checkpoint.save(self.out / "policy.pt", self.policy_payload())
+        checkpoint.save(self.out / "trainer_state.pt", self.state_dict())
+
+    # --- the loop -----------------------------------------------------------------------------------------
+    def run(self, show_progress: bool = True, stop_after: int | None = None) -> Path:
+        """Train to ``total_steps`` (or to ``stop_after`` steps, for tests of resume); returns the run folder."""
+        cfg, p = self.cfg, self.progress
+        self.out.mkdir(parents=True, exist_ok=True)
+        (self.out / "config.yaml").write_text(yaml.safe_dump({TRAINER_NODE: {"ros__parameters": cfg.parameters()}},
+                                                             sort_keys=False))
+        end = cfg.total_steps if stop_after is None else min(stop_after, cfg.total_steps)
+        bar = tqdm(total=cfg.total_steps, initial=p.step, unit="step", dynamic_ncols=True, mininterval=2.0,
+                   disable=not show_progress, desc=cfg.name)
+        started, start_step, start_updates = time.perf_counter(), p.step, p.updates
+        wall0 = p.wall_s
+        next_eval = (p.step // cfg.eval_every + 1) * cfg.eval_every
+        next_ckpt = (p.step // cfg.checkpoint_every + 1) * cfg.checkpoint_every
+        while p.step < end:
+            self.collect_and_update()
+            bar.update(cfg.num_envs)
+            p.wall_s = wall0 + time.perf_counter() - started
+            if p.step >= next_eval or p.step >= cfg.total_steps:
+                next_eval += cfg.eval_every
+                row = self._log_evaluation(started, start_step, start_updates)
+                bar.set_postfix(hv=f"{row['greedy_hypervolume']:.3f}", eum=f"{row['greedy_eum']:.3f}",
+                                upd_s=f"{row['updates_per_s']:.0f}", refresh=False)
+            if p.step >= next_ckpt or p.step >= end:
+                next_ckpt += cfg.checkpoint_every
+                self.save()
+        bar.close()
+        self.save()
+        return self.out
+
+    def _log_evaluation(self, started: float, start_step: int, start_updates: int) -> dict[str, Any]:
+        p = self.progress
+        elapsed = max(time.perf_counter() - started, 1e-9)
+        recent = np.array(self.train_episodes[-100:]) if self.train_episodes else np.zeros((1, 2))
+        row = {"step": p.step, "updates": p.updates, "wall_s": round(p.wall_s, 1),
+               "steps_per_s": (p.step - start_step) / elapsed, "updates_per_s": (p.updates - start_updates) / elapsed,
+               "temperature": self.cfg.temperature(p.step), "entropy_target": self.cfg.entropy_fraction(p.step),
+               "alpha": self.agent.alpha, "loss_q": float(self.last_losses.get("loss_q", float("nan"))),
+               "loss_pi": float(self.last_losses.get("loss_pi", float("nan"))),
+               "train_data": float(recent[:, 0].mean()), "train_battery": float(recent[:, 1].mean())}
+        row.update(self.evaluate())
+        with open(self.out / "metrics.jsonl", "a") as fh:
+            fh.write(json.dumps(row) + "\n")
+        new = not (self.out / "metrics.csv").exists()
+        with open(self.out / "metrics.csv", "a", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=METRIC_COLUMNS)
+            if new:
+                writer.writeheader()
+            writer.writerow({k: row.get(k) for k in METRIC_COLUMNS})
+        if row["greedy_hypervolume"] > p.best_hv:
+            p.best_hv = row["greedy_hypervolume"]
+            checkpoint.save(self.out / "best.pt", self.policy_payload())
+        return row
+
+
+def resume_or_start(config: TrainConfig, scenario: Scenario, out: str | Path, resume: bool = True) -> Trainer:
+    trainer = Trainer(config, scenario, out)
+    state_path = Path(out) / "trainer_state.pt"
+    if resume and state_path.exists():
+        state = checkpoint.load(state_path)
+        if state["config"] != config.parameters():
+            changed = [k for k, v in config.parameters().items() if state["config"].get(k) != v]
+            raise ValueError(f"{state_path}: the run was started with another config (differs in: "
+                             f"{', '.join(changed)}); use a new --out or --no-resume")
+        trainer.load_state_dict(state)
+    return trainer
