@@ -9,6 +9,7 @@ What is measured (one process, the same replay data collected from Harvest-v0 wi
 * ``uav_morl``: the project's :class:`~uav_morl.learn.mosac.Mosac` — the twin critics as one stacked module
   (``baddbmm``), fused Adam, one Polyak ``lerp`` over three tensors, the critics' forward pass shared by the
   critic and actor losses; with 1 and 2 threads; optionally under ``torch.compile``.
+* optionally under bf16 autocast (``--bf16``; pays only where the CPU has AMX or AVX-512 BF16);
 * ``paper protocol`` loop: act with π^τ on one scenario, step it, store, one update — env-steps/s = updates/s.
 * ``shipped config`` loop: params/train/mosac_tau.yaml (8 scenarios, batch 128, one update per env step).
 * ``Envelope`` (``--envelope``, needs morl-baselines, e.g. ``.venv-baselines``): morl-baselines 1.3.0's
@@ -179,6 +180,7 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=256, help="transitions per update (paper protocol)")
     parser.add_argument("--envelope", action="store_true", help="also time morl-baselines' Envelope")
     parser.add_argument("--compile", action="store_true", help="also time the update under torch.compile")
+    parser.add_argument("--bf16", action="store_true", help="also time the update under bf16 autocast")
     args = parser.parse_args()
     scenario = Scenario.load()
     world = world_for(scenario)
@@ -209,6 +211,13 @@ def main() -> None:
         print(f"  torch.compile: first update took {time.perf_counter() - t0:.1f} s")
         rows.append(("uav_morl Mosac + torch.compile, 2 threads", bench_updates(agent, buffer, args.batch,
                                                                                 args.seconds)))
+    if args.bf16:
+        agent = Mosac(obs_dim, 5, 2, hp)
+
+        def bf16_update():
+            with torch.autocast("cpu", dtype=torch.bfloat16):
+                agent.update(*buffer.sample(args.batch), entropy_fraction=0.5)
+        rows.append(("uav_morl Mosac + bf16 autocast, 2 threads", timed(bf16_update, args.seconds)))
     paper = bench_paper_loop(world, Mosac(obs_dim, 5, 2, hp), buffer, args.batch, args.seconds)
     rows.append(("paper protocol loop (act+step+update), 2 threads", paper))
     shipped_steps, shipped_updates, cfg = bench_shipped(scenario, world, args.seconds)

@@ -18,4 +18,4 @@ def test_demo_command(tmp_path, capsys):
     assert main(["demo", "--out", str(tmp_path)]) == 0
     text = capsys.readouterr().out
     assert "Naive N=0" in text and "Naive N=6" in text
-    assert (tmp_path / "naive_trajectories.png").stat().st_size > 10_000
+    assert (tmp_path / "trajectories.png").stat().st_size > 10_000

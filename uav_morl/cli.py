@@ -31,37 +31,68 @@ def _cmd_city(args: argparse.Namespace) -> int:
     return 0
 
 
+SHIPPED_POLICY = Path(__file__).resolve().parent.parent / "params" / "policies" / "mosac_tau" / "policy.pt"
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from rich.console import Console
     from rich.table import Table
 
+    from uav_morl.console import make_console
+    from uav_morl.learn.evaluation import evaluate_naive, evaluate_preference_policy
+    from uav_morl.learn.figures import front_figure
+    from uav_morl.learn.policy import MosacPolicy
     from uav_morl.references.naive import NaivePolicy
     from uav_morl.rollout import fly
     from uav_morl.sim.env import HarvestEnv
     from uav_morl.sim.render import save_map
 
-    console = Console()
+    console = make_console()
     start = time.perf_counter()
     env = HarvestEnv(args.params)
     s = env.scenario
-    table = Table(title=f"Naive missions on placement seed {args.seed} (K = {s.num_devices}, b0 = "
-                        f"{s.battery_capacity:g})")
-    for column in ("policy", "data collected", "of total", "battery used", "steps", "arrived"):
+    out = Path(args.out)
+    policy = MosacPolicy.load(args.policy, s) if Path(args.policy).exists() else None
+    table = Table(title=f"Missions on held-out placement seed {args.seed} (K = {s.num_devices}, "
+                        f"Σ D0 = {s.total_data:,.0f}, b0 = {s.battery_capacity:g})")
+    for column in ("policy", "preference", "data collected", "of total", "battery used", "steps", "arrived"):
         table.add_column(column, justify="right")
     paths, labels = [], []
-    for n in range(s.num_devices + 1):
-        policy = NaivePolicy.for_scenario(s, n)
-        episode = fly(env, policy.act, seed=args.seed, reset=policy.reset)
-        table.add_row(f"Naive N={n}", f"{episode.data:,.0f}", f"{episode.data / s.total_data:.1%}",
+
+    def record(name, pref, episode, draw):
+        table.add_row(name, pref, f"{episode.data:,.0f}", f"{episode.data / s.total_data:.1%}",
                       f"{episode.battery_used:g}", str(episode.length), "yes" if episode.arrived else "NO")
-        if n in (0, s.num_devices // 2, s.num_devices):
+        if draw:
             paths.append(episode.path)
-            labels.append(f"Naive N={n}: {episode.data / s.total_data:.0%} data, {episode.battery_used:g} battery")
+            labels.append(f"{name} {pref}: {episode.data / s.total_data:.0%} data, {episode.battery_used:g} battery")
+
+    if policy is not None:
+        console.print(f"policy: {args.policy} ({policy.meta['algorithm']}, trained {policy.meta['step']:,} steps)")
+        for w in ((0.0, 1.0), (0.5, 0.5), (1.0, 0.0)):
+            record("MOSAC-τ", f"w={w}", fly(env, lambda o, m, w=w: policy.act(o, m, w), seed=args.seed), True)
+        # the preference switched from energy to data mid-flight, as a publisher on /preference would
+        state = {"n": 0}
+
+        def switching(obs, mask):
+            state["n"] += 1
+            return policy.act(obs, mask, (0.0, 1.0) if state["n"] <= args.switch_step else (1.0, 0.0))
+        record("MOSAC-τ", f"(0,1)→(1,0) at step {args.switch_step}", fly(env, switching, seed=args.seed), True)
+    for n in range(s.num_devices + 1):
+        rule = NaivePolicy.for_scenario(s, n)
+        episode = fly(env, lambda o, m: rule.act(o, m), seed=args.seed, reset=rule.reset)
+        record(f"Naive N={n}", "—", episode, policy is None and n in (0, s.num_devices // 2, s.num_devices))
     console.print(table)
-    out = Path(args.out)
-    png = save_map(out / "naive_trajectories.png", env.world, episode.devices, paths, labels,
-                   title=f"Naive trajectories, placement seed {args.seed}")
-    console.print(f"wrote {png}  ({time.perf_counter() - start:.1f} s)")
+    written = [save_map(out / "trajectories.png", env.world, episode.devices, paths, labels,
+                        title=f"Trajectories on placement seed {args.seed}")]
+    if policy is not None:
+        console.print(f"evaluating the front on {args.placements} held-out placements × 101 preferences ...")
+        reports = [evaluate_preference_policy(env.world, policy.act_batch, "MOSAC-τ (greedy)",
+                                              placements=args.placements),
+                   evaluate_naive(env.world, placements=args.placements)]
+        written.append(front_figure(out / "front.png", reports, "MOSAC-τ beside Naive, held-out placements"))
+        for r in reports:
+            console.print(f"  {r.name}: hypervolume {r.metrics['hypervolume']:.4f}, "
+                          f"EU max-over-front {r.metrics['eu_max']:.4f}")
+    console.print("wrote " + ", ".join(str(p) for p in written) + f"  ({time.perf_counter() - start:.1f} s)")
     return 0
 
 
@@ -94,7 +125,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     from uav_morl.learn.report import evaluate_checkpoint
 
     evaluate_checkpoint(args.checkpoint, args.out, params=args.params, placements=args.placements,
-                        trajectory_seed=args.seed)
+                        trajectory_seed=args.seed, seed_base=args.seed_base)
     return 0
 
 
@@ -123,12 +154,18 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")
     evaluate.add_argument("--placements", type=int, default=20, help="held-out placements per preference")
     evaluate.add_argument("--seed", type=int, default=1_000_000, help="placement of the trajectory figure")
+    evaluate.add_argument("--seed-base", type=int, default=1_000_000,
+                          help="first evaluation placement seed (training evaluates on 1e6+; use another base "
+                               "to report a checkpoint selected by those evaluations)")
     evaluate.set_defaults(func=_cmd_evaluate)
 
     demo = sub.add_parser("demo", help="fly missions and write their pictures (the README's main job)")
     demo.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")
     demo.add_argument("--seed", type=int, default=1_000_000, help="placement seed (held out from training)")
     demo.add_argument("--out", default="runs/demo", help="output folder")
+    demo.add_argument("--policy", default=str(SHIPPED_POLICY), help="MOSAC checkpoint (Naive only if absent)")
+    demo.add_argument("--switch-step", type=int, default=12, help="slot at which the preference switches")
+    demo.add_argument("--placements", type=int, default=5, help="held-out placements of the front figure")
     demo.set_defaults(func=_cmd_demo)
     return parser
 

@@ -6,7 +6,7 @@ at load: an unknown key or a bad value fails naming the key and the value.
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +21,9 @@ class ConfigError(ValueError):
 
 
 @dataclass(frozen=True)
-class TrainConfig:
+class TrainConfig(MosacHyperparameters):
+    """The agent's hyperparameters (inherited from :class:`MosacHyperparameters`) and the trainer's."""
+
     name: str = "mosac-tau"
     """Run label (appears in logs and plots)."""
     scenario: str = "scenario.yaml"
@@ -33,20 +35,17 @@ class TrainConfig:
     num_envs: int = 16
     """Scenarios collected in parallel by the batched simulator."""
     warmup_steps: int = 5_000
-    """Steps of uniformly random valid actions before the first update."""
+    """Steps collected before the first update, by ``warmup_policy``."""
+    warmup_policy: str = "uniform"
+    """``uniform``: uniformly random valid actions; ``naive``: the Naive rule with a random N per episode, each
+    action replaced by a uniformly random valid one with probability ``warmup_random``."""
+    warmup_random: float = 0.2
+    """Probability of a random valid action inside a ``naive`` warm-up episode."""
     updates_per_step: float = 1.0
     """Gradient updates per environment step (the paper's protocol: 1)."""
     batch_size: int = 256
     """Transitions per update; each is paired with J preferences, so an update sees batch × J rows."""
     buffer_size: int = 500_000
-    hidden: list[int] = field(default_factory=lambda: [256, 256])
-    gamma: float = 0.99
-    critic_lr: float = 3e-4
-    actor_lr: float = 3e-4
-    alpha_lr: float = 3e-4
-    polyak: float = 0.005
-    num_preferences: int = 3
-    initial_alpha: float = 0.1
     entropy_start: float = 0.3
     """Target entropy H0 at the start, as a fraction of the largest entropy a state allows (H_max = log |A|)."""
     entropy_end: float = 0.3
@@ -84,6 +83,11 @@ class TrainConfig:
             value = getattr(self, key)
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
                 raise ConfigError(f"training parameter {key!r} must be a positive number, got {value!r}")
+        if self.warmup_policy not in ("uniform", "naive"):
+            raise ConfigError(f"training parameter 'warmup_policy' must be 'uniform' or 'naive', got "
+                              f"{self.warmup_policy!r}")
+        if not 0 <= self.warmup_random <= 1:
+            raise ConfigError(f"training parameter 'warmup_random' must lie in [0, 1], got {self.warmup_random!r}")
         if not 0 <= self.gamma < 1:
             raise ConfigError(f"training parameter 'gamma' must lie in [0, 1), got {self.gamma!r}")
         if not 0 < self.polyak <= 1:
@@ -98,9 +102,7 @@ class TrainConfig:
             raise ConfigError(f"training parameter 'seed' = {self.seed} would reach the evaluation seeds (1e6)")
 
     def hyperparameters(self) -> MosacHyperparameters:
-        return MosacHyperparameters(hidden=list(self.hidden), gamma=self.gamma, critic_lr=self.critic_lr,
-                                    actor_lr=self.actor_lr, alpha_lr=self.alpha_lr, polyak=self.polyak,
-                                    num_preferences=self.num_preferences, initial_alpha=self.initial_alpha)
+        return MosacHyperparameters(**{f.name: getattr(self, f.name) for f in dataclasses.fields(MosacHyperparameters)})
 
     def temperature(self, step: int) -> float:
         """τ at an environment step: linear from τ0 to τ_final over μ_τ steps (Sec. III-D)."""

@@ -37,7 +37,7 @@ from uav_morl.learn.networks import Actor, TwinCritic
 MASKED_LOGIT = -1e9
 
 
-@dataclass
+@dataclass(frozen=True)
 class MosacHyperparameters:
     """The agent's hyperparameters (the trainer's live in :class:`uav_morl.learn.config.TrainConfig`)."""
 

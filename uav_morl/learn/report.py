@@ -10,7 +10,8 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from uav_morl.learn.evaluation import FrontReport, evaluate_naive, evaluate_preference_policy
+from uav_morl.learn.evaluation import EVAL_SEED_BASE, FrontReport, evaluate_naive, evaluate_preference_policy
+from uav_morl.console import make_console
 from uav_morl.learn.figures import front_figure
 from uav_morl.learn.policy import MosacPolicy
 from uav_morl.rollout import fly
@@ -53,8 +54,9 @@ def write_front_csv(path: Path, reports: list[FrontReport]) -> None:
 
 def evaluate_checkpoint(checkpoint: str | Path, out: str | Path | None = None,
                         params: str | Path = DEFAULT_SCENARIO_FILE, placements: int = 20,
-                        trajectory_seed: int = 1_000_000, console: Console | None = None) -> dict:
-    console = console or Console()
+                        trajectory_seed: int = 1_000_000, seed_base: int = EVAL_SEED_BASE,
+                        console: Console | None = None) -> dict:
+    console = console or make_console()
     checkpoint = Path(checkpoint)
     out = Path(out) if out else checkpoint.parent / f"eval-{checkpoint.stem}"
     out.mkdir(parents=True, exist_ok=True)
@@ -66,9 +68,10 @@ def evaluate_checkpoint(checkpoint: str | Path, out: str | Path | None = None,
     for greedy in (True, False):
         policy = MosacPolicy.load(checkpoint, scenario, greedy=greedy)
         reports.append(evaluate_preference_policy(world, policy.act_batch, f"{name} ({'greedy' if greedy else 'stochastic'})",
-                                                  placements=placements))
-    reports.append(evaluate_naive(world, placements=placements))
-    console.print(metric_table(reports, f"{checkpoint} on {placements} held-out placements × 101 preferences"))
+                                                  placements=placements, seed_base=seed_base))
+    reports.append(evaluate_naive(world, placements=placements, seed_base=seed_base))
+    console.print(metric_table(reports, f"{checkpoint} on {placements} held-out placements (seeds {seed_base}+) × "
+                                       f"101 preferences"))
     write_front_csv(out / "front.csv", reports)
     front_png = front_figure(out / "front.png", reports, f"{name}: fronts on {placements} held-out placements")
     # the paper's Fig. 3: trajectories for three preferences on one held-out placement
@@ -83,7 +86,8 @@ def evaluate_checkpoint(checkpoint: str | Path, out: str | Path | None = None,
                         "steps": episode.length})
     traj_png = save_map(out / "trajectories.png", world, episode.devices, paths, labels,
                         title=f"{name} (greedy), placement seed {trajectory_seed}")
-    result = {"checkpoint": str(checkpoint), "placements": placements, "wall_s": round(time.perf_counter() - start, 1),
+    result = {"checkpoint": str(checkpoint), "placements": placements, "seed_base": seed_base,
+              "trained_steps": policy.meta["step"], "wall_s": round(time.perf_counter() - start, 1),
               "reports": {r.name: {"metrics": r.metrics, "returns": r.returns.tolist(), "data": r.data.tolist(),
                                    "battery": r.battery.tolist()} for r in reports},
               "trajectories": summary}

@@ -23,6 +23,7 @@ from uav_morl.learn.config import TRAINER_NODE, TrainConfig
 from uav_morl.learn.evaluation import evaluate_preference_policy
 from uav_morl.learn.mosac import Mosac
 from uav_morl.learn.replay import ReplayBuffer
+from uav_morl.references.naive import NaivePolicy
 from uav_morl.scenario import Scenario
 from uav_morl.sim.batch import HarvestBatch
 from uav_morl.sim.observation import observation_size
@@ -69,6 +70,7 @@ class Trainer:
         self.obs, info = self.batch.reset(seed=config.seed * config.num_envs)
         self.mask = info["action_mask"]
         self.preference = self._draw_preferences(config.num_envs)
+        self.warmup_rules = [self._new_rule() for _ in range(config.num_envs)]
         self.progress = Progress()
         self.last_losses: dict[str, torch.Tensor] = {}
         self.train_episodes: list[tuple[float, float]] = []
@@ -78,11 +80,21 @@ class Trainer:
         e = self.rng.exponential(size=(n, 2))
         return (e / e.sum(axis=1, keepdims=True)).astype(np.float32)
 
+    def _new_rule(self) -> NaivePolicy:
+        return NaivePolicy.for_scenario(self.scenario, int(self.rng.integers(self.scenario.num_devices + 1)))
+
     def _behaviour(self) -> np.ndarray:
         p = self.progress
         if p.step < self.cfg.warmup_steps:
             scores = self.rng.random(self.mask.shape) * self.mask
-            return scores.argmax(axis=1)
+            uniform = scores.argmax(axis=1)
+            if self.cfg.warmup_policy == "uniform":
+                return uniform
+            # the Naive family seeds the buffer with missions that arrive early, at every trade-off; without
+            # them, random walks exhaust the battery and the critic learns 'go home' only from the last steps
+            ruled = np.array([rule.act(o, m) for rule, o, m in zip(self.warmup_rules, self.obs, self.mask)])
+            explore = self.rng.random(len(ruled)) < self.cfg.warmup_random
+            return np.where(explore, uniform, ruled)
         return self.agent.act(torch.from_numpy(self.obs), torch.from_numpy(self.preference),
                               torch.from_numpy(self.mask).bool(), temperature=self.cfg.temperature(p.step),
                               generator=self.act_generator).numpy()
@@ -97,6 +109,9 @@ class Trainer:
         if "episode_done" in info:
             done = info["episode_done"]
             self.preference[done] = self._draw_preferences(len(done))      # Alg. 1 step 5, per scenario
+            if p.step < cfg.warmup_steps and cfg.warmup_policy == "naive":
+                for e in done:
+                    self.warmup_rules[e] = self._new_rule()
             self.train_episodes += [(float(r[0]), float(r[1])) for r in info["episode"]]
             self.train_episodes = self.train_episodes[-200:]
         p.step += cfg.num_envs
@@ -145,6 +160,7 @@ class Trainer:
             "preference": torch.from_numpy(self.preference.copy()),
             "progress": vars(self.progress).copy(),
             "train_episodes": [list(e) for e in self.train_episodes],
+            "warmup_rules": [rule.state() for rule in self.warmup_rules],
             "config": self.cfg.parameters(),
             "scenario_fingerprint": self.scenario.fingerprint(),
         }
@@ -173,6 +189,8 @@ class Trainer:
         self.preference = state["preference"].numpy().copy()
         self.progress = Progress(**state["progress"])
         self.train_episodes = [tuple(e) for e in state["train_episodes"]]
+        for rule, saved in zip(self.warmup_rules, state.get("warmup_rules", [])):
+            rule.load_state(saved)
 
     def save(self) -> None:
         checkpoint.save(self.out / "policy.pt", self.policy_payload())
@@ -238,9 +256,15 @@ def resume_or_start(config: TrainConfig, scenario: Scenario, out: str | Path, re
     state_path = Path(out) / "trainer_state.pt"
     if resume and state_path.exists():
         state = checkpoint.load(state_path)
-        if state["config"] != config.parameters():
-            changed = [k for k, v in config.parameters().items() if state["config"].get(k) != v]
+        # a run may be extended (a larger total_steps); any other change would make the resumed run a different one
+        defaults = TrainConfig().parameters()   # keys added since the run started take their defaults
+        changed = [k for k, v in config.parameters().items()
+                   if state["config"].get(k, defaults[k]) != v and k != "total_steps"]
+        if changed:
             raise ValueError(f"{state_path}: the run was started with another config (differs in: "
                              f"{', '.join(changed)}); use a new --out or --no-resume")
         trainer.load_state_dict(state)
+        if trainer.progress.step >= config.total_steps:
+            raise ValueError(f"{state_path}: the run is already at step {trainer.progress.step:,}; pass a larger "
+                             f"--total-steps to extend it")
     return trainer

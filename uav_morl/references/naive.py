@@ -41,6 +41,17 @@ class NaivePolicy:
         self.target: int | None = None
         self.waited = 0
 
+    def state(self) -> dict:
+        """The per-episode memory, for checkpoints."""
+        return {"num_targets": self.num_targets, "done": list(self.done),
+                "target": -1 if self.target is None else int(self.target), "waited": self.waited}
+
+    def load_state(self, state: dict) -> None:
+        self.num_targets = int(state["num_targets"])
+        self.done = [int(k) for k in state["done"]]
+        self.target = None if state["target"] < 0 else int(state["target"])
+        self.waited = int(state["waited"])
+
     def act(self, obs: np.ndarray, mask: np.ndarray) -> int:
         devices = np.asarray(obs[_U:], dtype=np.float64).reshape(self.num_devices, _D)
         offset = devices[:, 0:2] * self.scale           # p_n − p^k, metres

@@ -1,0 +1,86 @@
+"""The message shapes of msg_adapters serialise to exactly the CDR bytes of ROS 2 Jazzy, checked against the
+independent ``rosbags`` typestore, and round-trip through cyclonedds' own deserialiser."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+from rosbags.typesys import Stores, get_typestore
+
+from msg_adapters.builtin_interfaces import Duration, Time
+from msg_adapters.diagnostic_msgs import DiagnosticArray, DiagnosticStatus, KeyValue
+from msg_adapters.geometry_msgs import Point, Pose, PoseArray, PoseStamped, Quaternion, Vector3
+from msg_adapters.nav_msgs import Path
+from msg_adapters.sensor_msgs import BatteryState, CompressedImage
+from msg_adapters.std_msgs import (ColorRGBA, Float32MultiArray, Header, Int32MultiArray, MultiArrayDimension,
+                                   MultiArrayLayout, String)
+from msg_adapters.visualization_msgs import Marker, MarkerArray, MeshFile, UVCoordinate
+
+STORE = get_typestore(Stores.ROS2_JAZZY)
+HEADER = Header(Time(12, 500_000_000), "map")
+POSE = Pose(Point(120.0, 200.0, 60.0), Quaternion(0.0, 0.0, 0.3826834, 0.9238795))
+
+EXAMPLES = [
+    Time(7, 3), Duration(1, 2), HEADER, ColorRGBA(0.1, 0.2, 0.3, 1.0), String("hover"),
+    Float32MultiArray(MultiArrayLayout([MultiArrayDimension("devices", 6, 6)], 0), [21.5, -3.25, 15.0, 0, 1, 2]),
+    Int32MultiArray(MultiArrayLayout([], 0), [3, -1, 4]),
+    Vector3(1.0, 2.0, 3.0), POSE, PoseStamped(HEADER, POSE), PoseArray(HEADER, [POSE, Pose()]),
+    BatteryState(HEADER, voltage=0.0, charge=71.5, capacity=100.0, percentage=0.715, power_supply_status=2,
+                 present=True, cell_voltage=[3.7, 3.8], location="uav", serial_number="sim"),
+    Path(HEADER, [PoseStamped(HEADER, POSE), PoseStamped(Header(Time(13, 0), "map"), Pose())]),
+    DiagnosticArray(HEADER, [DiagnosticStatus(1, "policy", "refused preference", "uav0",
+                                              [KeyValue("refused", "3"), KeyValue("step", "17")])]),
+    MarkerArray([Marker(HEADER, "buildings", 4, Marker.CUBE, Marker.ADD, POSE, Vector3(50, 60, 35),
+                        ColorRGBA(0.5, 0.5, 0.5, 0.8), Duration(0, 0), False, [Point(1, 2, 3)],
+                        [ColorRGBA(1, 0, 0, 1)], "", CompressedImage(HEADER, "png", [1, 2, 3]),
+                        [UVCoordinate(0.5, 0.25)], "device 3", "", MeshFile("m.stl", [9, 8]), True)]),
+]
+
+
+def ros_type(msg) -> str:
+    package, _, _, name = msg.__idl_typename__.split("::")
+    return f"{package}/msg/{name[:-1]}"
+
+
+def to_rosbags(value, typename: str):
+    """Our dataclass → the rosbags message of ``typename`` (same field names, numpy for numeric sequences)."""
+    cls = STORE.types[typename]
+    fields = STORE.fielddefs[typename][1]
+    kwargs = {}
+    for name, (node, spec) in fields:
+        v = getattr(value, name)
+        if node == 2:                                     # nested message
+            kwargs[name] = to_rosbags(v, spec)
+        elif node == 4:                                   # sequence
+            (inner_node, inner), _ = spec
+            if inner_node == 2:
+                kwargs[name] = [to_rosbags(x, inner) for x in v]
+            else:
+                kwargs[name] = np.array(v, dtype={"float32": np.float32, "float64": np.float64, "int32": np.int32,
+                                                  "uint8": np.uint8}[inner[0]])
+        else:
+            kwargs[name] = v
+    return cls(**kwargs)
+
+
+@pytest.mark.parametrize("msg", EXAMPLES, ids=lambda m: type(m).__name__)
+def test_cdr_bytes_equal_jazzy(msg):
+    typename = ros_type(msg)
+    ours = msg.serialize()
+    theirs = bytes(STORE.serialize_cdr(to_rosbags(msg, typename), typename))
+    assert ours == theirs
+    back = type(msg).deserialize(ours)
+    assert type(back) is type(msg)
+    assert dataclasses.fields(back) == dataclasses.fields(msg)
+    assert back.serialize() == ours
+
+
+def test_every_shape_is_final_and_named_the_ros_way():
+    for msg in EXAMPLES:
+        assert msg.__idl_typename__.count("::dds_::") == 1 and msg.__idl_typename__.endswith("_")
+        assert ros_type(msg) in STORE.types
+
+
+def test_time_conversion():
+    t = Time.from_seconds(12.25)
+    assert (t.sec, t.nanosec) == (12, 250_000_000) and t.seconds() == 12.25
