@@ -31,11 +31,14 @@ setup(
         "matplotlib>=3.8",
         "rich>=13",
         "tqdm>=4.66",
+        "cyclonedds>=0.10.5",
         # torch is installed first, pinned, by scripts/bootstrap.sh (a bare requirement pulls a CUDA build)
         "torch>=2.4",
     ],
     extras_require={
-        "test": ["pytest>=8", "hypothesis>=6.100"],
+        "test": ["pytest>=8", "hypothesis>=6.100", "rosbags>=0.10"],
+        # the comparison runs (issue 4, benchmarks/bench_learn.py --envelope); pycddlib 2.1.6 needs libgmp-dev
+        "baselines": ["morl-baselines==1.3.0"],
     },
     entry_points={
         "console_scripts": [

@@ -81,7 +81,7 @@ def test_unsafe_or_corrupt_checkpoints_are_refused(tmp_path):
 
 @pytest.mark.parametrize("key, value, message", [
     ("batch_size", 0, "'batch_size' must be a positive integer, got 0"),
-    ("gamma", 1.0, "'gamma' must lie in [0, 1), got 1.0"),
+    ("gamma", 1.5, "'gamma' must lie in [0, 1], got 1.5"),
     ("entropy_start", 1.5, "'entropy_start' must be a fraction of H_max in [0, 1], got 1.5"),
     ("hidden", [], "'hidden' must be a list of positive widths"),
     ("critic_lr", -1.0, "'critic_lr' must be a positive number, got -1.0"),

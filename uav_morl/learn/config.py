@@ -88,8 +88,8 @@ class TrainConfig(MosacHyperparameters):
                               f"{self.warmup_policy!r}")
         if not 0 <= self.warmup_random <= 1:
             raise ConfigError(f"training parameter 'warmup_random' must lie in [0, 1], got {self.warmup_random!r}")
-        if not 0 <= self.gamma < 1:
-            raise ConfigError(f"training parameter 'gamma' must lie in [0, 1), got {self.gamma!r}")
+        if not 0 <= self.gamma <= 1:   # 1 is sound here: every mission ends within max_steps slots
+            raise ConfigError(f"training parameter 'gamma' must lie in [0, 1], got {self.gamma!r}")
         if not 0 < self.polyak <= 1:
             raise ConfigError(f"training parameter 'polyak' must lie in (0, 1], got {self.polyak!r}")
         for key in ("entropy_start", "entropy_end"):
