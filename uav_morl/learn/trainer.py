@@ -90,8 +90,8 @@ class Trainer:
             uniform = scores.argmax(axis=1)
             if self.cfg.warmup_policy == "uniform":
                 return uniform
-            # the Naive family seeds the buffer with missions that arrive early, at every trade-off; without
-            # them, random walks exhaust the battery and the critic learns 'go home' only from the last steps
+            # the Naive family seeds the buffer with missions that arrive early, at every trade-off (uniform
+            # random walks always exhaust the battery); a 10K-update trial showed no gain, see README
             ruled = np.array([rule.act(o, m) for rule, o, m in zip(self.warmup_rules, self.obs, self.mask)])
             explore = self.rng.random(len(ruled)) < self.cfg.warmup_random
             return np.where(explore, uniform, ruled)
@@ -150,13 +150,8 @@ class Trainer:
             "act_generator": self.act_generator.get_state(),
             "eval_generator": self.eval_generator.get_state(),
             "buffer": self.buffer.state_dict(),
-            "batch": {name: torch.from_numpy(np.ascontiguousarray(a)) for name, a in
-                      zip(("position", "battery", "remaining", "step", "device_cell", "device_xy", "shadowing",
-                           "snr_db", "los"), st.arrays())},
-            "batch_rngs": [g.bit_generator.state for g in self.batch._rngs],
-            "batch_episode": torch.from_numpy(self.batch._episode.copy()),
+            "batch": _tensors(self.batch.state_dict()),
             "rng": self.rng.bit_generator.state,
-            "obs": torch.from_numpy(self.obs.copy()), "mask": torch.from_numpy(self.mask.copy()),
             "preference": torch.from_numpy(self.preference.copy()),
             "progress": vars(self.progress).copy(),
             "train_episodes": [list(e) for e in self.train_episodes],
@@ -176,16 +171,9 @@ class Trainer:
         self.act_generator.set_state(state["act_generator"])
         self.eval_generator.set_state(state["eval_generator"])
         self.buffer.load_state_dict(state["buffer"])
-        for name, array in zip(("position", "battery", "remaining", "step", "device_cell", "device_xy", "shadowing",
-                                "snr_db", "los"), self.batch.state.arrays()):
-            array[...] = state["batch"][name].numpy()
-        for g, s in zip(self.batch._rngs, state["batch_rngs"]):
-            g.bit_generator.state = s
-        self.batch._episode[...] = state["batch_episode"].numpy()
+        self.batch.load_state_dict(_arrays(state["batch"]))
         self.rng.bit_generator.state = state["rng"]
-        self.obs, self.mask = state["obs"].numpy().copy(), state["mask"].numpy().copy()
-        self.batch.obs[...] = self.obs
-        self.batch.mask[...] = self.mask
+        self.obs, self.mask = self.batch.obs.copy(), self.batch.mask.copy()
         self.preference = state["preference"].numpy().copy()
         self.progress = Progress(**state["progress"])
         self.train_episodes = [tuple(e) for e in state["train_episodes"]]
@@ -249,6 +237,27 @@ class Trainer:
             p.best_hv = row["greedy_hypervolume"]
             checkpoint.save(self.out / "best.pt", self.policy_payload())
         return row
+
+
+def _tensors(value):
+    """numpy arrays → tensors, recursively (checkpoints hold tensors and plain data only)."""
+    if isinstance(value, np.ndarray):
+        return torch.from_numpy(np.ascontiguousarray(value))
+    if isinstance(value, dict):
+        return {k: _tensors(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_tensors(v) for v in value]
+    return value
+
+
+def _arrays(value):
+    if isinstance(value, torch.Tensor):
+        return value.numpy()
+    if isinstance(value, dict):
+        return {k: _arrays(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_arrays(v) for v in value]
+    return value
 
 
 def resume_or_start(config: TrainConfig, scenario: Scenario, out: str | Path, resume: bool = True) -> Trainer:

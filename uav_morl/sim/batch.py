@@ -75,6 +75,24 @@ class HarvestBatch:
         self._episode[which] = 0.0
         begin(which.astype(np.int64), *st.arrays(), self.world.los, self.world.physics, self.obs, self.mask)
 
+    _STATE = ("position", "battery", "remaining", "step", "device_cell", "device_xy", "shadowing", "snr_db", "los")
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything in flight (arrays, generators, running totals), for a checkpoint that resumes exactly."""
+        return {"arrays": {name: getattr(self.state, name).copy() for name in self._STATE},
+                "rngs": [g.bit_generator.state for g in self._rngs], "episode": self._episode.copy(),
+                "obs": self.obs.copy(), "mask": self.mask.copy()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        for name in self._STATE:
+            getattr(self.state, name)[...] = np.asarray(state["arrays"][name])
+        self._rngs = [seeding.np_random(0)[0] for _ in state["rngs"]]
+        for g, s in zip(self._rngs, state["rngs"]):
+            g.bit_generator.state = s
+        self._episode[...] = np.asarray(state["episode"])
+        self.obs[...] = np.asarray(state["obs"])
+        self.mask[...] = np.asarray(state["mask"])
+
     def step(self, actions: np.ndarray):
         """Advance every scenario one slot. Returns ``obs, reward (N, 2) float32, terminated, truncated, info``."""
         actions = np.asarray(actions, dtype=np.int64)
