@@ -52,8 +52,8 @@ def evaluation_seeds(count: int, base: int = EVAL_SEED_BASE) -> list[int]:
     return [base + p for p in range(count)]
 
 
-def run_first_episodes(world: World, seeds: list[int], act: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
-                       on_reset: Callable[[np.ndarray], None] | None = None) -> np.ndarray:
+def run_first_episodes(world: World, seeds: list[int],
+                       act: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]) -> np.ndarray:
     """Fly one episode per entry of ``seeds`` side by side; returns (N, 4): data, battery used, length, arrived.
 
     ``act(obs, mask, running)`` gets the boolean vector of envs still in their first episode.
@@ -73,8 +73,6 @@ def run_first_episodes(world: World, seeds: list[int], act: Callable[[np.ndarray
                     result[e, :3] = info["episode"][row]
                     result[e, 3] = terminated[e]
                     running[e] = False
-                    if on_reset is not None:
-                        on_reset(np.array([e]))
     return result
 
 

@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from uav_morl.learn.evaluation import FrontReport  # noqa: E402
+from uav_morl.sim.render import save_figure  # noqa: E402
 
 
 def front_figure(path: str | Path, reports: Sequence[FrontReport], title: str = "") -> Path:
@@ -32,12 +33,7 @@ def front_figure(path: str | Path, reports: Sequence[FrontReport], title: str = 
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="lower right")
     ax.set_title(title or "Pareto fronts on held-out placements", fontsize=10)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def curves_figure(path: str | Path, rows: list[dict], title: str = "") -> Path:
@@ -52,8 +48,4 @@ def curves_figure(path: str | Path, rows: list[dict], title: str = "") -> Path:
         ax.grid(alpha=0.3)
     axes[0].legend()
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=110)

@@ -41,18 +41,23 @@ def draw_map(ax, world: World, devices: np.ndarray | None = None, paths: Sequenc
     ax.legend(loc="upper left", fontsize=7, framealpha=0.85)
 
 
+def save_figure(fig, path: str | Path, dpi: int = 120) -> Path:
+    """Lay out, write (creating the folder) and close a figure."""
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
 def save_map(path: str | Path, world: World, devices: np.ndarray | None = None,
              paths: Sequence[np.ndarray] = (), labels: Sequence[str] | None = None,
              remaining: np.ndarray | None = None, title: str = "") -> Path:
     fig, ax = plt.subplots(figsize=(6.2, 7.2))
     draw_map(ax, world, devices, paths, labels, remaining)
     ax.set_title(title, fontsize=10)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def mission_image(world: World, devices: np.ndarray, paths: Sequence[np.ndarray],
