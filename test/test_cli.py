@@ -12,6 +12,9 @@ def test_city_command(tmp_path, capsys):
     assert np.array_equal(City.load(out).heights, City.generate(9).heights)
     assert (tmp_path / "city.png").stat().st_size > 10_000
     assert "wrote" in capsys.readouterr().out
+    stamp = out.stat().st_mtime_ns
+    assert main(["city", "--seed", "9", "--out", str(out)]) == 0          # same city: the file is kept
+    assert out.stat().st_mtime_ns == stamp and "kept" in capsys.readouterr().out
 
 
 def test_demo_command(tmp_path, capsys):

@@ -9,6 +9,8 @@ from uav_morl.scenario import DEFAULT_SCENARIO_FILE
 
 
 def _cmd_city(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from uav_morl.scenario import Scenario
     from uav_morl.sim.city import City
     from uav_morl.sim.env import HarvestEnv
@@ -19,14 +21,16 @@ def _cmd_city(args: argparse.Namespace) -> int:
     city = City.generate(args.seed, (scenario.area_x, scenario.area_y))
     out = Path(args.out) if args.out else scenario.city_path
     out.parent.mkdir(parents=True, exist_ok=True)
-    city.save(out)
+    unchanged = out.exists() and np.array_equal(City.load(out).heights, city.heights)
+    if not unchanged:   # rewriting identical heights would still change the file's bytes (zip timestamps),
+        city.save(out)  # and with them the scenario fingerprint that checkpoints carry
     world = World.build(scenario.replace(city_file=str(out.resolve())), city)
     env = HarvestEnv(world=world)
     env.reset(seed=args.placement_seed)
     png = save_map(out.with_suffix(".png"), world, env.device_positions(),
                    title=f"city seed {args.seed}: {len(city.buildings())} buildings, "
                          f"{city.free_mask.mean():.0%} free; devices of placement seed {args.placement_seed}")
-    print(f"wrote {out} ({city.shape[0]}x{city.shape[1]} cells of 5 m, heights "
+    print(f"{'kept' if unchanged else 'wrote'} {out} ({city.shape[0]}x{city.shape[1]} cells of 5 m, heights "
           f"{city.heights[city.heights > 0].min():.0f}-{city.heights.max():.0f} m) and {png}")
     return 0
 
