@@ -17,8 +17,7 @@ def draw_map(ax, world: World, devices: np.ndarray | None = None, paths: Sequenc
     """Draw the city's heights, p_I, p_F, devices (shaded by data left) and paths on ``ax``."""
     s = world.scenario
     heights = np.ma.masked_equal(world.city.heights.T, 0.0)     # free cells (roads, plazas) stay white
-    cmap = plt.get_cmap("Greys").copy()
-    cmap.set_bad("white")
+    cmap = plt.get_cmap("Greys").with_extremes(bad="white")
     image = ax.imshow(heights, origin="lower", extent=(0, s.area_x, 0, s.area_y), cmap=cmap, vmin=-10, vmax=55,
                       interpolation="nearest")
     ax.figure.colorbar(image, ax=ax, fraction=0.035, label="building height (m)", ticks=[5, 10, 20, 30, 40, 50])
