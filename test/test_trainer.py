@@ -94,7 +94,20 @@ def test_config_validation(key, value, message):
         TrainConfig.from_mapping({"batchsize": 3})
 
 
-def test_shipped_configs_load():
+def test_shipped_configs_follow_the_paper():
     from pathlib import Path
-    for path in sorted(Path(__file__).parent.parent.joinpath("params", "train").glob("*.yaml")):
-        assert TrainConfig.load(path).total_steps > 0
+    folder = Path(__file__).parent.parent / "params" / "train"
+    configs = {p.stem: TrainConfig.load(p) for p in sorted(folder.glob("*.yaml"))}
+    assert set(configs) == {"mosac_tau", "mosac_h01", "mosac_h03", "mosac_h05", "mosac_h07"}
+    for cfg in configs.values():
+        assert (folder / cfg.scenario).resolve().exists()
+        assert cfg.hidden == [256, 256] and cfg.num_preferences == 3 and cfg.updates_per_step == 1.0
+    tau = configs["mosac_tau"]
+    assert (tau.entropy_start, tau.entropy_end, tau.temperature_start, tau.temperature_end) == (0.6, 0.3, 5.0, 1.5)
+    for stem in ("mosac_h01", "mosac_h03", "mosac_h05", "mosac_h07"):
+        cfg = configs[stem]
+        h = int(stem[-2:]) / 10
+        assert cfg.entropy_start == cfg.entropy_end == h and cfg.temperature_start == cfg.temperature_end == 1.0
+        # the variants differ from MOSAC-τ in H, τ and the label only
+        differ = {k for k, v in cfg.parameters().items() if tau.parameters()[k] != v}
+        assert differ <= {"name", "entropy_start", "entropy_end", "temperature_start", "temperature_end"}

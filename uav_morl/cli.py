@@ -100,7 +100,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
-def _scenario_of_config(config_path: Path, cfg) -> "Scenario":  # noqa: F821
+def _scenario_of_config(config_path: Path, cfg):
+    """The scenario a training config names, relative to the config's folder."""
     from uav_morl.scenario import Scenario
 
     path = Path(cfg.scenario)

@@ -12,6 +12,7 @@ import torch
 
 from uav_morl.scenario import Scenario
 from uav_morl.sim.observation import observation_names
+from uav_morl.sim.uav import NUM_ACTIONS
 
 FORMAT = "uav_morl.mosac/1"
 
@@ -23,7 +24,7 @@ class CheckpointMismatch(ValueError):
 def policy_metadata(scenario: Scenario, hidden: list[int], algorithm: str, step: int) -> dict[str, Any]:
     return {"format": FORMAT, "algorithm": algorithm, "step": int(step), "hidden": list(hidden),
             "num_devices": scenario.num_devices, "observation_layout": observation_names(scenario.num_devices),
-            "num_actions": 5, "num_objectives": 2, "scenario_fingerprint": scenario.fingerprint(),
+            "num_actions": NUM_ACTIONS, "num_objectives": 2, "scenario_fingerprint": scenario.fingerprint(),
             "scenario": scenario.parameters()}
 
 

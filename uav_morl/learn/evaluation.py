@@ -40,9 +40,9 @@ class FrontReport:
 
 
 def indicators(returns: np.ndarray, weights: np.ndarray | None) -> dict[str, float]:
-    grid = preference_grid()
-    out = {"hypervolume": hypervolume(returns), "sparsity": sparsity(returns),
-           "eu_max": max_utility(non_dominated(returns), grid), "front_size": float(len(non_dominated(returns)))}
+    front = non_dominated(returns)
+    out = {"hypervolume": hypervolume(front), "sparsity": sparsity(front),
+           "eu_max": max_utility(front, preference_grid()), "front_size": float(len(front))}
     if weights is not None:
         out["eum"] = expected_utility(returns, weights)
     return out

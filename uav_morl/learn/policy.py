@@ -37,6 +37,10 @@ class MosacPolicy:
         actor.load_state_dict(payload["actor"])
         return cls(actor, meta, greedy, seed)
 
+    def with_mode(self, greedy: bool) -> "MosacPolicy":
+        """The same actor, greedy or stochastic (no second load)."""
+        return MosacPolicy(self.actor, self.meta, greedy, seed=int(self.generator.initial_seed()))
+
     @torch.no_grad()
     def act_batch(self, obs: np.ndarray, mask: np.ndarray, preference: np.ndarray) -> np.ndarray:
         logits = self.actor(torch.as_tensor(obs, dtype=torch.float32),

@@ -64,18 +64,18 @@ def evaluate_checkpoint(checkpoint: str | Path, out: str | Path | None = None,
     world = world_for(scenario)
     start = time.perf_counter()
     reports = []
-    name = MosacPolicy.load(checkpoint, scenario).meta["algorithm"]
+    policy = MosacPolicy.load(checkpoint, scenario, greedy=True)
+    name = policy.meta["algorithm"]
     for greedy in (True, False):
-        policy = MosacPolicy.load(checkpoint, scenario, greedy=greedy)
-        reports.append(evaluate_preference_policy(world, policy.act_batch, f"{name} ({'greedy' if greedy else 'stochastic'})",
+        reports.append(evaluate_preference_policy(world, policy.with_mode(greedy).act_batch,
+                                                  f"{name} ({'greedy' if greedy else 'stochastic'})",
                                                   placements=placements, seed_base=seed_base))
     reports.append(evaluate_naive(world, placements=placements, seed_base=seed_base))
     console.print(metric_table(reports, f"{checkpoint} on {placements} held-out placements (seeds {seed_base}+) × "
                                        f"101 preferences"))
     write_front_csv(out / "front.csv", reports)
     front_png = front_figure(out / "front.png", reports, f"{name}: fronts on {placements} held-out placements")
-    # the paper's Fig. 3: trajectories for three preferences on one held-out placement
-    policy = MosacPolicy.load(checkpoint, scenario, greedy=True)
+    # the paper's Fig. 3: trajectories for three preferences on one held-out placement (greedy)
     env = HarvestEnv(world=world)
     paths, labels, summary = [], [], []
     for w in FIGURE_PREFERENCES:

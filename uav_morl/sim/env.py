@@ -12,7 +12,8 @@ from uav_morl.sim.devices import placement_from_positions
 from uav_morl.sim.observation import observation_bounds, observation_size
 from uav_morl.sim.transition import BatchState, advance, begin
 from uav_morl.sim.uav import NUM_ACTIONS
-from uav_morl.sim.world import CELL, World, world_for
+from uav_morl.sim.city import CELL
+from uav_morl.sim.world import World, world_for
 
 
 def resolve_scenario(scenario: Scenario | str | Path | None) -> Scenario:
@@ -74,7 +75,8 @@ class HarvestEnv(gym.Env):
         self._reward = np.zeros((1, 2), np.float64)
         self._flags = np.zeros((3, 1), np.bool_)          # terminated, truncated, refused
         self._amounts = np.zeros((2, 1), np.float64)      # collected, energy
-        self._ints = np.zeros((2, 1), np.int64)           # granted device, applied action
+        self._action = np.zeros(1, np.int64)              # the action asked for
+        self._ints = np.zeros((2, 1), np.int64)           # granted device, action applied (after refusal)
         self._all = np.zeros(1, np.int64)
         self._path: list[tuple[int, int]] = []
         self._totals = np.zeros(3)                        # data, battery used, steps
@@ -106,8 +108,8 @@ class HarvestEnv(gym.Env):
     def step(self, action):
         if self._needs_reset:
             raise RuntimeError("step() called before reset() or after the episode ended")
-        self._ints[1, 0] = int(action)
-        advance(self._ints[1], *self._state.arrays(), self.world.los, self.world.physics, self._obs, self._mask,
+        self._action[0] = int(action)
+        advance(self._action, *self._state.arrays(), self.world.los, self.world.physics, self._obs, self._mask,
                 self._reward, self._flags[0], self._flags[1], self._amounts[0], self._amounts[1],
                 self._ints[0], self._ints[1], self._flags[2])
         terminated, truncated = bool(self._flags[0, 0]), bool(self._flags[1, 0])

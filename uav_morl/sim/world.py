@@ -10,7 +10,7 @@ from functools import lru_cache
 import numpy as np
 
 from uav_morl.scenario import Scenario
-from uav_morl.sim.city import CELL, City
+from uav_morl.sim.city import City
 from uav_morl.sim.devices import draw_placement
 from uav_morl.sim.line_of_sight import los_table
 from uav_morl.sim.transition import Physics
@@ -50,5 +50,3 @@ def world_for(scenario: Scenario) -> World:
     """The process-wide world of a scenario (built on first use)."""
     return World.build(scenario)
 
-
-__all__ = ["World", "world_for", "CELL"]
