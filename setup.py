@@ -22,6 +22,9 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/launch", glob("launch/*.py")),
         (f"share/{PACKAGE}/params", glob("params/*.yaml") + glob("params/*.npz")),
+        (f"share/{PACKAGE}/params/train", glob("params/train/*.yaml")),
+        (f"share/{PACKAGE}/params/policies/mosac_tau", glob("params/policies/mosac_tau/*.pt")
+         + glob("params/policies/mosac_tau/*.yaml")),
     ],
     install_requires=[
         "numpy>=1.26",
@@ -43,6 +46,10 @@ setup(
     entry_points={
         "console_scripts": [
             "uav-morl = uav_morl.cli:main",
+            "sim_node = uav_morl.runtime.main:sim_node",
+            "device_node = uav_morl.runtime.main:device_node",
+            "scheduler_node = uav_morl.runtime.main:scheduler_node",
+            "policy_node = uav_morl.runtime.main:policy_node",
         ],
     },
     zip_safe=False,

@@ -55,3 +55,10 @@ class Float32MultiArray(IdlStruct, typename=dds_name("std_msgs/msg/Float32MultiA
 class Int32MultiArray(IdlStruct, typename=dds_name("std_msgs/msg/Int32MultiArray")):
     layout: MultiArrayLayout = field(default_factory=MultiArrayLayout)
     data: types.sequence[types.int32] = field(default_factory=list)
+
+
+@dataclass
+@final
+class Float64MultiArray(IdlStruct, typename=dds_name("std_msgs/msg/Float64MultiArray")):
+    layout: MultiArrayLayout = field(default_factory=MultiArrayLayout)
+    data: types.sequence[types.float64] = field(default_factory=list)

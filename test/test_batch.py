@@ -47,3 +47,33 @@ def test_bad_arguments(world):
     batch.reset(seed=[1, 2, 3])
     with pytest.raises(ValueError, match=r"actions must have shape \(3,\)"):
         batch.step(np.zeros(4))
+
+
+def test_exploring_starts_are_feasible_states_and_missions_still_arrive(scenario):
+    batch = HarvestBatch(16, exploring_starts=1.0)
+    obs, info = batch.reset(seed=5)
+    st = batch.state
+    fi, fj = scenario.destination_index
+    b_sc = scenario.move_cost * (np.abs(st.position[:, 0] - fi) + np.abs(st.position[:, 1] - fj))
+    assert batch.exploring.all()
+    assert (st.battery >= b_sc).all() and (st.battery <= scenario.battery_capacity).all()
+    assert np.allclose(st.battery * 2, np.round(st.battery * 2))                 # on the 0.5-unit grid
+    assert len({tuple(p) for p in st.position}) > 8                               # spread over the lattice
+    assert (st.remaining < scenario.initial_data).any() and (st.remaining == scenario.initial_data).any()
+    assert info["action_mask"].any(axis=1).all()
+    rng = np.random.default_rng(0)
+    ended = 0
+    for _ in range(400):
+        scores = rng.random(batch.mask.shape) * batch.mask
+        _, _, term, trunc, info = batch.step(scores.argmax(axis=1))
+        assert not trunc.any()
+        if "episode_done" in info:
+            ended += len(info["episode_done"])
+            assert info["episode_exploring"].all()
+    assert ended >= 16
+
+
+def test_exploring_starts_mix_in_at_the_configured_rate():
+    batch = HarvestBatch(400, exploring_starts=0.25)
+    batch.reset(seed=11)
+    assert 0.15 < batch.exploring.mean() < 0.35

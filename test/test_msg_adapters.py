@@ -12,8 +12,9 @@ from msg_adapters.diagnostic_msgs import DiagnosticArray, DiagnosticStatus, KeyV
 from msg_adapters.geometry_msgs import Point, Pose, PoseArray, PoseStamped, Quaternion, Vector3
 from msg_adapters.nav_msgs import Path
 from msg_adapters.sensor_msgs import BatteryState, CompressedImage
-from msg_adapters.std_msgs import (ColorRGBA, Float32MultiArray, Header, Int32MultiArray, MultiArrayDimension,
-                                   MultiArrayLayout, String)
+from msg_adapters import conversions as cv
+from msg_adapters.std_msgs import (ColorRGBA, Float32MultiArray, Float64MultiArray, Header, Int32MultiArray,
+                                   MultiArrayDimension, MultiArrayLayout, String)
 from msg_adapters.visualization_msgs import Marker, MarkerArray, MeshFile, UVCoordinate
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
@@ -24,6 +25,11 @@ EXAMPLES = [
     Time(7, 3), Duration(1, 2), HEADER, ColorRGBA(0.1, 0.2, 0.3, 1.0), String("hover"),
     Float32MultiArray(MultiArrayLayout([MultiArrayDimension("devices", 6, 6)], 0), [21.5, -3.25, 15.0, 0, 1, 2]),
     Int32MultiArray(MultiArrayLayout([], 0), [3, -1, 4]),
+    Float64MultiArray(MultiArrayLayout([MultiArrayDimension("slot=17", 1, 3), MultiArrayDimension("device", 3, 1)], 0),
+                      [21.512345678901234, -3.25, 1e-300]),
+    cv.device_array([15.000000000000002, 3000.0], 4), cv.uav_pose(120.0, 200.0, 60.0, 9, 1.0),
+    cv.battery_state(71.5, 100.0, 9, 1.0), cv.device_poses(np.array([[12.5, 7.5], [402.5, 597.5]]), 3, 1.0),
+    cv.preference_message([0.8, 0.2]), cv.json_message(slot=3, action=1, preference=[0.1, 0.9]),
     Vector3(1.0, 2.0, 3.0), POSE, PoseStamped(HEADER, POSE), PoseArray(HEADER, [POSE, Pose()]),
     BatteryState(HEADER, voltage=0.0, charge=71.5, capacity=100.0, percentage=0.715, power_supply_status=2,
                  present=True, cell_voltage=[3.7, 3.8], location="uav", serial_number="sim"),
@@ -84,3 +90,20 @@ def test_every_shape_is_final_and_named_the_ros_way():
 def test_time_conversion():
     t = Time.from_seconds(12.25)
     assert (t.sec, t.nanosec) == (12, 250_000_000) and t.seconds() == 12.25
+
+
+def test_every_topic_type_of_the_graph_is_checked_here():
+    from uav_morl.nodes.topics import TOPICS
+    checked = {type(m) for m in EXAMPLES}
+    assert {spec.type for spec in TOPICS.values()} <= checked
+
+
+def test_per_device_arrays_carry_their_slot_and_floats_bit_for_bit():
+    values = [21.512345678901234, 0.1 + 0.2]
+    msg = Float64MultiArray.deserialize(cv.device_array(values, 42).serialize())
+    slot, back = cv.parse_device_array(msg, 2)
+    assert slot == 42 and back.tolist() == values
+    with pytest.raises(cv.MalformedMessage, match="holds 2 values, expected 6"):
+        cv.parse_device_array(msg, 6)
+    with pytest.raises(cv.MalformedMessage, match="slot"):
+        cv.parse_device_array(Float64MultiArray(MultiArrayLayout(), [1.0]))

@@ -101,7 +101,7 @@ def test_shipped_configs_follow_the_paper():
     assert set(configs) == {"mosac_tau", "mosac_h01", "mosac_h03", "mosac_h05", "mosac_h07"}
     for cfg in configs.values():
         assert (folder / cfg.scenario).resolve().exists()
-        assert cfg.hidden == [256, 256] and cfg.num_preferences == 3 and cfg.updates_per_step == 1.0
+        assert cfg.hidden == [256, 256] and cfg.num_preferences == 3 and 0 < cfg.updates_per_step <= 1.0
     tau = configs["mosac_tau"]
     assert (tau.entropy_start, tau.entropy_end, tau.temperature_start, tau.temperature_end) == (0.6, 0.3, 5.0, 1.5)
     for stem in ("mosac_h01", "mosac_h03", "mosac_h05", "mosac_h07"):

@@ -134,6 +134,41 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_launch(args: argparse.Namespace) -> int:
+    from uav_morl.runtime.launcher import launch
+
+    overrides: dict[str, dict] = {"sim_node": {}, "policy_node": {}}
+    if args.policy:
+        overrides["policy_node"]["policy"] = args.policy if args.policy == "naive" else str(Path(args.policy).resolve())
+    if args.preference:
+        overrides["policy_node"]["preference"] = list(args.preference)
+    for key in ("seed", "missions", "mode", "rate_hz", "pace_hz", "command_timeout"):
+        if getattr(args, key) is not None:
+            overrides["sim_node"][key] = getattr(args, key)
+    return launch(args.params, overrides)
+
+
+def _cmd_preference(args: argparse.Namespace) -> int:
+    from uav_morl.runtime.tools import publish_preference
+
+    return publish_preference(args.weights, wait=args.wait)
+
+
+def _cmd_topics(args: argparse.Namespace) -> int:
+    from uav_morl.runtime import tools
+
+    if args.action == "list":
+        return tools.list_topics()
+    if args.action == "diagram":
+        from uav_morl.nodes.diagram import draw
+        print(f"wrote {draw(args.out)}")
+        return 0
+    if not args.name:
+        print("uav-morl topics echo NAME: which topic?", file=sys.stderr)
+        return 2
+    return tools.echo_topic(args.name, count=args.count)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="uav-morl", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -172,6 +207,31 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--switch-step", type=int, default=12, help="slot at which the preference switches")
     demo.add_argument("--placements", type=int, default=5, help="held-out placements of the front figure")
     demo.set_defaults(func=_cmd_demo)
+
+    from uav_morl.nodes.params import DEFAULT_MISSION_FILE
+    launch = sub.add_parser("launch", help="the node graph as four processes over Cyclone DDS (no ROS needed)")
+    launch.add_argument("--params", default=str(DEFAULT_MISSION_FILE), help="the graph's parameter file")
+    launch.add_argument("--policy", default=None, help="a MOSAC checkpoint, or 'naive' (default: the params')")
+    launch.add_argument("--preference", type=float, nargs=2, metavar=("W_DATA", "W_ENERGY"), default=None)
+    launch.add_argument("--seed", type=int, default=None, help="the first mission's placement seed")
+    launch.add_argument("--missions", type=int, default=None, help="missions to fly (0: until Ctrl-C)")
+    launch.add_argument("--mode", choices=("lockstep", "realtime"), default=None)
+    launch.add_argument("--rate-hz", dest="rate_hz", type=float, default=None, help="real-time slot rate")
+    launch.add_argument("--pace-hz", dest="pace_hz", type=float, default=None, help="lockstep: at most N slots/s")
+    launch.add_argument("--command-timeout", dest="command_timeout", type=float, default=None)
+    launch.set_defaults(func=_cmd_launch)
+
+    preference = sub.add_parser("preference", help="publish a preference [w_data, w_energy] on /preference")
+    preference.add_argument("weights", type=float, nargs="+", metavar="W", help="w_data w_energy")
+    preference.add_argument("--wait", type=float, default=5.0, help="seconds to wait for the policy node")
+    preference.set_defaults(func=_cmd_preference)
+
+    topics = sub.add_parser("topics", help="list the graph's topics or echo one (over DDS, like ros2 topic)")
+    topics.add_argument("action", choices=("list", "echo", "diagram"))
+    topics.add_argument("name", nargs="?", default=None, help="topic to echo, e.g. /uav/pose")
+    topics.add_argument("--count", type=int, default=0, help="messages to print (0: until Ctrl-C)")
+    topics.add_argument("--out", default="docs/node_graph.png", help="diagram: the PNG to write")
+    topics.set_defaults(func=_cmd_topics)
     return parser
 
 

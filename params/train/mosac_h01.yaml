@@ -1,17 +1,19 @@
-# MOSAC with a constant target entropy H0 = 0.1·H_max and no heated softmax (τ = 1): the paper's plain MOSAC
-# (Sec. IV-A). Everything else as params/train/mosac_tau.yaml, so the variants differ only in H and τ.
+# MOSAC with a constant target entropy H0 = 0.1·H_max and the plain softmax (τ = 1), paper Sec. III-C / Fig. 1.
+# Everything else is the MOSAC-τ config (params/train/mosac_tau.yaml): the comparison varies H and τ only.
 mosac_trainer:
   ros__parameters:
     name: MOSAC-H01
     scenario: ../scenario.yaml
     seed: 0
-    total_steps: 200000
-    num_envs: 8
-    warmup_steps: 5000
-    updates_per_step: 1.0
+    total_steps: 500000
+    num_envs: 16
+    warmup_steps: 10000
+    exploring_starts: 0.5
+    updates_per_step: 0.5
     batch_size: 128
-    buffer_size: 200000
+    buffer_size: 500000
     hidden: [256, 256]
+    critic_layer_norm: true
     gamma: 0.995
     critic_lr: 0.0003
     actor_lr: 0.0003
@@ -21,11 +23,11 @@ mosac_trainer:
     initial_alpha: 0.01
     entropy_start: 0.1
     entropy_end: 0.1
-    entropy_decay_steps: 100000
+    entropy_decay_steps: 250000
     temperature_start: 1.0
     temperature_end: 1.0
-    temperature_decay_steps: 40000
-    eval_every: 10000
+    temperature_decay_steps: 100000
+    eval_every: 20000
     eval_placements: 5
-    checkpoint_every: 10000
+    checkpoint_every: 20000
     threads: 2

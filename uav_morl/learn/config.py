@@ -41,6 +41,9 @@ class TrainConfig(MosacHyperparameters):
     action replaced by a uniformly random valid one with probability ``warmup_random``."""
     warmup_random: float = 0.2
     """Probability of a random valid action inside a ``naive`` warm-up episode."""
+    exploring_starts: float = 0.0
+    """Fraction of training episodes that start from a random state (lattice point, feasible battery, partly
+    drained buffers) instead of p_I (see :class:`uav_morl.sim.batch.HarvestBatch`); evaluation always starts at p_I."""
     updates_per_step: float = 1.0
     """Gradient updates per environment step (the paper's protocol: 1)."""
     batch_size: int = 256
@@ -83,9 +86,15 @@ class TrainConfig(MosacHyperparameters):
             value = getattr(self, key)
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
                 raise ConfigError(f"training parameter {key!r} must be a positive number, got {value!r}")
+        if not isinstance(self.critic_layer_norm, bool):
+            raise ConfigError(f"training parameter 'critic_layer_norm' must be true or false, got "
+                              f"{self.critic_layer_norm!r}")
         if self.warmup_policy not in ("uniform", "naive"):
             raise ConfigError(f"training parameter 'warmup_policy' must be 'uniform' or 'naive', got "
                               f"{self.warmup_policy!r}")
+        if not 0 <= self.exploring_starts <= 1:
+            raise ConfigError(f"training parameter 'exploring_starts' must lie in [0, 1], got "
+                              f"{self.exploring_starts!r}")
         if not 0 <= self.warmup_random <= 1:
             raise ConfigError(f"training parameter 'warmup_random' must lie in [0, 1], got {self.warmup_random!r}")
         if not 0 <= self.gamma <= 1:   # 1 is sound here: every mission ends within max_steps slots

@@ -54,6 +54,8 @@ class MosacHyperparameters:
     """J, preferences sampled per transition per update (Alg. 1 step 14)."""
     initial_alpha: float = 0.1
     """Initial entropy coefficient α."""
+    critic_layer_norm: bool = False
+    """Layer normalisation in the critics' hidden layers (not in the paper; see :class:`TwinCritic`)."""
 
 
 # ---- the paper's equations ---------------------------------------------------------------------------------
@@ -124,8 +126,9 @@ class Mosac(nn.Module):
         self.obs_dim, self.num_actions, self.num_objectives = obs_dim, num_actions, num_objectives
         torch.manual_seed(seed)
         self.actor = Actor(obs_dim, num_objectives, num_actions, self.hp.hidden)
-        self.critic = TwinCritic(obs_dim, num_objectives, num_actions, self.hp.hidden)
-        self.target_critic = TwinCritic(obs_dim, num_objectives, num_actions, self.hp.hidden)
+        self.critic = TwinCritic(obs_dim, num_objectives, num_actions, self.hp.hidden, self.hp.critic_layer_norm)
+        self.target_critic = TwinCritic(obs_dim, num_objectives, num_actions, self.hp.hidden,
+                                        self.hp.critic_layer_norm)
         self.target_critic.load_state_dict(self.critic.state_dict())            # Alg. 1 step 3
         self.target_critic.requires_grad_(False)
         self.log_alpha = nn.Parameter(torch.tensor(math.log(self.hp.initial_alpha)))

@@ -46,19 +46,41 @@ class Actor(nn.Module):
         return self.net(torch.cat([obs, preference], dim=-1))
 
 
-class TwinCritic(nn.Module):
-    """Two vector critics, Q_k(s, ·, w) for k = 1, 2, as a (2, batch, M, |A|) tensor."""
+class EnsembleLayerNorm(nn.Module):
+    """Layer normalisation over the features of each member, with a gain and a bias per member."""
 
-    def __init__(self, obs_dim: int, num_objectives: int, num_actions: int, hidden: list[int]):
+    def __init__(self, members: int, features: int):
+        super().__init__()
+        self.weight = nn.Parameter(torch.ones(members, 1, features))
+        self.bias = nn.Parameter(torch.zeros(members, 1, features))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.addcmul(self.bias, nn.functional.layer_norm(x, x.shape[-1:]), self.weight)
+
+
+class TwinCritic(nn.Module):
+    """Two vector critics, Q_k(s, ·, w) for k = 1, 2, as a (2, batch, M, |A|) tensor.
+
+    With ``layer_norm`` every hidden layer is normalised before its ReLU. Bootstrapped critics with a discount
+    close to 1 drift upwards once their targets feed on their own errors; layer normalisation bounds the
+    features the output layer sees and is the usual remedy (Ball et al. 2023, RLPD; Nauman et al. 2024, BRO).
+    """
+
+    def __init__(self, obs_dim: int, num_objectives: int, num_actions: int, hidden: list[int],
+                 layer_norm: bool = False):
         super().__init__()
         self.num_objectives, self.num_actions = num_objectives, num_actions
         sizes = [obs_dim + num_objectives] + list(hidden)
         self.hidden = nn.ModuleList(EnsembleLinear(2, a, b) for a, b in zip(sizes[:-1], sizes[1:]))
+        self.norms = nn.ModuleList(EnsembleLayerNorm(2, b) for b in sizes[1:]) if layer_norm else None
         self.out = EnsembleLinear(2, sizes[-1], num_objectives * num_actions)
 
     def forward(self, obs: torch.Tensor, preference: torch.Tensor) -> torch.Tensor:
         x = torch.cat([obs, preference], dim=-1).expand(2, -1, -1)
-        for layer in self.hidden:
-            x = torch.relu(layer(x))
+        for i, layer in enumerate(self.hidden):
+            x = layer(x)
+            if self.norms is not None:
+                x = self.norms[i](x)
+            x = torch.relu(x)
         q = self.out(x)
         return q.view(2, q.shape[1], self.num_objectives, self.num_actions)

@@ -63,7 +63,7 @@ class Trainer:
         obs_dim = observation_size(scenario.num_devices)
         self.agent = Mosac(obs_dim, NUM_ACTIONS, 2, config.hyperparameters(), seed=config.seed)
         self.buffer = ReplayBuffer(config.buffer_size, obs_dim, NUM_ACTIONS, 2, seed=config.seed + 1)
-        self.batch = HarvestBatch(config.num_envs, world=self.world)
+        self.batch = HarvestBatch(config.num_envs, world=self.world, exploring_starts=config.exploring_starts)
         self.rng = np.random.default_rng(config.seed + 2)            # warm-up actions, behaviour preferences
         self.act_generator = torch.Generator().manual_seed(config.seed + 3)
         self.eval_generator = torch.Generator().manual_seed(config.seed + 4)
@@ -112,7 +112,8 @@ class Trainer:
             if p.step < cfg.warmup_steps and cfg.warmup_policy == "naive":
                 for e in done:
                     self.warmup_rules[e] = self._new_rule()
-            self.train_episodes += [(float(r[0]), float(r[1])) for r in info["episode"]]
+            self.train_episodes += [(float(r[0]), float(r[1]))                  # missions from p_I only
+                                    for r, x in zip(info["episode"], info["episode_exploring"]) if not x]
             self.train_episodes = self.train_episodes[-200:]
         p.step += cfg.num_envs
         if p.step < cfg.warmup_steps:

@@ -7,6 +7,15 @@ environments that reset themselves after each episode (``test_batch.py`` checks 
 Auto-reset happens in the same step: where an episode ends, ``step`` returns the first observation of the next
 one and puts the last observation of the finished one (and its mask) in ``info["final_obs"]`` and
 ``info["final_mask"]``, which is what a replay buffer stores as s'.
+
+**Exploring starts** (training only, off by default). With ``exploring_starts = p``, each new episode starts, with
+probability p, from a random state instead of (p_I, b0, full buffers): a uniformly random lattice point other
+than p_F, a battery drawn uniformly on the 0.5-unit grid between what that point needs to reach p_F (b_SC) and
+b0, and each device's buffer, with probability ½, drained to a uniform fraction of D0. The MDP is unchanged —
+these are states a mission can be in — but the learner now sees states near p_F with battery to spare, where
+"go home now" visibly saves energy; from p_I alone a high-entropy policy almost never gets there early, and
+every action then spends the whole battery alike (the plateau described in README, "Where the learner stands").
+``info["episode_exploring"]`` flags the finished episodes that started that way.
 """
 
 from pathlib import Path
@@ -26,9 +35,13 @@ from uav_morl.sim.world import World, world_for
 class HarvestBatch:
     """``num_envs`` independent episodes of one scenario, advanced by one compiled call per step."""
 
-    def __init__(self, num_envs: int, scenario: Scenario | str | Path | None = None, world: World | None = None):
+    def __init__(self, num_envs: int, scenario: Scenario | str | Path | None = None, world: World | None = None,
+                 exploring_starts: float = 0.0):
         if int(num_envs) != num_envs or num_envs <= 0:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        if not 0.0 <= exploring_starts <= 1.0:
+            raise ValueError(f"exploring_starts must be a probability in [0, 1], got {exploring_starts!r}")
+        self.exploring_starts = float(exploring_starts)
         self.scenario = resolve_scenario(scenario) if world is None else world.scenario
         self.world = world if world is not None else world_for(self.scenario)
         n, k, s = int(num_envs), self.scenario.num_devices, self.scenario
@@ -45,6 +58,7 @@ class HarvestBatch:
         self._granted = np.zeros(n, np.int64)
         self._applied = np.zeros(n, np.int64)
         self._episode = np.zeros((n, 3))  # data, battery used, length of the running episodes
+        self.exploring = np.zeros(n, np.bool_)   # the running episode started from a random state
         self._rngs: list[np.random.Generator] = []
 
     def reset(self, seed: int | Sequence[int] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
@@ -72,8 +86,28 @@ class HarvestBatch:
         st.battery[which] = s.battery_capacity
         st.remaining[which] = s.initial_data
         st.step[which] = 0
+        self.exploring[which] = False
+        if self.exploring_starts > 0.0:
+            for e in which:
+                if self._rngs[e].random() < self.exploring_starts:
+                    self._random_start(e)
         self._episode[which] = 0.0
         begin(which.astype(np.int64), *st.arrays(), self.world.los, self.world.physics, self.obs, self.mask)
+
+    def _random_start(self, e: int) -> None:
+        st, s, rng = self.state, self.scenario, self._rngs[e]
+        (ni, nj), (fi, fj) = s.lattice_shape, s.destination_index
+        while True:
+            i, j = int(rng.integers(ni)), int(rng.integers(nj))
+            if (i, j) != (fi, fj):
+                break
+        b_sc = s.move_cost * (abs(i - fi) + abs(j - fj))
+        grid = s.hover_cost
+        st.position[e] = (i, j)
+        st.battery[e] = b_sc + grid * int(rng.integers(int((s.battery_capacity - b_sc) / grid) + 1))
+        drained = rng.random(s.num_devices) < 0.5
+        st.remaining[e] = np.where(drained, s.initial_data * rng.random(s.num_devices), s.initial_data)
+        self.exploring[e] = True
 
     _STATE = ("position", "battery", "remaining", "step", "device_cell", "device_xy", "shadowing", "snr_db", "los")
 
@@ -81,7 +115,7 @@ class HarvestBatch:
         """Everything in flight (arrays, generators, running totals), for a checkpoint that resumes exactly."""
         return {"arrays": {name: getattr(self.state, name).copy() for name in self._STATE},
                 "rngs": [g.bit_generator.state for g in self._rngs], "episode": self._episode.copy(),
-                "obs": self.obs.copy(), "mask": self.mask.copy()}
+                "obs": self.obs.copy(), "mask": self.mask.copy(), "exploring": self.exploring.copy()}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         for name in self._STATE:
@@ -92,6 +126,8 @@ class HarvestBatch:
         self._episode[...] = np.asarray(state["episode"])
         self.obs[...] = np.asarray(state["obs"])
         self.mask[...] = np.asarray(state["mask"])
+        if "exploring" in state:
+            self.exploring[...] = np.asarray(state["exploring"])
 
     def step(self, actions: np.ndarray):
         """Advance every scenario one slot. Returns ``obs, reward (N, 2) float32, terminated, truncated, info``."""
@@ -112,6 +148,7 @@ class HarvestBatch:
             which = np.flatnonzero(done)
             info["episode_done"] = which
             info["episode"] = self._episode[which].copy()   # columns: data, battery used, length
+            info["episode_exploring"] = self.exploring[which].copy()
             self._restart(which)
         info["action_mask"] = self.mask.copy()
         return (self.obs.copy(), self._reward.astype(np.float32), self._terminated.copy(),

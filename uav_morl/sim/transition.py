@@ -80,7 +80,7 @@ class BatchState:
 
 
 @numba.njit(cache=True)
-def _channel_into(e, position, step, device_cell, device_xy, shadowing, snr_out, los_out, los_table, ph):
+def channel_into(e, position, step, device_cell, device_xy, shadowing, snr_out, los_out, los_table, ph):
     """Draw the channel of env ``e``'s current slot: LoS from the table, gain, SNR."""
     i, j = position[e, 0], position[e, 1]
     x, y = i * ph.step_length, j * ph.step_length
@@ -112,7 +112,7 @@ def begin(which, position, battery, remaining, step, device_cell, device_xy, sha
           ph, obs_out, mask_out):
     """Draw the first slot's channel and write the observation and mask of the envs in ``which``."""
     for e in which:
-        _channel_into(e, position, step, device_cell, device_xy, shadowing, snr, los, los_table, ph)
+        channel_into(e, position, step, device_cell, device_xy, shadowing, snr, los, los_table, ph)
         _observe(e, position, battery, remaining, device_xy, snr, obs_out, mask_out, ph)
 
 
@@ -152,5 +152,5 @@ def advance(actions, position, battery, remaining, step, device_cell, device_xy,
         applied_out[e] = a
         refused_out[e] = refused
         # 4. the next slot's channel and observation
-        _channel_into(e, position, step, device_cell, device_xy, shadowing, snr, los, los_table, ph)
+        channel_into(e, position, step, device_cell, device_xy, shadowing, snr, los, los_table, ph)
         _observe(e, position, battery, remaining, device_xy, snr, obs_out, mask_out, ph)

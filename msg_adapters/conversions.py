@@ -1,0 +1,137 @@
+"""Between the simulator's numpy state and the graph's messages (DESIGN.md §6), in both directions.
+
+**Slot tags.** One slot is one exchange (SNR → grant → collected → command → next pose). Every message of a slot
+says which slot it belongs to, so a node never pairs the pose of one slot with the SNRs of another:
+
+* stamped messages (PoseStamped, BatteryState, PoseArray, Path) carry the sim time ``slot × Δt`` in
+  ``header.stamp``; the slot counter runs on across missions, like a ROS clock;
+* per-device arrays (``/channel/snr``, ``/devices/buffers``, ``/devices/collected``) are 1 × K arrays whose outer
+  dimension is labelled ``slot=<n>`` and whose inner one is labelled ``device``;
+* the graph's own commands (``/uav/cmd``, ``/scheduler/grant``, ``/mission/transition``) are JSON objects in a
+  ``std_msgs/String``, self-describing and typed by hand from ``ros2 topic pub`` if need be; floats are written
+  with ``repr``, so they cross the wire bit for bit.
+
+Per-device arrays are ``Float64MultiArray`` rather than the Float32 the design suggests: the Shannon rate of a
+float32-rounded SNR differs in the 7th digit, and the graph must be the training MDP bit for bit.
+
+Every ``parse_*`` function raises :class:`MalformedMessage` naming what is wrong; nodes count and log those.
+"""
+
+import json
+import math
+
+import numpy as np
+
+from msg_adapters.builtin_interfaces import Time
+from msg_adapters.geometry_msgs import Point, Pose, PoseArray, PoseStamped
+from msg_adapters.sensor_msgs import BatteryState
+from msg_adapters.std_msgs import (Float32MultiArray, Float64MultiArray, Header, MultiArrayDimension,
+                                   MultiArrayLayout, String)
+
+FRAME = "map"
+
+
+class MalformedMessage(ValueError):
+    """A message that cannot be used; the text says which field and value."""
+
+
+# ---- time and slots ----------------------------------------------------------------------------------------
+def header(slot: int, slot_seconds: float) -> Header:
+    return Header(Time.from_seconds(slot * slot_seconds), FRAME)
+
+
+def slot_of(msg_header: Header, slot_seconds: float) -> int:
+    return int(round(msg_header.stamp.seconds() / slot_seconds))
+
+
+# ---- per-device arrays ---------------------------------------------------------------------------------------
+def device_array(values, slot: int) -> Float64MultiArray:
+    values = [float(v) for v in values]
+    k = len(values)
+    layout = MultiArrayLayout([MultiArrayDimension(f"slot={slot}", 1, k), MultiArrayDimension("device", k, 1)], 0)
+    return Float64MultiArray(layout, values)
+
+
+def parse_device_array(msg: Float64MultiArray, num_devices: int | None = None) -> tuple[int, np.ndarray]:
+    """(slot, values) of a per-device array; ``num_devices`` checks the length."""
+    dims = msg.layout.dim
+    if not dims or not dims[0].label.startswith("slot="):
+        raise MalformedMessage(f"per-device array without a 'slot=<n>' dimension (layout {dims!r})")
+    try:
+        slot = int(dims[0].label[5:])
+    except ValueError:
+        raise MalformedMessage(f"per-device array with slot label {dims[0].label!r}") from None
+    values = np.asarray(msg.data, dtype=np.float64)
+    if num_devices is not None and len(values) != num_devices:
+        raise MalformedMessage(f"per-device array of slot {slot} holds {len(values)} values, expected {num_devices}")
+    return slot, values
+
+
+# ---- UAV -----------------------------------------------------------------------------------------------------
+def uav_pose(x: float, y: float, z: float, slot: int, slot_seconds: float) -> PoseStamped:
+    return PoseStamped(header(slot, slot_seconds), Pose(Point(float(x), float(y), float(z))))
+
+
+def battery_state(charge: float, capacity: float, slot: int, slot_seconds: float) -> BatteryState:
+    return BatteryState(header(slot, slot_seconds), voltage=math.nan, temperature=math.nan, current=math.nan,
+                        charge=float(charge), capacity=float(capacity), design_capacity=float(capacity),
+                        percentage=float(charge / capacity),
+                        power_supply_status=BatteryState.POWER_SUPPLY_STATUS_DISCHARGING, present=True,
+                        location="uav", serial_number="uav_morl")
+
+
+def device_poses(device_xy: np.ndarray, slot: int, slot_seconds: float) -> PoseArray:
+    return PoseArray(header(slot, slot_seconds), [Pose(Point(float(x), float(y), 0.0)) for x, y in device_xy])
+
+
+def parse_device_poses(msg: PoseArray) -> np.ndarray:
+    if not msg.poses:
+        raise MalformedMessage("device positions: an empty PoseArray")
+    return np.array([(p.position.x, p.position.y) for p in msg.poses], dtype=np.float64)
+
+
+# ---- preference ----------------------------------------------------------------------------------------------
+def preference_message(weights) -> Float32MultiArray:
+    values = [float(v) for v in weights]
+    return Float32MultiArray(MultiArrayLayout([MultiArrayDimension("objective", len(values), len(values))], 0),
+                             values)
+
+
+def parse_preference(msg: Float32MultiArray, num_objectives: int = 2) -> np.ndarray:
+    """``[w_data, w_energy]``: finite, non-negative, positive sum; returned normalised (DESIGN.md §6)."""
+    w = np.asarray(msg.data, dtype=np.float64)
+    if len(w) != num_objectives:
+        raise MalformedMessage(f"preference must hold {num_objectives} numbers [w_data, w_energy], got {len(w)}: "
+                               f"{list(msg.data)}")
+    if not np.all(np.isfinite(w)):
+        raise MalformedMessage(f"preference must be finite, got {list(msg.data)}")
+    if np.any(w < 0):
+        raise MalformedMessage(f"preference must be non-negative, got {list(msg.data)}")
+    if w.sum() <= 0:
+        raise MalformedMessage(f"preference must have a positive sum, got {list(msg.data)}")
+    return w / w.sum()
+
+
+# ---- JSON messages -------------------------------------------------------------------------------------------
+def json_message(**fields) -> String:
+    return String(json.dumps(fields, separators=(",", ":"), allow_nan=True))
+
+
+def parse_json(msg: String, required: tuple[str, ...], what: str) -> dict:
+    try:
+        fields = json.loads(msg.data)
+    except json.JSONDecodeError as err:
+        raise MalformedMessage(f"{what}: not JSON ({err}): {msg.data[:80]!r}") from None
+    if not isinstance(fields, dict):
+        raise MalformedMessage(f"{what}: expected a JSON object, got {msg.data[:80]!r}")
+    missing = [k for k in required if k not in fields]
+    if missing:
+        raise MalformedMessage(f"{what}: missing {', '.join(missing)} in {msg.data[:80]!r}")
+    return fields
+
+
+def parse_int(fields: dict, key: str, what: str) -> int:
+    value = fields[key]
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise MalformedMessage(f"{what}: {key!r} must be an integer, got {value!r}")
+    return value

@@ -1,0 +1,81 @@
+"""The IoT device node: owns the devices' buffers (D0 each at a mission's start) and delivers granted data.
+
+On a mission's device positions (stamped with its first slot ``t0``) it refills every buffer and publishes
+them for ``t0``; on a grant for slot ``t`` it delivers ``Q·Δt = min(R·Δt, D)`` from the granted device
+(eq. 8, :func:`uav_morl.sim.scheduler.delivered`), then publishes what each device delivered in ``t`` and the
+buffers for ``t + 1``.
+"""
+
+import numpy as np
+
+from msg_adapters import conversions as cv
+from uav_morl.nodes import topics as tp
+from uav_morl.nodes.node import Node
+from uav_morl.nodes.params import DeviceParams
+from uav_morl.scenario import Scenario
+from uav_morl.sim.devices import DeviceBuffers
+from uav_morl.sim.scheduler import delivered
+
+
+class Devices(Node):
+    name = "device_node"
+    publishes = (tp.DEVICE_BUFFERS, tp.DEVICE_COLLECTED, tp.STATUS)
+    subscribes = (tp.DEVICE_POSITIONS, tp.GRANT)
+
+    def __init__(self, params: DeviceParams):
+        self.p = params
+        self.scenario = Scenario.load(params.scenario_path)
+        self.buffers: DeviceBuffers | None = None
+        self.next_slot: int | None = None       # the slot whose grant is expected
+        self.counters = {"grants": 0, "delivered": 0.0, "stale_grants": 0, "malformed": 0}
+        delivered(1.0, 1.0, 1.0)           # load the compiled function now, not in the first slot
+
+    def subscriptions(self):
+        return {tp.DEVICE_POSITIONS: self.on_positions, tp.GRANT: self.on_grant}
+
+    def start(self, bus):
+        super().start(bus)
+        self.publish_status("ready")
+
+    def on_positions(self, msg):
+        try:
+            positions = cv.parse_device_poses(msg)
+        except cv.MalformedMessage as err:
+            self.counters["malformed"] += 1
+            self.bus.log("warn", f"refused device positions: {err}")
+            raise
+        t0 = cv.slot_of(msg.header, self.scenario.slot)
+        self.buffers = DeviceBuffers(np.full(len(positions), self.scenario.initial_data))
+        self.next_slot = t0
+        self.bus.publish(tp.DEVICE_BUFFERS, cv.device_array(self.buffers.remaining, t0))
+        self.publish_status(f"{len(positions)} buffers filled for the mission starting at slot {t0}")
+
+    def on_grant(self, msg):
+        try:
+            fields = cv.parse_json(msg, ("slot", "device", "rate"), "grant")
+            slot, device = cv.parse_int(fields, "slot", "grant"), cv.parse_int(fields, "device", "grant")
+            rate = float(fields["rate"])
+            if self.buffers is not None and not -1 <= device < len(self.buffers.remaining):
+                raise cv.MalformedMessage(f"grant: device {device} out of range -1..{len(self.buffers.remaining) - 1}")
+        except (cv.MalformedMessage, TypeError, ValueError) as err:
+            self.counters["malformed"] += 1
+            self.bus.log("warn", f"refused a grant: {err}")
+            raise cv.MalformedMessage(str(err)) from None
+        if self.buffers is None or slot != self.next_slot:
+            self.counters["stale_grants"] += 1
+            return
+        collected = np.zeros(len(self.buffers.remaining))
+        if device >= 0:
+            amount = delivered(rate, self.buffers.remaining[device], self.scenario.slot)
+            collected[device] = self.buffers.deliver(device, amount)
+            self.counters["grants"] += 1
+            self.counters["delivered"] += float(collected[device])
+        self.next_slot = slot + 1
+        self.bus.publish(tp.DEVICE_COLLECTED, cv.device_array(collected, slot))
+        self.bus.publish(tp.DEVICE_BUFFERS, cv.device_array(self.buffers.remaining, slot + 1))
+
+    def status_values(self):
+        values = dict(self.counters)
+        if self.buffers is not None:
+            values["remaining"] = [float(v) for v in self.buffers.remaining]
+        return values

@@ -1,0 +1,129 @@
+"""The nodes' parameters, read from a ROS 2 parameter file (``params/mission.yaml``) and validated at load.
+
+Each node has its section (``sim_node``, ``device_node``, ``scheduler_node``, ``policy_node``) and shares ``/**``.
+Relative paths (``scenario``, ``policy``) are relative to the parameter file's folder. A bad value fails naming
+the node, the key and the value.
+"""
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from uav_morl.ros_params import node_parameters
+from uav_morl.scenario import PARAMS_DIR
+
+DEFAULT_MISSION_FILE = PARAMS_DIR / "mission.yaml"
+
+
+class NodeParameterError(ValueError):
+    pass
+
+
+@dataclass(frozen=True)
+class NodeParams:
+    node: str = ""
+    base_dir: str = str(PARAMS_DIR)
+    scenario: str = "scenario.yaml"
+    """Scenario parameter file (DESIGN.md §2)."""
+
+    def path(self, value: str) -> Path:
+        p = Path(value).expanduser()
+        return p if p.is_absolute() else Path(self.base_dir) / p
+
+    @property
+    def scenario_path(self) -> Path:
+        return self.path(self.scenario)
+
+    def fail(self, key: str, why: str) -> None:
+        raise NodeParameterError(f"{self.node}: parameter {key!r} {why}, got {getattr(self, key)!r}")
+
+    def _positive(self, *keys: str) -> None:
+        for key in keys:
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                self.fail(key, "must be a positive number")
+
+
+@dataclass(frozen=True)
+class SimParams(NodeParams):
+    seed: int = 1_000_000
+    """Seed of the first mission's placement and shadowing (mission m uses seed + m), as ``env.reset(seed=...)``."""
+    missions: int = 1
+    """Missions to fly, then the node exits; 0 flies forever."""
+    mode: str = "lockstep"
+    """``lockstep``: wait for each slot's command and collection (hover after ``command_timeout``);
+    ``realtime``: one slot every 1/``rate_hz`` s, a command that is not there means hover."""
+    rate_hz: float = 10.0
+    pace_hz: float = 0.0
+    """Lockstep: open at most this many slots per second (0: as fast as the graph answers) — to watch a mission,
+    or to publish a preference while it flies."""
+    command_timeout: float = 0.5
+    """Lockstep: seconds to wait for the command of a slot before hovering."""
+    startup_timeout: float = 30.0
+    """Seconds to wait for the other nodes' first status before starting anyway."""
+    settle: float = 0.3
+    """Seconds between hearing the last peer and the first slot (lets DDS finish matching)."""
+    wait_for: list[str] = field(default_factory=lambda: ["device_node", "scheduler_node", "policy_node"])
+    status_every: int = 10
+    """Slots between two /mission/status reports (and one at each mission's start and end)."""
+
+    def __post_init__(self):
+        if self.mode not in ("lockstep", "realtime"):
+            self.fail("mode", "must be 'lockstep' or 'realtime'")
+        self._positive("rate_hz", "command_timeout", "startup_timeout", "status_every")
+        if isinstance(self.pace_hz, bool) or not isinstance(self.pace_hz, (int, float)) or not self.pace_hz >= 0:
+            self.fail("pace_hz", "must be a number ≥ 0")
+        for key in ("seed", "missions"):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                self.fail(key, "must be a non-negative integer")
+
+
+@dataclass(frozen=True)
+class DeviceParams(NodeParams):
+    pass
+
+
+@dataclass(frozen=True)
+class SchedulerParams(NodeParams):
+    pass
+
+
+@dataclass(frozen=True)
+class PolicyParams(NodeParams):
+    policy: str = "policies/mosac_tau/policy.pt"
+    """A MOSAC checkpoint, or ``naive`` for the Naive rule."""
+    naive_devices: int = 6
+    """N of the Naive rule (devices to visit) when ``policy`` is ``naive``."""
+    greedy: bool = True
+    """Act with the most likely valid action (deterministic) rather than sampling π(·|s, w)."""
+    preference: list[float] = field(default_factory=lambda: [0.5, 0.5])
+    """The preference in force until one arrives on /preference."""
+    seed: int = 0
+
+    def __post_init__(self):
+        w = self.preference
+        if (not isinstance(w, (list, tuple)) or len(w) != 2
+                or not all(isinstance(v, (int, float)) and math.isfinite(v) and v >= 0 for v in w) or sum(w) <= 0):
+            self.fail("preference", "must be two finite non-negative numbers with a positive sum")
+        if not isinstance(self.greedy, bool):
+            self.fail("greedy", "must be true or false")
+
+
+PARAMS = {"sim_node": SimParams, "device_node": DeviceParams, "scheduler_node": SchedulerParams,
+          "policy_node": PolicyParams}
+
+
+def load_node_params(node: str, path: str | Path | None = None, overrides: dict[str, Any] | None = None):
+    """The parameters of ``node`` from ``path`` (default ``params/mission.yaml``), then ``overrides``."""
+    cls = PARAMS[node]
+    path = Path(path) if path is not None else DEFAULT_MISSION_FILE
+    values = dict(node_parameters(path, node)) if path.exists() else {}
+    values.update(overrides or {})
+    known = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise NodeParameterError(f"{node}: unknown parameter {unknown[0]!r} (value {values[unknown[0]]!r}) in {path}")
+    return cls(node=node, base_dir=str(path.resolve().parent), **values)

@@ -1,0 +1,231 @@
+"""The policy server: holds the MOSAC actor (or the Naive rule) and commands the UAV slot by slot.
+
+For slot ``t`` it needs the pose, the battery and the SNRs of ``t``, the mission's device positions and what the
+devices hold. As the paper assumes, it does not read the buffers: it *infers* them from what was collected
+(``D^k = D0 − Σ collected``, subtracted slot by slot in the simulator's order, so the observation is the
+training simulator's bit for bit). A policy node that joins a mission late (restarted) takes the buffers once
+from ``/devices/buffers`` and infers from there on.
+
+It acts on the latest *valid* preference from ``/preference``; a malformed one (NaN, negative, wrong length,
+zero sum) is refused with a logged reason, counted on ``/mission/status``, and the previous one stays in force.
+Each command carries the preference it was decided with and the decision latency.
+"""
+
+import time
+
+import numpy as np
+
+from msg_adapters import conversions as cv
+from uav_morl.nodes import topics as tp
+from uav_morl.nodes.node import Node
+from uav_morl.nodes.params import PolicyParams
+from uav_morl.scenario import Scenario
+from uav_morl.sim.observation import observation_size, observe_into
+from uav_morl.sim.uav import NUM_ACTIONS, action_mask_into, battery_to_destination
+
+
+def load_policy(params: PolicyParams, scenario: Scenario):
+    """``act(obs, mask, preference) -> action`` and a per-mission ``reset()``, from the node's parameters."""
+    if params.policy == "naive":
+        from uav_morl.references.naive import NaivePolicy
+        rule = NaivePolicy.for_scenario(scenario, params.naive_devices)
+        return (lambda obs, mask, preference: rule.act(obs, mask)), rule.reset, f"Naive (N = {params.naive_devices})"
+    import torch
+
+    from uav_morl.learn.policy import MosacPolicy
+    torch.set_num_threads(1)                       # one decision at a time: threads only add latency
+    policy = MosacPolicy.load(params.path(params.policy), scenario, greedy=params.greedy, seed=params.seed)
+    return policy.act, (lambda: None), f"{policy.meta.get('algorithm', 'MOSAC')} ({params.path(params.policy).name})"
+
+
+class PolicyServer(Node):
+    name = "policy_node"
+    publishes = (tp.UAV_CMD, tp.STATUS)
+    subscribes = (tp.UAV_POSE, tp.UAV_BATTERY, tp.CHANNEL_SNR, tp.DEVICE_POSITIONS, tp.DEVICE_COLLECTED,
+                  tp.DEVICE_BUFFERS, tp.PREFERENCE)
+
+    def __init__(self, params: PolicyParams, act=None, reset=None, label: str | None = None):
+        self.p = params
+        self.scenario = Scenario.load(params.scenario_path)
+        if act is None:
+            act, reset, label = load_policy(params, self.scenario)
+        self.act, self.reset_policy, self.label = act, reset or (lambda: None), label or "policy"
+        self.preference = cv.parse_preference(cv.preference_message(params.preference))
+        self.preference_source = "parameter"
+        self.mission_start: int | None = None
+        self.device_xy: np.ndarray | None = None
+        self.remaining: np.ndarray | None = None
+        self.known_through = -1                    # remaining[] accounts for collections of slots < this
+        self.pending_collected: dict[int, np.ndarray] = {}
+        self.buffers: dict[int, np.ndarray] = {}
+        self.pose: dict[int, tuple[float, float]] = {}
+        self.battery: dict[int, float] = {}
+        self.snr: dict[int, np.ndarray] = {}
+        self.decided = -1
+        self.synced = False
+        self.obs = np.zeros(observation_size(self.scenario.num_devices), np.float32)
+        self.mask = np.zeros(NUM_ACTIONS, np.uint8)
+        self.latencies_ms: list[float] = []
+        self.counters = {"decisions": 0, "preferences_accepted": 0, "preferences_refused": 0, "malformed": 0,
+                         "resynchronised": 0}
+        self.last_refusal = ""
+        self._warm_up()
+
+    def _warm_up(self):
+        """One decision on a dummy observation: compiled functions and torch load now, not in slot 0."""
+        s = self.scenario
+        k = s.num_devices
+        observe_into(self.obs, 0.0, 0.0, s.battery_capacity, 0.0, np.full(k, s.initial_data), np.zeros((k, 2)),
+                     np.zeros(k), s.altitude, 0.0, 0.0, s.battery_capacity, s.initial_data,
+                     max(s.area_x, s.area_y), s.snr_threshold_db)
+        action_mask_into(self.mask, *s.start_index, s.battery_capacity, *s.destination_index, *s.lattice_shape,
+                         s.move_cost, s.hover_cost)
+        battery_to_destination(0, 0, 1, 1, s.move_cost)
+        self.act(self.obs, self.mask, self.preference.astype(np.float32))
+        self.reset_policy()
+        self.obs[:] = 0.0
+
+    def subscriptions(self):
+        return {tp.UAV_POSE: self.on_pose, tp.UAV_BATTERY: self.on_battery, tp.CHANNEL_SNR: self.on_snr,
+                tp.DEVICE_POSITIONS: self.on_positions, tp.DEVICE_COLLECTED: self.on_collected,
+                tp.DEVICE_BUFFERS: self.on_buffers, tp.PREFERENCE: self.on_preference}
+
+    def start(self, bus):
+        super().start(bus)
+        self.bus.log("info", f"serving {self.label}, preference {self.preference.round(3).tolist()}")
+        self.publish_status("ready")
+
+    # --- preference ---------------------------------------------------------------------------------------
+    def on_preference(self, msg):
+        try:
+            w = cv.parse_preference(msg)
+        except cv.MalformedMessage as err:
+            self.counters["preferences_refused"] += 1
+            self.last_refusal = str(err)
+            self.bus.log("warn", f"refused a preference ({err}); keeping {self.preference.round(3).tolist()}")
+            self.publish_status(f"refused a preference: {err}")
+            raise
+        self.preference = w
+        self.preference_source = "/preference"
+        self.counters["preferences_accepted"] += 1
+        self.bus.log("info", f"preference now {w.round(3).tolist()}")
+        self.publish_status(f"preference {w.round(3).tolist()}")
+
+    # --- the mission's state ------------------------------------------------------------------------------
+    def on_positions(self, msg):
+        t0 = cv.slot_of(msg.header, self.scenario.slot)
+        if self.mission_start is not None and t0 <= self.mission_start:
+            return
+        self.device_xy = cv.parse_device_poses(msg)
+        self.mission_start = t0
+        self.remaining = np.full(len(self.device_xy), self.scenario.initial_data)
+        self.known_through = t0
+        self.synced = False                        # until the first decision shows whether history is missing
+        self.reset_policy()
+        for table in (self.pose, self.battery, self.snr, self.pending_collected, self.buffers):
+            for old in [s for s in table if s < t0]:
+                del table[old]
+        self._try_decide()
+
+    def on_collected(self, msg):
+        slot, values = self._device_array(msg)
+        self.pending_collected[slot] = values
+        self._try_decide()
+
+    def on_buffers(self, msg):
+        slot, values = self._device_array(msg)
+        self.buffers[slot] = values
+        for old in [s for s in self.buffers if s < slot - 20]:
+            del self.buffers[old]
+        self._try_decide()
+
+    def on_pose(self, msg):
+        self.pose[cv.slot_of(msg.header, self.scenario.slot)] = (msg.pose.position.x, msg.pose.position.y)
+        self._try_decide()
+
+    def on_battery(self, msg):
+        self.battery[cv.slot_of(msg.header, self.scenario.slot)] = float(msg.charge)
+        self._try_decide()
+
+    def on_snr(self, msg):
+        slot, values = self._device_array(msg)
+        self.snr[slot] = values
+        self._try_decide()
+
+    def _device_array(self, msg):
+        try:
+            return cv.parse_device_array(msg, self.scenario.num_devices)
+        except cv.MalformedMessage as err:
+            self.counters["malformed"] += 1
+            self.bus.log("warn", f"refused a device array: {err}")
+            raise
+
+    # --- deciding -----------------------------------------------------------------------------------------
+    def _buffers_known_at(self, t: int) -> bool:
+        """Bring ``remaining`` to slot ``t`` (collections of slots < t); False while something is still missing."""
+        if not self.synced:
+            if t == self.mission_start:
+                self.synced = True                 # there from the mission's start: infer all the way
+            elif t in self.buffers:                # joined late: take the devices' account once
+                self.remaining = self.buffers[t].copy()
+                self.known_through = t
+                self.synced = True
+                self.counters["resynchronised"] += 1
+                self.bus.log("info", f"joined the mission at slot {t}: buffers taken from {tp.DEVICE_BUFFERS}")
+                self.publish_status(f"joined the mission at slot {t}")
+            else:
+                return False
+        while self.known_through < t:
+            c = self.pending_collected.pop(self.known_through, None)
+            if c is None:
+                return False
+            self.remaining -= c                    # slot by slot, as the simulator subtracts
+            self.known_through += 1
+        return True
+
+    def _try_decide(self):
+        if self.mission_start is None:
+            return
+        ready = [t for t in self.pose if t in self.battery and t in self.snr and t > self.decided
+                 and t >= self.mission_start]
+        if ready:
+            t = max(ready)
+            started = time.perf_counter()
+            if self._buffers_known_at(t):
+                self._decide(t, started)
+
+    def _decide(self, t, started):
+        s = self.scenario
+        x, y = self.pose[t]
+        i, j = int(round(x / s.step_length)), int(round(y / s.step_length))
+        battery = self.battery[t]
+        fi, fj = s.destination_index
+        b_sc = battery_to_destination(i, j, fi, fj, s.move_cost)
+        observe_into(self.obs, i * s.step_length, j * s.step_length, battery, b_sc, self.remaining,
+                     self.device_xy, self.snr[t], s.altitude, fi * s.step_length, fj * s.step_length,
+                     s.battery_capacity, s.initial_data, max(s.area_x, s.area_y), s.snr_threshold_db)
+        action_mask_into(self.mask, i, j, battery, fi, fj, *s.lattice_shape, s.move_cost, s.hover_cost)
+        action = int(self.act(self.obs, self.mask, self.preference.astype(np.float32)))
+        latency = (time.perf_counter() - started) * 1e3
+        self.bus.publish(tp.UAV_CMD, cv.json_message(slot=t, action=action,
+                                                     preference=[float(v) for v in self.preference],
+                                                     latency_ms=latency))
+        self.latencies_ms.append(latency)
+        self.latencies_ms = self.latencies_ms[-10_000:]
+        self.decided = t
+        self.counters["decisions"] += 1
+        if self.counters["decisions"] % 25 == 0:
+            self.publish_status("serving")
+        for table in (self.pose, self.battery, self.snr):
+            for old in [s for s in table if s <= t]:
+                del table[old]
+
+    def status_values(self):
+        values = {"policy": self.label, "preference": [float(v) for v in self.preference],
+                  "preference_source": self.preference_source, **self.counters}
+        if self.last_refusal:
+            values["last_refusal"] = self.last_refusal
+        if self.latencies_ms:
+            lat = np.array(self.latencies_ms)
+            values.update(latency_p50_ms=float(np.percentile(lat, 50)), latency_p99_ms=float(np.percentile(lat, 99)))
+        return values

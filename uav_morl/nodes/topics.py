@@ -1,0 +1,58 @@
+"""The graph's topics: name → message type and durability, one table for every node and runtime (DESIGN.md §6).
+
+``latched`` topics are transient local (keep last 1 per writer) — a viewer or a restarted node that joins
+late still gets them; every other topic uses rclpy's default QoS (reliable, volatile, keep last 10).
+
+Departures from DESIGN.md §6, and why: per-device arrays are Float64 (bit-exact Shannon rates, see
+:mod:`msg_adapters.conversions`); ``/uav/cmd``, ``/scheduler/grant`` and ``/mission/transition`` are JSON in a
+``std_msgs/String`` (self-describing, typeable by hand); ``/mission/transition`` is added: the simulator's account
+of each slot (action asked and applied, refusal, vector reward, next mask, episode end), which the recorder needs
+to rebuild transitions exactly; ``/mission/status`` is transient local so the simulator sees the other nodes'
+"ready" even when it starts after them.
+"""
+
+from typing import NamedTuple
+
+from msg_adapters.diagnostic_msgs import DiagnosticArray
+from msg_adapters.geometry_msgs import PoseArray, PoseStamped
+from msg_adapters.nav_msgs import Path
+from msg_adapters.sensor_msgs import BatteryState
+from msg_adapters.std_msgs import Float32MultiArray, Float64MultiArray, String
+from msg_adapters.visualization_msgs import MarkerArray
+
+
+class Topic(NamedTuple):
+    type: type
+    latched: bool
+    about: str
+
+
+UAV_POSE = "/uav/pose"
+UAV_BATTERY = "/uav/battery"
+UAV_PATH = "/uav/path"
+UAV_CMD = "/uav/cmd"
+CHANNEL_SNR = "/channel/snr"
+DEVICE_POSITIONS = "/devices/positions"
+DEVICE_BUFFERS = "/devices/buffers"
+DEVICE_COLLECTED = "/devices/collected"
+GRANT = "/scheduler/grant"
+PREFERENCE = "/preference"
+STATUS = "/mission/status"
+TRANSITION = "/mission/transition"
+MARKERS = "/world/markers"
+
+TOPICS: dict[str, Topic] = {
+    UAV_POSE: Topic(PoseStamped, False, "UAV position at the start of the slot (stamp = slot × Δt)"),
+    UAV_BATTERY: Topic(BatteryState, False, "remaining battery (charge, capacity b0) at the start of the slot"),
+    UAV_PATH: Topic(Path, False, "the mission's positions so far"),
+    UAV_CMD: Topic(String, False, 'JSON {"slot", "action" (0 hover, 1 N, 2 W, 3 S, 4 E), "preference", ...}'),
+    CHANNEL_SNR: Topic(Float64MultiArray, False, "SNR (dB) of each device's link in the slot"),
+    DEVICE_POSITIONS: Topic(PoseArray, True, "device positions on the ground (stamp = the mission's first slot)"),
+    DEVICE_BUFFERS: Topic(Float64MultiArray, False, "data each device holds at the start of the slot"),
+    DEVICE_COLLECTED: Topic(Float64MultiArray, False, "data each device delivered in the slot"),
+    GRANT: Topic(String, False, 'JSON {"slot", "device" (−1: none), "rate", "snr_db"}'),
+    PREFERENCE: Topic(Float32MultiArray, False, "[w_data, w_energy], finite, ≥ 0, positive sum"),
+    STATUS: Topic(DiagnosticArray, True, "each node's diagnostics (counters, refusals, mission progress)"),
+    TRANSITION: Topic(String, False, "JSON account of the slot: action asked/applied, reward, next mask, end"),
+    MARKERS: Topic(MarkerArray, True, "buildings, devices, start and destination for RViz"),
+}

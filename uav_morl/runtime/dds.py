@@ -1,0 +1,174 @@
+"""The Cyclone DDS runtime: a node of the graph in its own process, with ROS 2's wire conventions (DESIGN.md §6).
+
+What makes ROS 2 tools on the same domain see these topics, and what this module therefore does:
+
+* the DDS topic of ``/uav/pose`` is ``rt/uav/pose``; its type name is ``geometry_msgs::msg::dds_::PoseStamped_``
+  (the ``@final`` IdlStructs of :mod:`msg_adapters`, XCDR1, keyless);
+* QoS is rclpy's default — reliable (infinite blocking), volatile, keep last 10, writers that do not autodispose
+  — and transient local, keep last 1, for latched topics;
+* the domain is ``ROS_DOMAIN_ID`` (default 0), as in every ROS 2 process;
+* unless ``CYCLONEDDS_URI`` says otherwise, Cyclone is configured for the loopback interface only: no multicast,
+  unicast discovery of 127.0.0.1 — nothing is offered beyond this machine.
+
+The loop is single-threaded: a WaitSet wakes on data (or at the node's next tick), samples are taken and handed to
+the node's handlers one at a time, then the node is ticked.
+"""
+
+import os
+import sys
+import time
+import traceback
+
+from cyclonedds.core import GuardCondition, InstanceState, ReadCondition, SampleState, ViewState, WaitSet
+from cyclonedds.domain import DomainParticipant
+from cyclonedds.pub import DataWriter
+from cyclonedds.qos import Policy, Qos
+from cyclonedds.sub import DataReader
+from cyclonedds.topic import Topic
+from cyclonedds.util import duration
+
+from msg_adapters.conversions import MalformedMessage
+from uav_morl.nodes.node import Node
+from uav_morl.nodes.topics import TOPICS
+
+LOOPBACK_CONFIG = (
+    "<CycloneDDS><Domain id=\"any\"><General><Interfaces><NetworkInterface name=\"lo\"/></Interfaces>"
+    "<AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex>"
+    "<MaxAutoParticipantIndex>100</MaxAutoParticipantIndex><Peers><Peer address=\"127.0.0.1\"/></Peers>"
+    "</Discovery></Domain></CycloneDDS>")
+
+DEFAULT_QOS = Qos(Policy.Reliability.Reliable(duration(infinite=True)), Policy.Durability.Volatile,
+                  Policy.History.KeepLast(10), Policy.WriterDataLifecycle(autodispose=False))
+LATCHED_QOS = Qos(Policy.Reliability.Reliable(duration(infinite=True)), Policy.Durability.TransientLocal,
+                  Policy.History.KeepLast(1), Policy.WriterDataLifecycle(autodispose=False))
+# a reader keeps more: on a keyless topic its history is shared by every writer, and a late joiner receives
+# each writer's latched sample at once (the status of every node, say)
+LATCHED_READER_QOS = Qos(Policy.Reliability.Reliable(duration(infinite=True)), Policy.Durability.TransientLocal,
+                         Policy.History.KeepLast(32))
+
+
+def configure_environment() -> None:
+    """Loopback-only Cyclone unless the user configured it; inherited by every child process."""
+    os.environ.setdefault("CYCLONEDDS_URI", LOOPBACK_CONFIG)
+
+
+def domain_id() -> int:
+    raw = os.environ.get("ROS_DOMAIN_ID", "0") or "0"
+    try:
+        value = int(raw)
+    except ValueError:
+        raise ValueError(f"ROS_DOMAIN_ID must be an integer in 0..232, got {raw!r}") from None
+    if not 0 <= value <= 232:
+        raise ValueError(f"ROS_DOMAIN_ID must be an integer in 0..232, got {raw!r}")
+    return value
+
+
+def dds_topic_name(topic: str) -> str:
+    return "rt" + topic
+
+
+def qos_for(topic: str) -> Qos:
+    return LATCHED_QOS if TOPICS[topic].latched else DEFAULT_QOS
+
+
+class DdsParticipant:
+    """A participant with the graph's topics, writers and readers created on demand (also used by the CLI)."""
+
+    def __init__(self):
+        configure_environment()
+        self.dp = DomainParticipant(domain_id())
+        self.topics: dict[str, Topic] = {}
+        self.writers: dict[str, DataWriter] = {}
+
+    def topic(self, name: str) -> Topic:
+        if name not in self.topics:
+            self.topics[name] = Topic(self.dp, dds_topic_name(name), TOPICS[name].type)
+        return self.topics[name]
+
+    def writer(self, name: str) -> DataWriter:
+        if name not in self.writers:
+            self.writers[name] = DataWriter(self.dp, self.topic(name), qos=qos_for(name))
+        return self.writers[name]
+
+    def reader(self, name: str) -> DataReader:
+        qos = LATCHED_READER_QOS if TOPICS[name].latched else DEFAULT_QOS
+        return DataReader(self.dp, self.topic(name), qos=qos)
+
+    def publish(self, topic: str, msg) -> None:
+        self.writer(topic).write(msg)
+
+    def matched(self, topic: str) -> int:
+        """Readers matched to this participant's writer of ``topic``."""
+        return len(self.writer(topic).get_matched_subscriptions())
+
+    def flush(self, seconds: float = 1.0) -> None:
+        """Wait until every reliable reader acknowledged what was written (before leaving)."""
+        for w in self.writers.values():
+            try:
+                w.wait_for_acks(duration(seconds=seconds))
+            except Exception:              # a writer without matched readers has nothing to wait for
+                pass
+
+
+class DdsRuntime(DdsParticipant):
+    """Runs one :class:`~uav_morl.nodes.node.Node` until it finishes or :meth:`stop` is called."""
+
+    def __init__(self, node: Node):
+        super().__init__()
+        self.node = node
+        self.stopping = False
+        self.errors = 0
+        for topic in node.publishes:
+            self.writer(topic)
+        self.waitset = WaitSet(self.dp)
+        self.readers = []
+        for topic, handler in node.subscriptions().items():
+            reader = self.reader(topic)
+            self.waitset.attach(ReadCondition(reader, SampleState.Any | ViewState.Any | InstanceState.Any))
+            self.readers.append((topic, reader, handler))
+        self.guard = GuardCondition(self.dp)
+        self.waitset.attach(self.guard)
+        # cyclonedds builds a type's (de)serialiser on first use, which takes tens of milliseconds: do it now,
+        # not in the middle of the first slot
+        for topic in set(node.publishes) | set(node.subscriptions()):
+            cls = TOPICS[topic].type
+            cls.deserialize(cls().serialize())
+
+    def log(self, level: str, text: str) -> None:
+        print(f"[{level.upper()}] [{self.node.name}] {text}", file=sys.stderr, flush=True)
+
+    def stop(self) -> None:
+        """Safe from a signal handler: the loop ends at its next wake-up."""
+        self.stopping = True
+        self.guard.set(True)
+
+    def spin(self) -> None:
+        self.node.start(self)
+        next_tick = 0.0
+        while not self.node.finished and not self.stopping:
+            handled = self._drain()
+            now = time.monotonic()
+            if handled or now >= next_tick:
+                next_tick = now + max(self.node.tick(now), 0.0)
+            if self.node.finished:
+                break
+            wait = next_tick - time.monotonic()
+            if wait > 0:
+                self.waitset.wait(duration(seconds=min(wait, 0.5)))
+        self.flush()
+
+    def _drain(self) -> int:
+        handled = 0
+        for topic, reader, handler in self.readers:
+            for sample in reader.take(N=256):
+                if not isinstance(sample, TOPICS[topic].type):     # InvalidSample: a writer left
+                    continue
+                handled += 1
+                try:
+                    handler(sample)
+                except MalformedMessage:
+                    pass                                          # refused: the node counted and logged it
+                except Exception:
+                    self.errors += 1
+                    self.log("error", f"handler of {topic} failed:\n{traceback.format_exc()}")
+        return handled

@@ -1,0 +1,101 @@
+"""Looking into a running graph from another terminal, without ROS: ``uav-morl preference``, ``uav-morl topics``.
+
+Both join the domain of ``ROS_DOMAIN_ID`` with the same loopback configuration as the nodes.
+"""
+
+import dataclasses
+import json
+import sys
+import time
+
+from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsPublication
+from cyclonedds.core import InstanceState, ReadCondition, SampleState, ViewState, WaitSet
+from cyclonedds.util import duration
+
+from msg_adapters.conversions import parse_preference, preference_message
+from uav_morl.nodes.topics import PREFERENCE, TOPICS
+from uav_morl.runtime.dds import DdsParticipant, dds_topic_name, domain_id
+
+
+def publish_preference(weights: list[float], wait: float = 5.0, out=sys.stdout) -> int:
+    """Publish ``[w_data, w_energy]`` once on /preference, after the policy node has been discovered."""
+    msg = preference_message(weights)
+    try:
+        w = parse_preference(msg)
+        note = f"normalised {w.round(4).tolist()}"
+    except ValueError as err:               # sent anyway: the policy node refuses and counts it, by design
+        note = f"the policy node will refuse it: {err}"
+    p = DdsParticipant()
+    writer = p.writer(PREFERENCE)
+    deadline = time.monotonic() + wait
+    while not writer.get_matched_subscriptions() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    readers = len(writer.get_matched_subscriptions())
+    if not readers:
+        print(f"no subscriber of {PREFERENCE} on domain {domain_id()} within {wait:g} s; is the graph running "
+              f"(same ROS_DOMAIN_ID)?", file=sys.stderr)
+        return 1
+    writer.write(msg)
+    p.flush(2.0)
+    print(f"published {list(map(float, weights))} on {PREFERENCE} ({note}) to {readers} subscriber(s), "
+          f"domain {domain_id()}", file=out)
+    return 0
+
+
+def list_topics(wait: float = 1.5, out=sys.stdout) -> int:
+    """Topics with a writer on the domain (ROS 2 names and types), discovered for ``wait`` seconds."""
+    p = DdsParticipant()
+    reader = BuiltinDataReader(p.dp, BuiltinTopicDcpsPublication)
+    seen: dict[str, set] = {}
+    end = time.monotonic() + wait
+    while time.monotonic() < end:
+        for s in reader.take(N=256):
+            name = getattr(s, "topic_name", None)
+            if name and name.startswith("rt/"):
+                seen.setdefault(name[2:], set()).add(_ros_type(getattr(s, "type_name", "")))
+        time.sleep(0.05)
+    if not seen:
+        print(f"no ROS 2 topics on domain {domain_id()}; the graph's topics would be:", file=out)
+        for name, spec in TOPICS.items():
+            print(f"  {name:22s} {_ros_type(spec.type.__idl_typename__)}", file=out)
+        return 0
+    for name in sorted(seen):
+        print(f"{name:22s} {', '.join(sorted(seen[name]))}", file=out)
+    return 0
+
+
+def echo_topic(name: str, count: int = 0, wait: float = 0.0, out=sys.stdout) -> int:
+    """Print each message of one of the graph's topics as JSON (``count`` = 0: until Ctrl-C)."""
+    if not name.startswith("/"):
+        name = "/" + name
+    if name not in TOPICS:
+        print(f"unknown topic {name!r}; the graph's topics: {', '.join(TOPICS)}", file=sys.stderr)
+        return 2
+    p = DdsParticipant()
+    reader = p.reader(name)
+    ws = WaitSet(p.dp)
+    ws.attach(ReadCondition(reader, SampleState.Any | ViewState.Any | InstanceState.Any))
+    printed = 0
+    end = time.monotonic() + wait if wait else None
+    try:
+        while not count or printed < count:
+            if end is not None and time.monotonic() > end:
+                break
+            ws.wait(duration(seconds=0.2))
+            for sample in reader.take(N=64):
+                if isinstance(sample, TOPICS[name].type):
+                    print(json.dumps(dataclasses.asdict(sample), default=str), file=out, flush=True)
+                    printed += 1
+                    if count and printed >= count:
+                        break
+    except KeyboardInterrupt:
+        pass
+    return 0
+
+
+def _ros_type(dds_type: str) -> str:
+    """``geometry_msgs::msg::dds_::PoseStamped_`` → ``geometry_msgs/msg/PoseStamped``."""
+    parts = dds_type.split("::")
+    if len(parts) == 4 and parts[2] == "dds_":
+        return f"{parts[0]}/{parts[1]}/{parts[3].rstrip('_')}"
+    return dds_type
