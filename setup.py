@@ -35,6 +35,7 @@ setup(
         "rich>=13",
         "tqdm>=4.66",
         "cyclonedds>=0.10.5",
+        "mcap>=1.1",
         # torch is installed first, pinned, by scripts/bootstrap.sh (a bare requirement pulls a CUDA build)
         "torch>=2.4",
     ],
@@ -50,6 +51,7 @@ setup(
             "device_node = uav_morl.runtime.main:device_node",
             "scheduler_node = uav_morl.runtime.main:scheduler_node",
             "policy_node = uav_morl.runtime.main:policy_node",
+            "recorder_node = uav_morl.runtime.main:recorder_node",
         ],
     },
     zip_safe=False,

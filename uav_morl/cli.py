@@ -145,7 +145,15 @@ def _cmd_launch(args: argparse.Namespace) -> int:
     for key in ("seed", "missions", "mode", "rate_hz", "pace_hz", "command_timeout"):
         if getattr(args, key) is not None:
             overrides["sim_node"][key] = getattr(args, key)
-    return launch(args.params, overrides)
+    nodes = None
+    if args.record:
+        from uav_morl.nodes.params import load_node_params
+        from uav_morl.runtime.launcher import NODES
+        peers = load_node_params("sim_node", args.params).wait_for
+        overrides["sim_node"]["wait_for"] = list(peers) + ["recorder_node"]
+        overrides["recorder_node"] = {"path": str(Path(args.record).resolve())}
+        nodes = ("recorder_node",) + NODES
+    return launch(args.params, overrides, nodes=nodes)
 
 
 def _cmd_preference(args: argparse.Namespace) -> int:
@@ -219,6 +227,7 @@ def build_parser() -> argparse.ArgumentParser:
     launch.add_argument("--rate-hz", dest="rate_hz", type=float, default=None, help="real-time slot rate")
     launch.add_argument("--pace-hz", dest="pace_hz", type=float, default=None, help="lockstep: at most N slots/s")
     launch.add_argument("--command-timeout", dest="command_timeout", type=float, default=None)
+    launch.add_argument("--record", default=None, metavar="BAG.mcap", help="record every topic to this MCAP file")
     launch.set_defaults(func=_cmd_launch)
 
     preference = sub.add_parser("preference", help="publish a preference [w_data, w_energy] on /preference")

@@ -31,6 +31,8 @@ class Node:
     publishes: tuple[str, ...] = ()
     subscribes: tuple[str, ...] = ()
     finished = False
+    lossless = False
+    """Subscriptions keep every sample until taken (DDS keep-all, the writer waits) instead of the last 10."""
 
     def subscriptions(self) -> dict[str, Callable[[Any], None]]:
         return {}
@@ -40,6 +42,9 @@ class Node:
 
     def tick(self, now: float) -> float:
         return 0.1
+
+    def close(self) -> None:
+        """Called once by the runtime when the node stops (finished, signalled): release files."""
 
     # --- diagnostics --------------------------------------------------------------------------------------
     def status_values(self) -> dict[str, Any]:

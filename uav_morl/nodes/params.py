@@ -112,8 +112,28 @@ class PolicyParams(NodeParams):
             self.fail("greedy", "must be true or false")
 
 
+@dataclass(frozen=True)
+class RecorderParams(NodeParams):
+    path: str = "bags/mission.mcap"
+    """The MCAP file to write (relative paths: to the working directory)."""
+    topics: list[str] = field(default_factory=list)
+    """Topics to record; empty: every topic of the graph."""
+    chunk_size: int = 65536
+    """Bytes per compressed chunk: at most this much is lost if the recorder is killed (SIGKILL)."""
+    compression: str = "zstd"
+
+    def __post_init__(self):
+        from uav_morl.nodes.topics import TOPICS
+        unknown = [t for t in self.topics if t not in TOPICS]
+        if unknown:
+            self.fail("topics", f"names unknown topics {unknown}; the graph's are {list(TOPICS)}")
+        if self.compression not in ("zstd", "lz4", "none"):
+            self.fail("compression", "must be zstd, lz4 or none")
+        self._positive("chunk_size")
+
+
 PARAMS = {"sim_node": SimParams, "device_node": DeviceParams, "scheduler_node": SchedulerParams,
-          "policy_node": PolicyParams}
+          "policy_node": PolicyParams, "recorder_node": RecorderParams}
 
 
 def load_node_params(node: str, path: str | Path | None = None, overrides: dict[str, Any] | None = None):

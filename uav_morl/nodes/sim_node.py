@@ -34,6 +34,7 @@ from uav_morl.sim.uav import ACTIONS, DX, DY, HOVER, NUM_ACTIONS, action_cost, a
 from uav_morl.sim.world import world_for
 
 WAITING, FLYING, DONE = "waiting for nodes", "flying", "done"
+PATH_EVERY = 10
 
 
 class Simulator(Node):
@@ -141,6 +142,12 @@ class Simulator(Node):
             self.advance(now)
         return max(self.deadline - now, 0.0)
 
+    def publish_path(self):
+        """The mission's path so far, for viewers: every PATH_EVERY slots and at the end, and only when someone
+        listens (serialising a 150-pose Path costs ~6 ms; every slot would halve the graph's rate)."""
+        if self.path and self.wanted(tp.UAV_PATH):
+            self.bus.publish(tp.UAV_PATH, Path(self.path[-1].header, list(self.path)))
+
     def wanted(self, topic: str) -> bool:
         matched = getattr(self.bus, "matched", None)
         return matched is None or matched(topic) > 0
@@ -197,8 +204,8 @@ class Simulator(Node):
         self.bus.publish(tp.UAV_POSE, pose)
         self.bus.publish(tp.UAV_BATTERY, cv.battery_state(st.battery[0], s.battery_capacity, t, s.slot))
         self.bus.publish(tp.CHANNEL_SNR, cv.device_array(st.snr_db[0], t))
-        if self.wanted(tp.UAV_PATH):      # serialising a long Path costs milliseconds: only for a listener
-            self.bus.publish(tp.UAV_PATH, Path(cv.header(t, s.slot), list(self.path)))
+        if (t - self.mission_start) % PATH_EVERY == 0:
+            self.publish_path()
 
     def advance(self, now):
         """Apply the slot's command (eq. 2–3) with its collection, exactly as ``transition.advance`` does."""
@@ -225,6 +232,8 @@ class Simulator(Node):
             collected_by_device = self.collected
         collected = float(collected_by_device.sum())
         energy = action_cost(a, ph.move_cost, ph.hover_cost)
+        snr = [float(v) for v in st.snr_db[0]]
+        battery_before = float(st.battery[0])
         st.position[0, 0] = i + DX[a]
         st.position[0, 1] = j + DY[a]
         st.battery[0] -= energy
@@ -235,6 +244,9 @@ class Simulator(Node):
         self.totals += (collected, energy, 1.0)
         self.counters["slots"] += 1
         ended = arrived or truncated
+        # the next slot's channel (drawn on arrival, as the training simulator does), also for the last slot
+        channel_into(0, st.position, st.step, st.device_cell, st.device_xy, st.shadowing, st.snr_db, st.los,
+                     self.world.los, self.world.physics)
         next_mask = np.zeros(NUM_ACTIONS, np.uint8)
         ni, nj = st.position[0]
         action_mask_into(next_mask, ni, nj, st.battery[0], *s.destination_index, *s.lattice_shape, s.move_cost,
@@ -246,7 +258,8 @@ class Simulator(Node):
             mask=[int(v) for v in self.mask[0]], next_mask=[int(v) for v in next_mask],
             position=[float(i * s.step_length), float(j * s.step_length)],
             next_position=[float(ni * s.step_length), float(nj * s.step_length)],
-            battery=float(st.battery[0] + energy), terminated=arrived, truncated=truncated,
+            battery=battery_before, snr=snr, next_snr=[float(v) for v in st.snr_db[0]],
+            terminated=arrived, truncated=truncated,
             preference=self.command.get("preference") if self.command else None))
         self.slot += 1
         if not (self.slot - self.mission_start) % self.p.status_every:
@@ -259,6 +272,10 @@ class Simulator(Node):
             self.open_slot(now)
 
     def end_mission(self, now, arrived):
+        s, st = self.scenario, self.state
+        self.path.append(cv.uav_pose(st.position[0, 0] * s.step_length, st.position[0, 1] * s.step_length,
+                                     s.altitude, self.slot, s.slot))
+        self.publish_path()
         data, used, steps = self.totals
         s = self.scenario
         self.results.append({"mission": self.mission, "seed": self.mission_seed, "data": float(data),

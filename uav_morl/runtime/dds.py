@@ -90,8 +90,11 @@ class DdsParticipant:
             self.writers[name] = DataWriter(self.dp, self.topic(name), qos=qos_for(name))
         return self.writers[name]
 
-    def reader(self, name: str) -> DataReader:
+    def reader(self, name: str, lossless: bool = False) -> DataReader:
         qos = LATCHED_READER_QOS if TOPICS[name].latched else DEFAULT_QOS
+        if lossless:
+            qos = Qos(Policy.Reliability.Reliable(duration(infinite=True)), Policy.History.KeepAll,
+                      Policy.Durability.TransientLocal if TOPICS[name].latched else Policy.Durability.Volatile)
         return DataReader(self.dp, self.topic(name), qos=qos)
 
     def publish(self, topic: str, msg) -> None:
@@ -123,7 +126,7 @@ class DdsRuntime(DdsParticipant):
         self.waitset = WaitSet(self.dp)
         self.readers = []
         for topic, handler in node.subscriptions().items():
-            reader = self.reader(topic)
+            reader = self.reader(topic, lossless=node.lossless)
             self.waitset.attach(ReadCondition(reader, SampleState.Any | ViewState.Any | InstanceState.Any))
             self.readers.append((topic, reader, handler))
         self.guard = GuardCondition(self.dp)
@@ -143,6 +146,12 @@ class DdsRuntime(DdsParticipant):
         self.guard.set(True)
 
     def spin(self) -> None:
+        try:
+            self._spin()
+        finally:
+            self.node.close()
+
+    def _spin(self) -> None:
         self.node.start(self)
         next_tick = 0.0
         while not self.node.finished and not self.stopping:
@@ -155,6 +164,9 @@ class DdsRuntime(DdsParticipant):
             wait = next_tick - time.monotonic()
             if wait > 0:
                 self.waitset.wait(duration(seconds=min(wait, 0.5)))
+        deadline = time.monotonic() + 1.0              # what has arrived is still handled (a recorder's last slots)
+        while self._drain() and time.monotonic() < deadline:
+            pass
         self.flush()
 
     def _drain(self) -> int:

@@ -89,9 +89,9 @@ def _yaml(value) -> str:
     return str(value)
 
 
-def launch(params: str | Path, overrides: dict[str, dict], console=None) -> int:
+def launch(params: str | Path, overrides: dict[str, dict], nodes: tuple[str, ...] | None = None) -> int:
     """Run a graph until the simulator is done or Ctrl-C; returns the simulator's exit status."""
-    graph = Graph(params, overrides)
+    graph = Graph(params, overrides, nodes=nodes or NODES)
     stop = {"now": False}
 
     def on_signal(*_):

@@ -28,6 +28,9 @@ def build_node(name: str, params):
     if name == "policy_node":
         from uav_morl.nodes.policy_node import PolicyServer
         return PolicyServer(params)
+    if name == "recorder_node":
+        from uav_morl.nodes.recorder_node import Recorder
+        return Recorder(params)
     raise ValueError(f"unknown node {name!r}; one of {', '.join(PARAMS)}")
 
 
@@ -98,6 +101,10 @@ def scheduler_node() -> int:
 
 def policy_node() -> int:
     return run_node("policy_node")
+
+
+def recorder_node() -> int:
+    return run_node("recorder_node")
 
 
 if __name__ == "__main__":

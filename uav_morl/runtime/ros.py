@@ -92,6 +92,7 @@ def run_with_rclpy(name: str, argv: list[str]) -> int:
     except KeyboardInterrupt:
         pass
     finally:
+        node.close()
         ros.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()

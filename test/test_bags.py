@@ -1,0 +1,139 @@
+"""MCAP bags (issue 6): what the recorder writes is rosbag2-compatible, complete after SIGINT/SIGTERM, readable up
+to its last chunk after SIGKILL, and read back by independent readers (mcap's own, rosbags' Jazzy typestore)."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+
+from graph_support import unique_domain, wait_until
+from msg_adapters import conversions as cv
+from msg_adapters.schema import ros2msg, ros_name
+from uav_morl.bags.reader import BagDamage, read_bag
+from uav_morl.bags.writer import BagWriter
+from uav_morl.nodes import topics as tp
+from uav_morl.nodes.node import status_dict
+from uav_morl.runtime.dds import DdsParticipant
+
+STORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+def test_schemas_are_the_jazzy_field_lists():
+    """Our ros2msg text parses, with rosbags, to the same fields as the Jazzy typestore's definitions."""
+    from rosbags.typesys import get_types_from_msg
+    for spec in tp.TOPICS.values():
+        name = ros_name(spec.type)
+        text = ros2msg(spec.type)
+        parsed = get_types_from_msg(text.split("=" * 80)[0], name)
+        assert [f[0] for f in parsed[name][1]] == [f[0] for f in STORE.fielddefs[name][1]], name
+        assert text.count("\nMSG: ") == text.count("=" * 80)
+
+
+def test_a_written_bag_is_read_back_by_mcap_and_rosbags(tmp_path):
+    path = tmp_path / "b.mcap"
+    msgs = [(tp.UAV_POSE, cv.uav_pose(20.0 * i, 200.0, 60.0, i, 1.0)) for i in range(50)]
+    msgs += [(tp.CHANNEL_SNR, cv.device_array([15.5, -3.25], i)) for i in range(50)]
+    msgs += [(tp.TRANSITION, cv.json_message(slot=3, action=1)), (tp.PREFERENCE, cv.preference_message([0.8, 0.2]))]
+    with BagWriter(path, chunk_size=1024) as bag:
+        for n, (topic, msg) in enumerate(msgs):
+            bag.write(topic, msg, 1_000 + n)
+    ours = list(read_bag(path))
+    assert [(m.topic, m.msg.serialize()) for m in ours] == [(t, m.serialize()) for t, m in msgs]
+    reader = make_reader(open(path, "rb"))
+    summary = reader.get_summary()
+    assert reader.get_header().profile == "ros2" and summary.statistics.message_count == len(msgs)
+    assert all(s.encoding == "ros2msg" for s in summary.schemas.values())
+    assert all(c.message_encoding == "cdr" and "offered_qos_profiles" in c.metadata
+               for c in summary.channels.values())
+    assert len(summary.chunk_indexes) > 3 and all(c.compression == "zstd" for c in summary.chunk_indexes)
+    with AnyReader([path], default_typestore=STORE) as r:
+        decoded = [(c.topic, r.deserialize(raw, c.msgtype)) for c, _, raw in r.messages()]
+    assert len(decoded) == len(msgs)
+    pose = next(m for t, m in decoded if t == tp.UAV_POSE)
+    assert pose.header.frame_id == "map" and pose.pose.position.z == 60.0
+    snr = next(m for t, m in decoded if t == tp.CHANNEL_SNR)
+    assert snr.layout.dim[0].label == "slot=0" and list(snr.data) == [15.5, -3.25]
+
+
+def test_a_damaged_bag_is_reported_with_its_file_and_where_it_broke(tmp_path):
+    path = tmp_path / "b.mcap"
+    with BagWriter(path, chunk_size=2048) as bag:
+        for i in range(400):
+            bag.write(tp.UAV_POSE, cv.uav_pose(1.0, 2.0, 60.0, i, 1.0), i)
+    data = path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    with pytest.raises(BagDamage, match=r"cut\.mcap: damaged at byte [\d,]+ after \d+ messages"):
+        list(read_bag(cut))
+    damage: list = []
+    kept = list(read_bag(cut, damage=damage))
+    assert 0 < len(kept) < 400 and damage and damage[0].messages == len(kept)
+    assert [m.msg.header.stamp.sec for m in kept] == list(range(len(kept)))        # a prefix, in order
+    chunk = make_reader(open(path, "rb")).get_summary().chunk_indexes[2]
+    flipped = bytearray(data)
+    flipped[chunk.chunk_start_offset + chunk.chunk_length // 2] ^= 0xFF     # inside a chunk's compressed records
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(flipped))
+    damage = []
+    assert len(list(read_bag(bad, damage=damage))) < 400 and damage
+
+
+def _recorder(tmp_path, domain, chunk_size):
+    path = tmp_path / "rec.mcap"
+    env = {**os.environ, "ROS_DOMAIN_ID": str(domain)}
+    proc = subprocess.Popen([sys.executable, "-m", "uav_morl.runtime.main", "recorder_node", "--runtime", "dds",
+                             "-p", f"path:={path}", "-p", f"chunk_size:={chunk_size}"], env=env,
+                            stderr=subprocess.PIPE, text=True)
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    dds = DdsParticipant()
+    status = dds.reader(tp.STATUS)
+    heard = []
+    assert wait_until(lambda: any("uav_morl/recorder_node" in status_dict(m) for m in heard), 30,
+                      lambda: heard.extend(x for x in status.take(N=16) if isinstance(x, tp.TOPICS[tp.STATUS].type)))
+    writer = dds.writer(tp.UAV_POSE)
+    assert wait_until(lambda: len(writer.get_matched_subscriptions()) > 0, 10)
+    return proc, path, dds
+
+
+def _publish(dds, count):
+    for i in range(count):
+        dds.publish(tp.UAV_POSE, cv.uav_pose(float(i), 0.0, 60.0, i, 1.0))
+        if i % 50 == 0:
+            time.sleep(0.005)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_stopped_recorder_leaves_a_complete_bag(tmp_path, sig):
+    proc, path, dds = _recorder(tmp_path, unique_domain(), 65536)
+    _publish(dds, 600)
+    dds.flush(5.0)
+    time.sleep(0.3)
+    proc.send_signal(sig)
+    assert proc.wait(timeout=20) == 0, proc.stderr.read()
+    poses = [m.msg for m in read_bag(path) if m.topic == tp.UAV_POSE]
+    assert [p.pose.position.x for p in poses] == [float(i) for i in range(600)]
+    summary = make_reader(open(path, "rb")).get_summary()
+    assert summary is not None and summary.statistics.channel_message_counts
+    with AnyReader([path], default_typestore=STORE) as r:
+        assert sum(1 for c, _, _ in r.messages() if c.topic == tp.UAV_POSE) == 600
+
+
+def test_a_killed_recorder_leaves_a_bag_readable_up_to_its_last_chunk(tmp_path):
+    proc, path, dds = _recorder(tmp_path, unique_domain(), 4096)
+    _publish(dds, 2000)
+    dds.flush(5.0)
+    time.sleep(0.5)
+    proc.kill()
+    proc.wait(timeout=10)
+    damage: list = []
+    poses = [m.msg.pose.position.x for m in read_bag(path, damage=damage) if m.topic == tp.UAV_POSE]
+    assert damage and "damaged at byte" in str(damage[0])
+    assert poses == [float(i) for i in range(len(poses))]
+    assert len(poses) >= 2000 - 200                # at most the last 4 KiB chunk (~50 poses) and what was in flight
