@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
@@ -137,3 +138,74 @@ def test_a_killed_recorder_leaves_a_bag_readable_up_to_its_last_chunk(tmp_path):
     assert damage and "damaged at byte" in str(damage[0])
     assert poses == [float(i) for i in range(len(poses))]
     assert len(poses) >= 2000 - 200                # at most the last 4 KiB chunk (~50 poses) and what was in flight
+
+
+def test_collected_bag_gives_back_the_simulators_transitions_bit_for_bit(tmp_path, world):
+    from uav_morl.bags.collect import behaviour, collect
+    from uav_morl.bags.transitions import transitions_from_bags
+    produced = {k: [] for k in ("obs", "action", "reward", "next_obs", "terminated", "mask", "next_mask")}
+    finished = []
+
+    def keep(obs, action, reward, next_obs, terminated, mask, next_mask):
+        for key, value in zip(produced, (obs, action, reward, next_obs, terminated, mask, next_mask)):
+            produced[key].append(np.array(value, copy=True))
+
+    act = behaviour("random", world.scenario, seed=3)
+    result = collect(world, act, episodes=12, out=tmp_path, num_envs=4, seed=3, show_progress=False,
+                     on_transition=keep)
+    assert result["missions"] == 12
+    got = transitions_from_bags([result["path"]], world.scenario).arrays()
+    # what the simulator produced, re-ordered mission by mission as the bag holds them
+    env_streams = {k: np.stack(v, axis=1) for k, v in produced.items()}     # (envs, steps, ...)
+    missions = []
+    for e in range(4):
+        start = 0
+        for n, done in enumerate(env_streams["terminated"][e]):      # random valid actions always arrive
+            if done:
+                missions.append((e, start, n + 1))
+                start = n + 1
+    rebuilt_count = len(got["action"])
+    flat = {k: [] for k in produced}
+    for e, a, b in missions:
+        for k in produced:
+            flat[k].append(env_streams[k][e, a:b])
+    flat = {k: np.concatenate(v) for k, v in flat.items()}
+    # the bag holds the first 12 missions to finish; find each of its missions among the simulator's
+    assert rebuilt_count > 12 * 20
+    index = {}
+    for e, a, b in missions:
+        index[env_streams["obs"][e, a].tobytes() + env_streams["obs"][e, a + 1].tobytes()] = (e, a, b)
+    pos = 0
+    matched = 0
+    while pos < rebuilt_count:
+        key = got["obs"][pos].tobytes() + got["obs"][pos + 1].tobytes()
+        e, a, b = index[key]
+        for k in produced:
+            assert np.array_equal(got[k][pos:pos + b - a], env_streams[k][e, a:b].astype(got[k].dtype)), k
+        pos += b - a
+        matched += 1
+    assert matched == 12
+
+
+def test_offline_training_from_bags_uses_the_intact_ones_and_reports_the_damaged(tmp_path, world):
+    from test_trainer import TINY
+
+    from uav_morl.bags.collect import behaviour, collect
+    from uav_morl.learn.config import TrainConfig
+    from uav_morl.learn.offline import OfflineTrainer
+    bags = tmp_path / "bags"
+    for seed in (1, 2):
+        collect(world, behaviour("random", world.scenario, seed=seed), episodes=4, out=bags, num_envs=2, seed=seed,
+                show_progress=False)
+    whole = (bags / "collect_2.mcap").read_bytes()
+    (bags / "collect_2.mcap").write_bytes(whole[: len(whole) * 2 // 3])           # a truncated bag
+    log = []
+    cfg = TrainConfig(**{**TINY, "warmup_steps": 0})
+    trainer = OfflineTrainer(cfg, world.scenario, tmp_path / "run", bags, log=log.append)
+    assert any("collect_2.mcap: damaged at byte" in line for line in log)
+    intact = trainer.source["transitions"]
+    assert trainer.source["missions"] >= 4 + 1 and len(trainer.buffer) == intact
+    assert trainer.batch is not None and trainer.progress.step == 0
+    trainer.run(show_progress=False)
+    assert trainer.progress.updates == int(cfg.total_steps * cfg.updates_per_step)
+    assert (tmp_path / "run" / "policy.pt").exists() and (tmp_path / "run" / "metrics.csv").exists()

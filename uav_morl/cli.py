@@ -117,6 +117,14 @@ def _cmd_train(args: argparse.Namespace) -> int:
     if args.total_steps is not None:
         cfg = TrainConfig.from_mapping({**cfg.parameters(), "total_steps": args.total_steps})
     scenario = _scenario_of_config(config_path, cfg)
+    if args.from_bags:
+        from uav_morl.learn.offline import OfflineTrainer
+        trainer = OfflineTrainer(cfg, scenario, args.out, args.from_bags)
+        out = trainer.run(show_progress=not args.quiet)
+        print(f"trained {cfg.name} offline from {trainer.source['transitions']:,} transitions to "
+              f"{trainer.progress.updates:,} updates ({trainer.progress.wall_s / 60:.1f} min); policy: "
+              f"{out / 'policy.pt'}, metrics: {out / 'metrics.csv'}")
+        return 0
     trainer = resume_or_start(cfg, scenario, args.out, resume=not args.no_resume)
     if trainer.progress.step:
         print(f"resuming {args.out} at step {trainer.progress.step:,}")
@@ -131,6 +139,20 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
     evaluate_checkpoint(args.checkpoint, args.out, params=args.params, placements=args.placements,
                         trajectory_seed=args.seed, seed_base=args.seed_base)
+    return 0
+
+
+def _cmd_collect(args: argparse.Namespace) -> int:
+    from uav_morl.bags.collect import behaviour, collect
+    from uav_morl.scenario import Scenario
+    from uav_morl.sim.world import world_for
+
+    scenario = Scenario.load(args.params)
+    act = behaviour(args.policy, scenario, greedy=args.greedy, temperature=args.temperature, seed=args.seed)
+    r = collect(world_for(scenario), act, args.episodes, args.out, num_envs=args.num_envs, seed=args.seed,
+                preference=args.preference, lean=args.lean)
+    print(f"wrote {r['path']}: {r['missions']:,} missions, {r['slots']:,} slots, {r['messages']:,} messages in "
+          f"{r['seconds']:.1f} s ({r['slots'] / r['seconds']:,.0f} slots/s)")
     return 0
 
 
@@ -194,6 +216,8 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--total-steps", type=int, default=None, help="override the config's total_steps")
     train.add_argument("--no-resume", action="store_true", help="ignore a trainer_state.pt in --out")
     train.add_argument("--quiet", action="store_true", help="no progress bar")
+    train.add_argument("--from-bags", default=None, metavar="DIR",
+                       help="train offline from the transitions of the MCAP bags in DIR (no simulator in the loop)")
     train.set_defaults(func=_cmd_train)
 
     evaluate = sub.add_parser("evaluate", help="the paper's evaluation of a checkpoint, with Naive, and figures")
@@ -229,6 +253,20 @@ def build_parser() -> argparse.ArgumentParser:
     launch.add_argument("--command-timeout", dest="command_timeout", type=float, default=None)
     launch.add_argument("--record", default=None, metavar="BAG.mcap", help="record every topic to this MCAP file")
     launch.set_defaults(func=_cmd_launch)
+
+    collect_ = sub.add_parser("collect", help="fly missions in the batched simulator and write them as MCAP bags")
+    collect_.add_argument("--policy", default="random", help="a MOSAC checkpoint, or 'random' (valid actions)")
+    collect_.add_argument("--episodes", type=int, required=True, help="missions to write")
+    collect_.add_argument("--out", required=True, help="a folder (collect_<seed>.mcap inside) or a .mcap path")
+    collect_.add_argument("--num-envs", dest="num_envs", type=int, default=16)
+    collect_.add_argument("--seed", type=int, default=0, help="placements, preferences and sampling")
+    collect_.add_argument("--preference", type=float, nargs=2, default=None, help="fixed [w_data w_energy] "
+                          "(default: drawn uniformly on the simplex per mission)")
+    collect_.add_argument("--greedy", action="store_true", help="MOSAC: the most likely action, not a sample")
+    collect_.add_argument("--temperature", type=float, default=1.0, help="MOSAC: sample from softmax(l/τ)")
+    collect_.add_argument("--lean", action="store_true", help="only what training needs (positions, transitions)")
+    collect_.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")
+    collect_.set_defaults(func=_cmd_collect)
 
     preference = sub.add_parser("preference", help="publish a preference [w_data, w_energy] on /preference")
     preference.add_argument("weights", type=float, nargs="+", metavar="W", help="w_data w_energy")

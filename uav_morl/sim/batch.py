@@ -143,10 +143,15 @@ class HarvestBatch:
         done = self._terminated | self._truncated
         info: dict[str, Any] = {"final_obs": self.obs.copy(), "final_mask": self.mask.copy(),
                                 "collected": self._collected.copy(), "energy": self._energy.copy(),
-                                "granted": self._granted.copy(), "refused": self._refused.copy()}
+                                "granted": self._granted.copy(), "applied": self._applied.copy(),
+                                "refused": self._refused.copy()}
         if done.any():
             which = np.flatnonzero(done)
             info["episode_done"] = which
+            st = self.state                                  # the finished episodes' last state, before the reset
+            info["final_position"] = st.position[which].copy()
+            info["final_battery"] = st.battery[which].copy()
+            info["final_snr_db"] = st.snr_db[which].copy()
             info["episode"] = self._episode[which].copy()   # columns: data, battery used, length
             info["episode_exploring"] = self.exploring[which].copy()
             self._restart(which)

@@ -1,0 +1,100 @@
+"""Transitions (s, a, r, s', mask, mask', done) rebuilt exactly from a bag — from the graph or from ``collect``.
+
+A mission is its ``/devices/positions`` message (the devices' ground positions, stamped with its first slot)
+followed by one ``/mission/transition`` record per slot, which holds the slot's position, battery, SNRs, the
+applied action, what each device delivered, the vector reward, both masks, the next position and the next slot's
+SNRs. The buffers are inferred from the deliveries, slot by slot in the simulator's order, and each observation
+is written by the simulator's own :func:`~uav_morl.sim.observation.observe_into`: the transitions equal, bit for
+bit, those the simulator handed the replay buffer (tested).
+"""
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from msg_adapters import conversions as cv
+from uav_morl.bags.reader import read_bag
+from uav_morl.nodes import topics as tp
+from uav_morl.scenario import Scenario
+from uav_morl.sim.observation import observation_size, observe_into
+from uav_morl.sim.uav import NUM_ACTIONS, battery_to_destination
+
+
+@dataclass
+class Transitions:
+    obs: list = field(default_factory=list)
+    action: list = field(default_factory=list)
+    reward: list = field(default_factory=list)
+    next_obs: list = field(default_factory=list)
+    terminated: list = field(default_factory=list)
+    mask: list = field(default_factory=list)
+    next_mask: list = field(default_factory=list)
+    missions: int = 0
+    skipped: int = 0          # transitions of missions whose start (device positions) is not in the bag
+
+    def __len__(self) -> int:
+        return len(self.action)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        k = len(self.obs[0]) if self.obs else 0
+        return {"obs": np.array(self.obs, np.float32).reshape(-1, k),
+                "action": np.array(self.action, np.int64),
+                "reward": np.array(self.reward, np.float32).reshape(-1, 2),
+                "next_obs": np.array(self.next_obs, np.float32).reshape(-1, k),
+                "terminated": np.array(self.terminated, np.bool_),
+                "mask": np.array(self.mask, np.uint8).reshape(-1, NUM_ACTIONS),
+                "next_mask": np.array(self.next_mask, np.uint8).reshape(-1, NUM_ACTIONS)}
+
+
+def observation(s: Scenario, xy, battery: float, remaining: np.ndarray, device_xy: np.ndarray,
+                snr: np.ndarray) -> np.ndarray:
+    out = np.zeros(observation_size(s.num_devices), np.float32)
+    i, j = int(round(xy[0] / s.step_length)), int(round(xy[1] / s.step_length))
+    fi, fj = s.destination_index
+    observe_into(out, i * s.step_length, j * s.step_length, float(battery),
+                 battery_to_destination(i, j, fi, fj, s.move_cost), remaining, device_xy,
+                 np.asarray(snr, np.float64), s.altitude, fi * s.step_length, fj * s.step_length,
+                 s.battery_capacity, s.initial_data, max(s.area_x, s.area_y), s.snr_threshold_db)
+    return out
+
+
+def transitions_from_bags(paths, scenario: Scenario, damage: list | None = None) -> Transitions:
+    """Every transition of every bag; a damaged bag contributes what it holds before the damage (reported in
+    ``damage``; without a list, the first damage raises)."""
+    out = Transitions()
+    for path in paths:
+        _one_bag(Path(path), scenario, out, damage)
+    return out
+
+
+def _one_bag(path: Path, s: Scenario, out: Transitions, damage) -> None:
+    device_xy = remaining = None
+    mission_start = None
+    for m in read_bag(path, topics={tp.DEVICE_POSITIONS, tp.TRANSITION}, damage=damage):
+        if m.topic == tp.DEVICE_POSITIONS:
+            t0 = cv.slot_of(m.msg.header, s.slot)
+            if mission_start is not None and t0 <= mission_start:
+                continue                                       # a latched copy of the same mission
+            device_xy = cv.parse_device_poses(m.msg)
+            if len(device_xy) != s.num_devices:
+                raise ValueError(f"{path}: a mission with {len(device_xy)} devices, the scenario has "
+                                 f"{s.num_devices}")
+            remaining = np.full(s.num_devices, s.initial_data)
+            mission_start = t0
+            out.missions += 1
+            continue
+        tr = json.loads(m.msg.data)
+        if mission_start is None or tr["slot"] < mission_start:
+            out.skipped += 1
+            continue
+        out.obs.append(observation(s, tr["position"], tr["battery"], remaining, device_xy, tr["snr"]))
+        remaining = remaining - np.asarray(tr["collected_by_device"], np.float64)
+        out.next_obs.append(observation(s, tr["next_position"], tr["battery"] - tr["energy"], remaining, device_xy,
+                                        tr["next_snr"]))
+        out.action.append(tr["action"])
+        out.reward.append(np.asarray(tr["reward"], np.float64).astype(np.float32))
+        out.terminated.append(bool(tr["terminated"]))
+        out.mask.append(tr["mask"])
+        out.next_mask.append(tr["next_mask"])

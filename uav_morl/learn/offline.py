@@ -1,0 +1,69 @@
+"""Offline training: MOSAC from recorded bags, no simulator in the loop (evaluation still flies it).
+
+The replay buffer is filled once with every transition the bags hold (:mod:`uav_morl.bags.transitions`) — its
+capacity is the config's ``buffer_size`` or the data's size, whichever is larger — and the trainer then only
+updates: each loop step does ``num_envs × updates_per_step`` updates and advances the schedules by ``num_envs``
+steps, exactly the cadence of an online run of the same config, so the two compare at equal budgets. A damaged
+bag is reported (file, byte, messages read) and what it held before the damage is used; the other bags are used
+whole.
+"""
+
+from pathlib import Path
+
+import torch
+
+from uav_morl.bags.transitions import transitions_from_bags
+from uav_morl.learn.config import TrainConfig
+from uav_morl.learn.replay import ReplayBuffer
+from uav_morl.learn.trainer import Trainer
+from uav_morl.scenario import Scenario
+
+
+def bag_files(source: str | Path) -> list[Path]:
+    source = Path(source)
+    files = sorted(source.glob("**/*.mcap")) if source.is_dir() else [source]
+    if not files:
+        raise FileNotFoundError(f"no .mcap bags in {source}")
+    return files
+
+
+class OfflineTrainer(Trainer):
+    def __init__(self, config: TrainConfig, scenario: Scenario, out, bags: str | Path, log=print):
+        super().__init__(config, scenario, out)
+        self.damage: list = []
+        files = bag_files(bags)
+        data = transitions_from_bags(files, scenario, damage=self.damage)
+        for d in self.damage:
+            log(f"warning: {d}; its first {d.messages:,} messages are used")
+        if not len(data):
+            raise ValueError(f"no transitions in {len(files)} bag(s) under {bags}")
+        arrays = data.arrays()
+        self.buffer = ReplayBuffer(max(config.buffer_size, len(data)), self.buffer.obs.shape[1],
+                                   self.buffer.mask.shape[1], 2, seed=config.seed + 1)
+        self.buffer.add(arrays["obs"], arrays["action"], arrays["reward"], arrays["next_obs"], arrays["terminated"],
+                        arrays["mask"], arrays["next_mask"])
+        self.source = {"bags": [str(f) for f in files], "transitions": len(data), "missions": data.missions,
+                       "damaged": [str(d) for d in self.damage]}
+        log(f"replay filled from {len(files)} bag(s): {len(data):,} transitions of {data.missions:,} missions")
+
+    def collect_and_update(self) -> None:
+        cfg, p = self.cfg, self.progress
+        p.step += cfg.num_envs
+        p.update_credit += cfg.num_envs * cfg.updates_per_step
+        fraction = cfg.entropy_fraction(p.step)
+        while p.update_credit >= 1.0:
+            self.last_losses = self.agent.update(*self.buffer.sample(cfg.batch_size), entropy_fraction=fraction)
+            p.update_credit -= 1.0
+            p.updates += 1
+
+    def state_dict(self):
+        state = super().state_dict()
+        state["offline_source"] = self.source
+        return state
+
+
+def train_from_bags(config: TrainConfig, scenario: Scenario, out, bags, log=print) -> OfflineTrainer:
+    torch.set_num_threads(config.threads)
+    trainer = OfflineTrainer(config, scenario, out, bags, log=log)
+    trainer.run()
+    return trainer
