@@ -36,6 +36,7 @@ setup(
         "tqdm>=4.66",
         "cyclonedds>=0.10.5",
         "mcap>=1.1",
+        "rerun-sdk>=0.41,<0.42",
         # torch is installed first, pinned, by scripts/bootstrap.sh (a bare requirement pulls a CUDA build)
         "torch>=2.4",
     ],

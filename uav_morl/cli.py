@@ -156,6 +156,22 @@ def _cmd_collect(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from uav_morl.replay.rerun_replay import replay
+    from uav_morl.scenario import Scenario
+
+    if not args.save and not args.spawn:
+        args.save = str(Path(args.bag).with_suffix(".rrd"))
+    damage: list = []
+    counts = replay(args.bag, Scenario.load(args.params), save=args.save, spawn=args.spawn, damage=damage)
+    for d in damage:
+        print(f"warning: {d}; replayed up to there", file=sys.stderr)
+    where = f"wrote {args.save}" if args.save else "sent to the viewer"
+    print(f"{where}: {counts['missions']} mission(s), {counts['slots']:,} slots, {counts['buildings']} buildings"
+          + (f"; open it with: rerun {args.save}" if args.save else ""))
+    return 0
+
+
 def _cmd_launch(args: argparse.Namespace) -> int:
     from uav_morl.runtime.launcher import launch
 
@@ -267,6 +283,13 @@ def build_parser() -> argparse.ArgumentParser:
     collect_.add_argument("--lean", action="store_true", help="only what training needs (positions, transitions)")
     collect_.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")
     collect_.set_defaults(func=_cmd_collect)
+
+    replay_ = sub.add_parser("replay", help="a bag as a Rerun recording (.rrd), or live in a Rerun viewer")
+    replay_.add_argument("bag", help="an MCAP bag (from launch --record, collect or ros2 bag record)")
+    replay_.add_argument("--save", default=None, metavar="OUT.rrd", help="write a recording (default: BAG.rrd)")
+    replay_.add_argument("--spawn", action="store_true", help="stream to a spawned Rerun viewer instead")
+    replay_.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")
+    replay_.set_defaults(func=_cmd_replay)
 
     preference = sub.add_parser("preference", help="publish a preference [w_data, w_energy] on /preference")
     preference.add_argument("weights", type=float, nargs="+", metavar="W", help="w_data w_energy")

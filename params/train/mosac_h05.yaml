@@ -9,6 +9,8 @@ mosac_trainer:
     num_envs: 16
     warmup_steps: 10000
     exploring_starts: 0.5
+    guided_missions: 0.25
+    warmup_random: 0.2
     updates_per_step: 0.5
     batch_size: 128
     buffer_size: 500000

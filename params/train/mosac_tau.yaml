@@ -3,8 +3,10 @@
 # 500K environment steps). Parameters the paper leaves open are chosen here and explained in README.md
 # ("Parameters the paper left open"): among them, half an update per environment step over 16 parallel
 # scenarios (twice the placements per update of the paper's protocol, for the same compute) and layer-normalised
-# critics (the plain ones diverged after ~60K updates in every run of session 1), and exploring starts: half the
-# training missions begin from a random feasible state, the other half from p_I (evaluation: p_I only).
+# critics (the plain ones diverged after ~60K updates in every run of session 1), exploring starts (half the
+# training missions begin from a random feasible state; evaluation: p_I only) and guided missions (a quarter are
+# flown by the Naive family with 20 % random actions: missions that reach p_F with battery to spare, which a
+# high-entropy policy almost never flies — without them the critic cannot see that flying home saves energy).
 mosac_trainer:
   ros__parameters:
     name: MOSAC-tau
@@ -14,6 +16,8 @@ mosac_trainer:
     num_envs: 16
     warmup_steps: 10000
     exploring_starts: 0.5
+    guided_missions: 0.25
+    warmup_random: 0.2
     updates_per_step: 0.5
     batch_size: 128
     buffer_size: 500000

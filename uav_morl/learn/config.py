@@ -44,6 +44,10 @@ class TrainConfig(MosacHyperparameters):
     exploring_starts: float = 0.0
     """Fraction of training episodes that start from a random state (lattice point, feasible battery, partly
     drained buffers) instead of p_I (see :class:`uav_morl.sim.batch.HarvestBatch`); evaluation always starts at p_I."""
+    guided_missions: float = 0.0
+    """Fraction of training missions (after the warm-up) flown by the Naive family — N drawn per mission, each action
+    replaced by a random valid one with probability ``warmup_random`` — instead of π^τ. Off-policy data of missions
+    that fly home with battery to spare; the critic still evaluates π."""
     updates_per_step: float = 1.0
     """Gradient updates per environment step (the paper's protocol: 1)."""
     batch_size: int = 256
@@ -95,6 +99,9 @@ class TrainConfig(MosacHyperparameters):
         if not 0 <= self.exploring_starts <= 1:
             raise ConfigError(f"training parameter 'exploring_starts' must lie in [0, 1], got "
                               f"{self.exploring_starts!r}")
+        if not 0 <= self.guided_missions <= 1:
+            raise ConfigError(f"training parameter 'guided_missions' must lie in [0, 1], got "
+                              f"{self.guided_missions!r}")
         if not 0 <= self.warmup_random <= 1:
             raise ConfigError(f"training parameter 'warmup_random' must lie in [0, 1], got {self.warmup_random!r}")
         if not 0 <= self.gamma <= 1:   # 1 is sound here: every mission ends within max_steps slots

@@ -71,6 +71,7 @@ class Trainer:
         self.mask = info["action_mask"]
         self.preference = self._draw_preferences(config.num_envs)
         self.warmup_rules = [self._new_rule() for _ in range(config.num_envs)]
+        self.guided = np.zeros(config.num_envs, np.bool_)     # missions flown by the Naive family (guided_missions)
         self.progress = Progress()
         self.last_losses: dict[str, torch.Tensor] = {}
         self.train_episodes: list[tuple[float, float]] = []
@@ -85,35 +86,47 @@ class Trainer:
 
     def _behaviour(self) -> np.ndarray:
         p = self.progress
+        scores = self.rng.random(self.mask.shape) * self.mask
+        uniform = scores.argmax(axis=1)
         if p.step < self.cfg.warmup_steps:
-            scores = self.rng.random(self.mask.shape) * self.mask
-            uniform = scores.argmax(axis=1)
             if self.cfg.warmup_policy == "uniform":
                 return uniform
-            # the Naive family seeds the buffer with missions that arrive early, at every trade-off (uniform
-            # random walks always exhaust the battery); a 10K-update trial showed no gain, see README
-            ruled = np.array([rule.act(o, m) for rule, o, m in zip(self.warmup_rules, self.obs, self.mask)])
-            explore = self.rng.random(len(ruled)) < self.cfg.warmup_random
-            return np.where(explore, uniform, ruled)
-        return self.agent.act(torch.from_numpy(self.obs), torch.from_numpy(self.preference),
-                              torch.from_numpy(self.mask).bool(), temperature=self.cfg.temperature(p.step),
-                              generator=self.act_generator).numpy()
+            return self._ruled(uniform, np.ones(self.cfg.num_envs, np.bool_))
+        actions = self.agent.act(torch.from_numpy(self.obs), torch.from_numpy(self.preference),
+                                 torch.from_numpy(self.mask).bool(), temperature=self.cfg.temperature(p.step),
+                                 generator=self.act_generator).numpy()
+        if self.guided.any():
+            actions = np.where(self.guided, self._ruled(uniform, self.guided), actions)
+        return actions
+
+    def _ruled(self, uniform: np.ndarray, which: np.ndarray) -> np.ndarray:
+        """The Naive family's actions (N drawn per mission) where ``which``, each replaced by a uniformly random
+        valid one with probability ``warmup_random``: missions that arrive early, at every trade-off."""
+        ruled = uniform.copy()
+        for e in np.flatnonzero(which):
+            ruled[e] = self.warmup_rules[e].act(self.obs[e], self.mask[e])
+        explore = self.rng.random(len(ruled)) < self.cfg.warmup_random
+        return np.where(explore, uniform, ruled)
 
     def collect_and_update(self) -> None:
         """One step of every scenario (Alg. 1 steps 7–11), then the updates it pays for (steps 12–18)."""
         cfg, p = self.cfg, self.progress
         actions = self._behaviour()
+        guided_before = self.guided.copy()
         obs, reward, terminated, truncated, info = self.batch.step(actions)
         self.buffer.add(self.obs, actions, reward, info["final_obs"], terminated, self.mask, info["final_mask"])
         self.obs, self.mask = obs, info["action_mask"]
         if "episode_done" in info:
             done = info["episode_done"]
             self.preference[done] = self._draw_preferences(len(done))      # Alg. 1 step 5, per scenario
-            if p.step < cfg.warmup_steps and cfg.warmup_policy == "naive":
-                for e in done:
-                    self.warmup_rules[e] = self._new_rule()
-            self.train_episodes += [(float(r[0]), float(r[1]))                  # missions from p_I only
-                                    for r, x in zip(info["episode"], info["episode_exploring"]) if not x]
+            for e in done:
+                self.warmup_rules[e] = self._new_rule()
+                if cfg.guided_missions > 0:
+                    self.guided[e] = self.rng.random() < cfg.guided_missions
+            # the policy's own missions from p_I only (not exploring starts, not guided)
+            self.train_episodes += [(float(r[0]), float(r[1])) for e, r, x in
+                                    zip(done, info["episode"], info["episode_exploring"])
+                                    if not x and not guided_before[e]]
             self.train_episodes = self.train_episodes[-200:]
         p.step += cfg.num_envs
         if p.step < cfg.warmup_steps:
@@ -157,6 +170,7 @@ class Trainer:
             "progress": vars(self.progress).copy(),
             "train_episodes": [list(e) for e in self.train_episodes],
             "warmup_rules": [rule.state() for rule in self.warmup_rules],
+            "guided": torch.from_numpy(self.guided.copy()),
             "config": self.cfg.parameters(),
             "scenario_fingerprint": self.scenario.fingerprint(),
         }
@@ -178,6 +192,8 @@ class Trainer:
         self.preference = state["preference"].numpy().copy()
         self.progress = Progress(**state["progress"])
         self.train_episodes = [tuple(e) for e in state["train_episodes"]]
+        if "guided" in state:
+            self.guided = state["guided"].numpy().copy()
         for rule, saved in zip(self.warmup_rules, state.get("warmup_rules", [])):
             rule.load_state(saved)
 
