@@ -209,3 +209,33 @@ def test_offline_training_from_bags_uses_the_intact_ones_and_reports_the_damaged
     trainer.run(show_progress=False)
     assert trainer.progress.updates == int(cfg.total_steps * cfg.updates_per_step)
     assert (tmp_path / "run" / "policy.pt").exists() and (tmp_path / "run" / "metrics.csv").exists()
+
+
+def test_a_bag_recorded_from_the_graph_gives_back_the_environments_transitions(tmp_path, scenario):
+    from uav_morl.bags.transitions import transitions_from_bags
+    from uav_morl.references.naive import NaivePolicy
+    from uav_morl.sim.env import HarvestEnv
+    domain = unique_domain()
+    bag = tmp_path / "graph.mcap"
+    env_vars = {**os.environ, "ROS_DOMAIN_ID": str(domain)}
+    done = subprocess.run([sys.executable, "-m", "uav_morl.cli", "launch", "--record", str(bag), "--policy", "naive",
+                           "--seed", "1000002", "--missions", "2"], env=env_vars, capture_output=True, text=True,
+                          timeout=180)
+    assert done.returncode == 0, done.stderr
+    got = transitions_from_bags([bag], scenario).arrays()
+    rule = NaivePolicy.for_scenario(scenario, 6)
+    env = HarvestEnv()
+    expected = {k: [] for k in ("obs", "action", "reward", "next_obs", "terminated", "mask", "next_mask")}
+    for seed in (1_000_002, 1_000_003):
+        obs, info = env.reset(seed=seed)
+        rule.reset()
+        over = False
+        while not over:
+            mask = info["action_mask"]
+            a = rule.act(obs, mask)
+            nxt, r, term, trunc, info = env.step(a)
+            for key, value in zip(expected, (obs, a, r, nxt, term, mask, info["action_mask"])):
+                expected[key].append(value)
+            obs, over = nxt, term or trunc
+    for key, values in expected.items():
+        assert np.array_equal(got[key], np.array(values).astype(got[key].dtype)), key

@@ -67,3 +67,16 @@ def test_rerun_imports_the_bags_natively(bag, tmp_path):
     counts = rows(rrd)
     assert counts[("/uav/pose", "CoordinateFrame")] == result["slots"]     # PoseStamped understood as poses
     assert sum(n for (entity, _), n in counts.items() if entity == "/mission/transition") >= result["slots"]
+
+
+def test_the_launcher_shows_a_live_rerun_view(tmp_path):
+    from graph_support import unique_domain
+    rrd = tmp_path / "live.rrd"
+    env = {**ENV, "ROS_DOMAIN_ID": str(unique_domain())}
+    done = subprocess.run([sys.executable, "-m", "uav_morl.cli", "launch", "--rerun", str(rrd), "--policy", "naive",
+                           "--seed", "1000004"], env=env, capture_output=True, text=True, timeout=180)
+    assert done.returncode == 0, done.stderr
+    slots = int(re.search(r"mission 0 \(seed 1000004\): .* (\d+) slots", done.stderr).group(1))
+    counts = rows(rrd)
+    assert counts[("/world/uav", "Points3D")] == slots + 1
+    assert counts[("/world/city", "Boxes3D")] == 1

@@ -183,14 +183,19 @@ def _cmd_launch(args: argparse.Namespace) -> int:
     for key in ("seed", "missions", "mode", "rate_hz", "pace_hz", "command_timeout"):
         if getattr(args, key) is not None:
             overrides["sim_node"][key] = getattr(args, key)
-    nodes = None
+    from uav_morl.nodes.params import load_node_params
+    from uav_morl.runtime.launcher import NODES
+    nodes, extra = NODES, []
     if args.record:
-        from uav_morl.nodes.params import load_node_params
-        from uav_morl.runtime.launcher import NODES
-        peers = load_node_params("sim_node", args.params).wait_for
-        overrides["sim_node"]["wait_for"] = list(peers) + ["recorder_node"]
         overrides["recorder_node"] = {"path": str(Path(args.record).resolve())}
-        nodes = ("recorder_node",) + NODES
+        extra.append("recorder_node")
+    if args.rerun:
+        overrides["rerun_node"] = {"save": "" if args.rerun == "spawn" else str(Path(args.rerun).resolve())}
+        extra.append("rerun_node")
+    if extra:
+        peers = load_node_params("sim_node", args.params).wait_for
+        overrides["sim_node"]["wait_for"] = list(peers) + extra
+        nodes = tuple(extra) + NODES
     return launch(args.params, overrides, nodes=nodes)
 
 
@@ -268,6 +273,8 @@ def build_parser() -> argparse.ArgumentParser:
     launch.add_argument("--pace-hz", dest="pace_hz", type=float, default=None, help="lockstep: at most N slots/s")
     launch.add_argument("--command-timeout", dest="command_timeout", type=float, default=None)
     launch.add_argument("--record", default=None, metavar="BAG.mcap", help="record every topic to this MCAP file")
+    launch.add_argument("--rerun", nargs="?", const="spawn", default=None, metavar="OUT.rrd",
+                        help="a live Rerun view: a spawned viewer, or (with a path) an .rrd written as it flies")
     launch.set_defaults(func=_cmd_launch)
 
     collect_ = sub.add_parser("collect", help="fly missions in the batched simulator and write them as MCAP bags")

@@ -132,8 +132,15 @@ class RecorderParams(NodeParams):
         self._positive("chunk_size")
 
 
+@dataclass(frozen=True)
+class RerunParams(NodeParams):
+    save: str = ""
+    """An .rrd file to write; empty: spawn a Rerun viewer and stream to it."""
+
+
 PARAMS = {"sim_node": SimParams, "device_node": DeviceParams, "scheduler_node": SchedulerParams,
-          "policy_node": PolicyParams, "recorder_node": RecorderParams}
+          "policy_node": PolicyParams, "recorder_node": RecorderParams,
+          "rerun_node": RerunParams}
 
 
 def load_node_params(node: str, path: str | Path | None = None, overrides: dict[str, Any] | None = None):

@@ -53,106 +53,125 @@ def log_city(rr, scenario: Scenario, city: City) -> int:
     return len(boxes)
 
 
-def replay(bag: str | Path, scenario: Scenario | None = None, save: str | Path | None = None, spawn: bool = False,
-           damage: list | None = None) -> dict:
-    """Write (``save``) or show (``spawn``) the bag's missions; returns what was logged, counted."""
-    import rerun as rr
+class RerunLogger:
+    """Logs missions slot by slot to one Rerun recording stream: the bag replay's and the live view's core."""
 
-    scenario = scenario or Scenario.load()
-    rec = rr.RecordingStream("uav_morl", recording_id=f"replay-{Path(bag).stem}")
+    def __init__(self, rec, scenario: Scenario):
+        import rerun as rr
+        self.rec, self.s = rec, scenario
+        self.rr = _Bound(rr, rec)
+        self.counts = {"buildings": log_city(self.rr, scenario, City.load(scenario.city_path)), "missions": 0,
+                       "slots": 0}
+        for name in ("battery", "collected"):
+            self.rr.log(f"plots/{name}", rr.SeriesLines(names=name), static=True)
+        for d in range(scenario.num_devices):
+            self.rr.log(f"plots/snr/device{d}", rr.SeriesLines(names=f"device {d}"), static=True)
+        for name in ("w_data", "w_energy"):
+            self.rr.log(f"plots/preference/{name}", rr.SeriesLines(names=name), static=True)
+        self.device_xy = self.remaining = None
+        self.mission_start = None
+        self.path: list = []
+        self.collected_total = 0.0
+        self.preference = None
+
+    def positions(self, msg) -> None:
+        t0 = cv.slot_of(msg.header, self.s.slot)
+        if self.mission_start is not None and t0 <= self.mission_start:
+            return                                               # a latched copy of the mission in progress
+        self.mission_start, self.device_xy = t0, cv.parse_device_poses(msg)
+        self.remaining = np.full(len(self.device_xy), self.s.initial_data)
+        self.path, self.collected_total = [], 0.0
+        self.counts["missions"] += 1
+
+    def preference_message(self, msg) -> None:
+        try:
+            self.preference = cv.parse_preference(msg)
+        except cv.MalformedMessage:
+            pass                                                 # the policy node refuses it too
+
+    def transition(self, msg) -> None:
+        tr = json.loads(msg.data)
+        if self.device_xy is None:
+            return
+        rr, s = self.rr, self.s
+        slot = tr["slot"]
+        self.rec.set_time("slot", sequence=slot)
+        x, y = tr["position"]
+        self.path.append((x, y, s.altitude))
+        served = int(np.argmax(tr["collected_by_device"])) if tr["collected"] > 0 else -1
+        preference = tr.get("preference") or (self.preference.tolist() if self.preference is not None else None)
+        self._uav()
+        self._devices()
+        if served >= 0:
+            dx, dy = self.device_xy[served]
+            rr.log("world/link", rr.LineStrips3D([[self.path[-1], (dx, dy, 0.0)]], colors=[(40, 200, 255)],
+                                                 radii=1.0))
+        else:
+            rr.log("world/link", rr.Clear(recursive=False))
+        rr.log("plots/battery", rr.Scalars(tr["battery"]))
+        rr.log("plots/collected", rr.Scalars(self.collected_total))
+        for d, snr in enumerate(tr.get("snr", [])):
+            rr.log(f"plots/snr/device{d}", rr.Scalars(snr))
+        if preference is not None:
+            rr.log("plots/preference/w_data", rr.Scalars(preference[0]))
+            rr.log("plots/preference/w_energy", rr.Scalars(preference[1]))
+        self.remaining = self.remaining - np.asarray(tr["collected_by_device"])
+        self.collected_total += tr["collected"]
+        self.counts["slots"] += 1
+        if tr["terminated"] or tr["truncated"]:                  # the arrival, one slot later
+            self.rec.set_time("slot", sequence=slot + 1)
+            nx, ny = tr["next_position"]
+            self.path.append((nx, ny, s.altitude))
+            self._uav()
+            rr.log("world/link", rr.Clear(recursive=False))
+            self._devices()
+            rr.log("plots/battery", rr.Scalars(tr["battery"] - tr["energy"]))
+            rr.log("plots/collected", rr.Scalars(self.collected_total))
+
+    def _uav(self):
+        rr = self.rr
+        rr.log("world/uav", rr.Points3D([self.path[-1]], colors=[(220, 30, 30)], radii=5))
+        rr.log("world/trajectory", rr.LineStrips3D([self.path], colors=[(220, 30, 30)], radii=1.5))
+
+    def _devices(self):
+        rr = self.rr
+        left = np.clip(self.remaining / self.s.initial_data, 0.0, 1.0)[:, None]
+        colours = (EMPTY + (FULL - EMPTY) * left).astype(np.uint8)
+        rr.log("world/devices", rr.Points3D([(x, y, 0.0) for x, y in self.device_xy], colors=colours, radii=5,
+                                            labels=[f"{r:.0f}" for r in self.remaining]))
+
+
+def open_stream(name: str, save: str | Path | None = None, spawn: bool = False):
+    import rerun as rr
+    rec = rr.RecordingStream("uav_morl", recording_id=name)
     if save is not None:
         Path(save).parent.mkdir(parents=True, exist_ok=True)
         rec.save(str(save), default_blueprint=blueprint())
     elif spawn:
         rec.spawn(default_blueprint=blueprint())
     else:
-        raise ValueError("replay needs save=PATH or spawn=True")
-    rr_ = _Bound(rr, rec)
-    counts = {"buildings": log_city(rr_, scenario, City.load(scenario.city_path)), "missions": 0, "slots": 0}
-    k = scenario.num_devices
-    for name in ("battery", "collected"):
-        rr_.log(f"plots/{name}", rr.SeriesLines(names=name), static=True)
-    for d in range(k):
-        rr_.log(f"plots/snr/device{d}", rr.SeriesLines(names=f"device {d}"), static=True)
-    for name in ("w_data", "w_energy"):
-        rr_.log(f"plots/preference/{name}", rr.SeriesLines(names=name), static=True)
-    device_xy = remaining = None
-    path: list = []
-    collected_total = 0.0
-    mission_start = None
-    preference = None
-    for m in read_bag(bag, topics={tp.DEVICE_POSITIONS, tp.TRANSITION, tp.PREFERENCE}, damage=damage):
-        if m.topic == tp.PREFERENCE:
-            try:
-                preference = cv.parse_preference(m.msg)
-            except cv.MalformedMessage:
-                pass
-            continue
-        if m.topic == tp.DEVICE_POSITIONS:
-            t0 = cv.slot_of(m.msg.header, scenario.slot)
-            if mission_start is not None and t0 <= mission_start:
-                continue
-            mission_start, device_xy = t0, cv.parse_device_poses(m.msg)
-            remaining = np.full(len(device_xy), scenario.initial_data)
-            path, collected_total = [], 0.0
-            counts["missions"] += 1
-            continue
-        tr = json.loads(m.msg.data)
-        if device_xy is None:
-            continue
-        slot = tr["slot"]
-        rec.set_time("slot", sequence=slot)
-        x, y = tr["position"]
-        path.append((x, y, scenario.altitude))
-        served = int(np.argmax(tr["collected_by_device"])) if tr["collected"] > 0 else -1
-        _log_slot(rr_, rr, scenario, device_xy, remaining, path, served, tr, collected_total,
-                  tr.get("preference") or (preference.tolist() if preference is not None else None))
-        remaining = remaining - np.asarray(tr["collected_by_device"])
-        collected_total += tr["collected"]
-        counts["slots"] += 1
-        if tr["terminated"] or tr["truncated"]:
-            rec.set_time("slot", sequence=slot + 1)
-            nx, ny = tr["next_position"]
-            path.append((nx, ny, scenario.altitude))
-            rr_.log("world/uav", rr.Points3D([path[-1]], colors=[(220, 30, 30)], radii=5))
-            rr_.log("world/trajectory", rr.LineStrips3D([path], colors=[(220, 30, 30)], radii=1.5))
-            rr_.log("world/link", rr.Clear(recursive=False))
-            _log_devices(rr_, rr, device_xy, remaining, scenario)
-            rr_.log("plots/battery", rr.Scalars(tr["battery"] - tr["energy"]))
-            rr_.log("plots/collected", rr.Scalars(collected_total))
+        raise ValueError("a Rerun view needs save=PATH or spawn=True")
+    return rec
+
+
+def replay(bag: str | Path, scenario: Scenario | None = None, save: str | Path | None = None, spawn: bool = False,
+           damage: list | None = None) -> dict:
+    """Write (``save``) or show (``spawn``) the bag's missions; returns what was logged, counted."""
+    scenario = scenario or Scenario.load()
+    rec = open_stream(f"replay-{Path(bag).stem}", save, spawn)
+    logger = RerunLogger(rec, scenario)
+    handlers = {tp.DEVICE_POSITIONS: logger.positions, tp.TRANSITION: logger.transition,
+                tp.PREFERENCE: logger.preference_message}
+    for m in read_bag(bag, topics=set(handlers), damage=damage):
+        handlers[m.topic](m.msg)
     rec.flush()
     if save is not None:
         rec.disconnect()
-    return counts
-
-
-def _log_devices(rr_, rr, device_xy, remaining, s):
-    left = np.clip(remaining / s.initial_data, 0.0, 1.0)[:, None]
-    colours = (EMPTY + (FULL - EMPTY) * left).astype(np.uint8)
-    rr_.log("world/devices", rr.Points3D([(x, y, 0.0) for x, y in device_xy], colors=colours, radii=5,
-                                         labels=[f"{r:.0f}" for r in remaining]))
-
-
-def _log_slot(rr_, rr, s, device_xy, remaining, path, served, tr, collected_total, preference):
-    rr_.log("world/uav", rr.Points3D([path[-1]], colors=[(220, 30, 30)], radii=5))
-    rr_.log("world/trajectory", rr.LineStrips3D([path], colors=[(220, 30, 30)], radii=1.5))
-    _log_devices(rr_, rr, device_xy, remaining, s)
-    if served >= 0:
-        dx, dy = device_xy[served]
-        rr_.log("world/link", rr.LineStrips3D([[path[-1], (dx, dy, 0.0)]], colors=[(40, 200, 255)], radii=1.0))
-    else:
-        rr_.log("world/link", rr.Clear(recursive=False))
-    rr_.log("plots/battery", rr.Scalars(tr["battery"]))
-    rr_.log("plots/collected", rr.Scalars(collected_total))
-    for d, snr in enumerate(tr.get("snr", [])):
-        rr_.log(f"plots/snr/device{d}", rr.Scalars(snr))
-    if preference is not None:
-        rr_.log("plots/preference/w_data", rr.Scalars(preference[0]))
-        rr_.log("plots/preference/w_energy", rr.Scalars(preference[1]))
+    return logger.counts
 
 
 class _Bound:
-    """``rr.log`` bound to one recording stream."""
+    """``rr.log`` bound to one recording stream; the archetypes (``rr_.Points3D``) pass through."""
 
     def __init__(self, rr, rec):
         self.rr, self.rec = rr, rec
@@ -160,5 +179,5 @@ class _Bound:
     def log(self, path, entity, static: bool = False):
         self.rr.log(path, entity, static=static, recording=self.rec)
 
-    def __getattr__(self, name):              # the archetypes: rr_.Points3D is rerun.Points3D
+    def __getattr__(self, name):
         return getattr(self.rr, name)

@@ -31,6 +31,9 @@ def build_node(name: str, params):
     if name == "recorder_node":
         from uav_morl.nodes.recorder_node import Recorder
         return Recorder(params)
+    if name == "rerun_node":
+        from uav_morl.nodes.rerun_node import RerunView
+        return RerunView(params)
     raise ValueError(f"unknown node {name!r}; one of {', '.join(PARAMS)}")
 
 
