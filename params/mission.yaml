@@ -14,6 +14,8 @@ sim_node:
     startup_timeout: 30.0
     settle: 0.3
     wait_for: [device_node, scheduler_node, policy_node]
+    repeat_seed: false       # true: every mission flies the placement of `seed`
+    mission_pause: 0.0       # seconds between missions
     status_every: 10
 device_node:
   ros__parameters: {}

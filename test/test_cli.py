@@ -1,5 +1,7 @@
 """The command line: the city generator and the demo write what they announce."""
 
+import os
+
 import numpy as np
 
 from uav_morl.cli import main
@@ -17,8 +19,24 @@ def test_city_command(tmp_path, capsys):
     assert out.stat().st_mtime_ns == stamp and "kept" in capsys.readouterr().out
 
 
-def test_demo_command(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path)]) == 0
+def test_demo_flies_four_missions_over_the_graph_and_writes_bags_rerun_and_pictures(tmp_path, capsys):
+    import json
+
+    from graph_support import unique_domain
+    from uav_morl.bags.reader import read_bag
+    from uav_morl.bags.transitions import transitions_from_bags
+    from uav_morl.scenario import Scenario
+    os.environ["ROS_DOMAIN_ID"] = str(unique_domain())
+    assert main(["demo", "--out", str(tmp_path), "--placements", "1"]) == 0
     text = capsys.readouterr().out
-    assert "Naive N=0" in text and "Naive N=6" in text
-    assert (tmp_path / "trajectories.png").stat().st_size > 10_000
+    for name in ("energy first", "balanced", "data first", "switched mid-flight", "rerun ", "trajectories.png"):
+        assert name in text
+    bags = sorted((tmp_path / "bags").glob("mission*.mcap"))
+    assert len(bags) == 4
+    switched = [json.loads(m.msg.data) for m in read_bag(bags[3], topics={"/mission/transition"})]
+    prefs = [tuple(t["preference"]) for t in switched]
+    assert prefs[0] == (0.0, 1.0) and prefs[-1] == (1.0, 0.0)              # switched on /preference mid-flight
+    assert all(len(transitions_from_bags([b], Scenario.load())) > 20 for b in bags)
+    for name in ("trajectories.png", "front.png"):
+        assert (tmp_path / name).stat().st_size > 10_000
+    assert (tmp_path / "demo.rrd").stat().st_size > 50_000

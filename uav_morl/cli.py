@@ -39,65 +39,10 @@ SHIPPED_POLICY = Path(__file__).resolve().parent.parent / "params" / "policies" 
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from rich.table import Table
-
     from uav_morl.console import make_console
-    from uav_morl.learn.evaluation import evaluate_naive, evaluate_preference_policy
-    from uav_morl.learn.figures import front_figure
-    from uav_morl.learn.policy import MosacPolicy
-    from uav_morl.references.naive import NaivePolicy
-    from uav_morl.rollout import fly
-    from uav_morl.sim.env import HarvestEnv
-    from uav_morl.sim.render import save_map
+    from uav_morl.demo import run_demo
 
-    console = make_console()
-    start = time.perf_counter()
-    env = HarvestEnv(args.params)
-    s = env.scenario
-    out = Path(args.out)
-    policy = MosacPolicy.load(args.policy, s) if Path(args.policy).exists() else None
-    table = Table(title=f"Missions on held-out placement seed {args.seed} (K = {s.num_devices}, "
-                        f"Σ D0 = {s.total_data:,.0f}, b0 = {s.battery_capacity:g})")
-    for column in ("policy", "preference", "data collected", "of total", "battery used", "steps", "arrived"):
-        table.add_column(column, justify="right")
-    paths, labels = [], []
-
-    def record(name, pref, episode, draw):
-        table.add_row(name, pref, f"{episode.data:,.0f}", f"{episode.data / s.total_data:.1%}",
-                      f"{episode.battery_used:g}", str(episode.length), "yes" if episode.arrived else "NO")
-        if draw:
-            paths.append(episode.path)
-            labels.append(f"{name} {pref}: {episode.data / s.total_data:.0%} data, {episode.battery_used:g} battery")
-
-    if policy is not None:
-        console.print(f"policy: {args.policy} ({policy.meta['algorithm']}, trained {policy.meta['step']:,} steps)")
-        for w in ((0.0, 1.0), (0.5, 0.5), (1.0, 0.0)):
-            record("MOSAC-τ", f"w={w}", fly(env, lambda o, m, w=w: policy.act(o, m, w), seed=args.seed), True)
-        # the preference switched from energy to data mid-flight, as a publisher on /preference would
-        state = {"n": 0}
-
-        def switching(obs, mask):
-            state["n"] += 1
-            return policy.act(obs, mask, (0.0, 1.0) if state["n"] <= args.switch_step else (1.0, 0.0))
-        record("MOSAC-τ", f"(0,1)→(1,0) at step {args.switch_step}", fly(env, switching, seed=args.seed), True)
-    for n in range(s.num_devices + 1):
-        rule = NaivePolicy.for_scenario(s, n)
-        episode = fly(env, lambda o, m: rule.act(o, m), seed=args.seed, reset=rule.reset)
-        record(f"Naive N={n}", "—", episode, policy is None and n in (0, s.num_devices // 2, s.num_devices))
-    console.print(table)
-    written = [save_map(out / "trajectories.png", env.world, episode.devices, paths, labels,
-                        title=f"Trajectories on placement seed {args.seed}")]
-    if policy is not None:
-        console.print(f"evaluating the front on {args.placements} held-out placements × 101 preferences ...")
-        reports = [evaluate_preference_policy(env.world, policy.act_batch, "MOSAC-τ (greedy)",
-                                              placements=args.placements),
-                   evaluate_naive(env.world, placements=args.placements)]
-        written.append(front_figure(out / "front.png", reports, "MOSAC-τ beside Naive, held-out placements"))
-        for r in reports:
-            console.print(f"  {r.name}: hypervolume {r.metrics['hypervolume']:.4f}, "
-                          f"EU max-over-front {r.metrics['eu_max']:.4f}")
-    console.print("wrote " + ", ".join(str(p) for p in written) + f"  ({time.perf_counter() - start:.1f} s)")
-    return 0
+    return run_demo(args.out, args.policy, args.seed, args.switch_step, args.placements, make_console())
 
 
 def _scenario_of_config(config_path: Path, cfg):

@@ -66,6 +66,10 @@ class SimParams(NodeParams):
     settle: float = 0.3
     """Seconds between hearing the last peer and the first slot (lets DDS finish matching)."""
     wait_for: list[str] = field(default_factory=lambda: ["device_node", "scheduler_node", "policy_node"])
+    repeat_seed: bool = False
+    """Every mission flies the placement and shadowing of ``seed`` (to compare preferences on one placement)."""
+    mission_pause: float = 0.0
+    """Seconds between the end of a mission and the start of the next (time to publish another preference)."""
     status_every: int = 10
     """Slots between two /mission/status reports (and one at each mission's start and end)."""
 
@@ -73,6 +77,11 @@ class SimParams(NodeParams):
         if self.mode not in ("lockstep", "realtime"):
             self.fail("mode", "must be 'lockstep' or 'realtime'")
         self._positive("rate_hz", "command_timeout", "startup_timeout", "status_every")
+        if not isinstance(self.repeat_seed, bool):
+            self.fail("repeat_seed", "must be true or false")
+        if isinstance(self.mission_pause, bool) or not isinstance(self.mission_pause, (int, float)) \
+                or not self.mission_pause >= 0:
+            self.fail("mission_pause", "must be a number of seconds ≥ 0")
         if isinstance(self.pace_hz, bool) or not isinstance(self.pace_hz, (int, float)) or not self.pace_hz >= 0:
             self.fail("pace_hz", "must be a number ≥ 0")
         for key in ("seed", "missions"):

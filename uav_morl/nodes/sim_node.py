@@ -33,7 +33,7 @@ from uav_morl.sim.transition import BatchState, channel_into
 from uav_morl.sim.uav import ACTIONS, DX, DY, HOVER, NUM_ACTIONS, action_cost, action_mask_into, toward_destination
 from uav_morl.sim.world import world_for
 
-WAITING, FLYING, DONE = "waiting for nodes", "flying", "done"
+WAITING, FLYING, PAUSED, DONE = "waiting for nodes", "flying", "between missions", "done"
 PATH_EVERY = 10
 
 
@@ -128,6 +128,11 @@ class Simulator(Node):
             return self.p.command_timeout
         if self.phase == DONE:
             return 1.0
+        if self.phase == PAUSED:
+            if now < self.resume_at:
+                return self.resume_at - now
+            self.begin_mission(now)
+            return self.p.command_timeout
         if self.open_at is not None:       # paced lockstep: the next slot opens no sooner than 1/pace_hz
             if now < self.open_at:
                 return self.open_at - now
@@ -167,7 +172,7 @@ class Simulator(Node):
     def begin_mission(self, now):
         s, st = self.scenario, self.state
         self.mission += 1
-        seed = self.p.seed + self.mission
+        seed = self.p.seed + (0 if self.p.repeat_seed else self.mission)
         rng, _ = seeding.np_random(seed)              # the generator HarvestEnv.reset(seed=seed) makes
         cells, shadowing = self.world.draw_episode(rng)
         st.position[0] = s.start_index
@@ -287,6 +292,9 @@ class Simulator(Node):
         if self.p.missions and self.mission + 1 >= self.p.missions:
             self.phase = DONE
             self.finished = True
+        elif self.p.mission_pause > 0:
+            self.phase = PAUSED
+            self.resume_at = now + self.p.mission_pause
         else:
             self.begin_mission(now)
 
