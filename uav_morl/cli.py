@@ -117,6 +117,38 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_planner(args: argparse.Namespace) -> int:
+    import csv
+
+    from uav_morl.console import make_console
+    from uav_morl.learn.evaluation import evaluate_naive
+    from uav_morl.learn.figures import front_figure
+    from uav_morl.references.planner import evaluate_planner
+    from uav_morl.scenario import Scenario
+    from uav_morl.sim.world import world_for
+
+    console = make_console()
+    world = world_for(Scenario.load(args.params))
+    console.print(f"planning {args.placements} held-out placements (seeds {args.seed_base}+), every ordered subset "
+                  f"of the {world.scenario.num_devices} devices ...")
+    planner = evaluate_planner(world, placements=args.placements, seed_base=args.seed_base)
+    naive = evaluate_naive(world, placements=args.placements, seed_base=args.seed_base)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "planner_front.csv", "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["w_data", "w_energy", "data_fraction", "battery_fraction", "data", "battery"])
+        for w, r, d, b in zip(planner.weights, planner.returns, planner.data, planner.battery):
+            writer.writerow([f"{w[0]:.2f}", f"{w[1]:.2f}", f"{r[0]:.6f}", f"{-r[1]:.6f}", f"{d:.1f}", f"{b:.1f}"])
+    png = front_figure(out / "planner_front.png", [planner, naive], "Planner (full knowledge) beside Naive")
+    for r in (planner, naive):
+        console.print(f"  {r.name}: hypervolume {r.metrics['hypervolume']:.4f}, EU max-over-front "
+                      f"{r.metrics['eu_max']:.4f}, {int(r.metrics['front_size'])} front points")
+    console.print(f"  planner time: {planner.metrics['seconds_per_placement']:.1f} s per placement (1 957 plans)")
+    console.print(f"wrote {out / 'planner_front.csv'}, {png}")
+    return 0
+
+
 def _cmd_launch(args: argparse.Namespace) -> int:
     from uav_morl.runtime.launcher import launch
 
@@ -235,6 +267,13 @@ def build_parser() -> argparse.ArgumentParser:
     collect_.add_argument("--lean", action="store_true", help="only what training needs (positions, transitions)")
     collect_.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")
     collect_.set_defaults(func=_cmd_collect)
+
+    planner = sub.add_parser("planner", help="the full-knowledge planner's front on held-out placements")
+    planner.add_argument("--placements", type=int, default=5)
+    planner.add_argument("--seed-base", dest="seed_base", type=int, default=1_000_000)
+    planner.add_argument("--out", default="runs/planner")
+    planner.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")
+    planner.set_defaults(func=_cmd_planner)
 
     replay_ = sub.add_parser("replay", help="a bag as a Rerun recording (.rrd), or live in a Rerun viewer")
     replay_.add_argument("bag", help="an MCAP bag (from launch --record, collect or ros2 bag record)")

@@ -144,10 +144,13 @@ def run_demo(out: str | Path, policy: str, seed: int, switch_slot: int, placemen
     rrd = out / "demo.rrd"
     counts = replay(bag, scenario, save=rrd)
     written.append(rrd)
-    console.print(f"evaluating the front on {placements} held-out placements × 101 preferences ...")
+    console.print(f"evaluating the front on {placements} held-out placements × 101 preferences, with Naive and "
+                  f"the planner ...")
+    from uav_morl.references.planner import evaluate_planner
     reports = [evaluate_preference_policy(world, mosac.act_batch, "MOSAC-τ (greedy)", placements=placements),
-               evaluate_naive(world, placements=placements)]
-    written.append(front_figure(out / "front.png", reports, "MOSAC-τ beside Naive, held-out placements"))
+               evaluate_naive(world, placements=placements), evaluate_planner(world, placements=placements)]
+    written.append(front_figure(out / "front.png", reports,
+                                "MOSAC-τ beside Naive and the full-knowledge planner, held-out placements"))
     for r in reports:
         console.print(f"  {r.name}: hypervolume {r.metrics['hypervolume']:.4f}")
     console.print(f"\nwrote {len(bags)} mission bags in {out / 'bags'} (and the whole run, {bag.name}), "
