@@ -100,6 +100,7 @@ def _recorder(tmp_path, domain, chunk_size):
                       lambda: heard.extend(x for x in status.take(N=16) if isinstance(x, tp.TOPICS[tp.STATUS].type)))
     writer = dds.writer(tp.UAV_POSE)
     assert wait_until(lambda: len(writer.get_matched_subscriptions()) > 0, 10)
+    time.sleep(0.5)                  # matched on our side; give the recorder's side the time to match us too
     return proc, path, dds
 
 

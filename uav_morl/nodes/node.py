@@ -33,6 +33,8 @@ class Node:
     finished = False
     lossless = False
     """Subscriptions keep every sample until taken (DDS keep-all, the writer waits) instead of the last 10."""
+    raw = False
+    """Handlers receive the CDR bytes of each message (with its encapsulation header) instead of the message."""
 
     def subscriptions(self) -> dict[str, Callable[[Any], None]]:
         return {}

@@ -19,6 +19,7 @@ class Recorder(Node):
     publishes = (tp.STATUS,)
     subscribes = tuple(tp.TOPICS)
     lossless = True
+    raw = True                                   # the bytes off the wire go into the bag as they are
 
     def __init__(self, params: RecorderParams, clock=time.time_ns):
         self.p = params
@@ -33,9 +34,11 @@ class Recorder(Node):
         return {topic: self._recorder(topic) for topic in self.topics}
 
     def _recorder(self, topic):
-        def record(msg):
+        msg_type = tp.TOPICS[topic].type
+
+        def record(cdr: bytes):
             if not self.writer.closed:
-                self.writer.write(topic, msg, self.clock())
+                self.writer.write_raw(topic, cdr, self.clock(), msg_type)
         return record
 
     def start(self, bus):

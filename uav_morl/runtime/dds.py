@@ -170,6 +170,8 @@ class DdsRuntime(DdsParticipant):
         self.flush()
 
     def _drain(self) -> int:
+        if self.node.raw:
+            return self._drain_raw()
         handled = 0
         for topic, reader, handler in self.readers:
             for sample in reader.take(N=256):
@@ -183,4 +185,20 @@ class DdsRuntime(DdsParticipant):
                 except Exception:
                     self.errors += 1
                     self.log("error", f"handler of {topic} failed:\n{traceback.format_exc()}")
+        return handled
+
+    def _drain_raw(self) -> int:
+        """The CDR bytes as they came off the wire: no deserialising, for a recorder."""
+        from cyclonedds._clayer import ddspy_take
+        mask = SampleState.Any | ViewState.Any | InstanceState.Any
+        handled = 0
+        for topic, reader, handler in self.readers:
+            got = ddspy_take(reader._ref, mask, 256)
+            if isinstance(got, int):
+                self.log("error", f"taking {topic} failed (DDS code {got})")
+                continue
+            for data, info in got:
+                if info.valid_data:
+                    handled += 1
+                    handler(bytes(data))
         return handled

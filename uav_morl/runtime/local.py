@@ -37,6 +37,8 @@ class LocalGraph:
         for node in self.nodes:
             node.start(_Port(self, node))
             for topic, handler in node.subscriptions().items():
+                if node.raw:
+                    handler = (lambda h: lambda msg: h(msg.serialize()))(handler)
                 self.handlers.setdefault(topic, []).append(handler)
                 for msg in self.latched.get(topic, []):       # transient local: late joiners get the history
                     self.queue.append((topic, msg, [handler]))

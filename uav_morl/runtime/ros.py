@@ -67,7 +67,7 @@ def run_with_rclpy(name: str, argv: list[str]) -> int:
 
         def callback(data: bytes):
             try:
-                handler(cls.deserialize(bytes(data)))
+                handler(bytes(data) if node.raw else cls.deserialize(bytes(data)))
             except ValueError:
                 pass                        # refused: the node counted and logged it
             wake()
