@@ -83,7 +83,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     from uav_morl.learn.report import evaluate_checkpoint
 
     evaluate_checkpoint(args.checkpoint, args.out, params=args.params, placements=args.placements,
-                        trajectory_seed=args.seed, seed_base=args.seed_base)
+                        trajectory_seed=args.seed, seed_base=args.seed_base, planner=args.planner)
     return 0
 
 
@@ -227,6 +227,8 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--seed-base", type=int, default=1_000_000,
                           help="first evaluation placement seed (training evaluates on 1e6+; use another base "
                                "to report a checkpoint selected by those evaluations)")
+    evaluate.add_argument("--planner", action="store_true",
+                          help="also the full-knowledge planner's front, and each front's share of its hypervolume")
     evaluate.set_defaults(func=_cmd_evaluate)
 
     demo = sub.add_parser("demo", help="fly missions and write their pictures (the README's main job)")

@@ -47,14 +47,8 @@ class OfflineTrainer(Trainer):
         log(f"replay filled from {len(files)} bag(s): {len(data):,} transitions of {data.missions:,} missions")
 
     def collect_and_update(self) -> None:
-        cfg, p = self.cfg, self.progress
-        p.step += cfg.num_envs
-        p.update_credit += cfg.num_envs * cfg.updates_per_step
-        fraction = cfg.entropy_fraction(p.step)
-        while p.update_credit >= 1.0:
-            self.last_losses = self.agent.update(*self.buffer.sample(cfg.batch_size), entropy_fraction=fraction)
-            p.update_credit -= 1.0
-            p.updates += 1
+        self.progress.step += self.cfg.num_envs          # no simulator: the schedules advance as online
+        self.update_for_steps(self.cfg.num_envs)
 
     def state_dict(self):
         state = super().state_dict()

@@ -55,7 +55,7 @@ def write_front_csv(path: Path, reports: list[FrontReport]) -> None:
 def evaluate_checkpoint(checkpoint: str | Path, out: str | Path | None = None,
                         params: str | Path = DEFAULT_SCENARIO_FILE, placements: int = 20,
                         trajectory_seed: int = 1_000_000, seed_base: int = EVAL_SEED_BASE,
-                        console: Console | None = None) -> dict:
+                        console: Console | None = None, planner: bool = False) -> dict:
     console = console or make_console()
     checkpoint = Path(checkpoint)
     out = Path(out) if out else checkpoint.parent / f"eval-{checkpoint.stem}"
@@ -71,6 +71,10 @@ def evaluate_checkpoint(checkpoint: str | Path, out: str | Path | None = None,
                                                   f"{name} ({'greedy' if greedy else 'stochastic'})",
                                                   placements=placements, seed_base=seed_base))
     reports.append(evaluate_naive(world, placements=placements, seed_base=seed_base))
+    if planner:
+        from uav_morl.references.planner import evaluate_planner
+        console.print(f"planning the {placements} placements (1 957 plans each) ...")
+        reports.append(evaluate_planner(world, placements=placements, seed_base=seed_base))
     console.print(metric_table(reports, f"{checkpoint} on {placements} held-out placements (seeds {seed_base}+) × "
                                        f"101 preferences"))
     write_front_csv(out / "front.csv", reports)
@@ -91,6 +95,11 @@ def evaluate_checkpoint(checkpoint: str | Path, out: str | Path | None = None,
               "reports": {r.name: {"metrics": r.metrics, "returns": r.returns.tolist(), "data": r.data.tolist(),
                                    "battery": r.battery.tolist()} for r in reports},
               "trajectories": summary}
+    if planner:
+        hv = reports[-1].metrics["hypervolume"]
+        result["planner_gap"] = {r.name: r.metrics["hypervolume"] / hv for r in reports[:-1]}
+        console.print("hypervolume as a fraction of the planner's: " +
+                      ", ".join(f"{k} {v:.1%}" for k, v in result["planner_gap"].items()))
     (out / "evaluation.json").write_text(json.dumps(result, indent=1))
     console.print(f"wrote {out / 'front.csv'}, {front_png}, {traj_png}, {out / 'evaluation.json'} "
                   f"({result['wall_s']} s)")

@@ -131,7 +131,12 @@ class Trainer:
         p.step += cfg.num_envs
         if p.step < cfg.warmup_steps:
             return
-        p.update_credit += cfg.num_envs * cfg.updates_per_step
+        self.update_for_steps(cfg.num_envs)
+
+    def update_for_steps(self, steps: int) -> None:
+        """The gradient updates ``steps`` environment steps pay for (``updates_per_step`` each; Alg. 1 12–18)."""
+        cfg, p = self.cfg, self.progress
+        p.update_credit += steps * cfg.updates_per_step
         fraction = cfg.entropy_fraction(p.step)
         while p.update_credit >= 1.0:
             self.last_losses = self.agent.update(*self.buffer.sample(cfg.batch_size), entropy_fraction=fraction)
