@@ -34,3 +34,19 @@ def test_committed_evaluation_is_reproduced(world, committed):
     assert greedy.metrics["hypervolume"] == pytest.approx(committed["reports"][name]["metrics"]["hypervolume"])
     naive = evaluate_naive(world, placements=placements, seed_base=base)
     assert np.allclose(naive.returns, committed["reports"]["Naive"]["returns"], atol=1e-9)
+
+
+def test_shipped_policy_against_naive_on_placements_no_evaluation_used(world):
+    """Quality, on 5 placements that neither checkpoint selection nor the committed evaluation saw (seeds 3e6+).
+
+    What the shipped policy achieves of issue 3's targets, checked so that a regression fails: at w = (0, 1) it
+    flies home for ≤ 34 battery units (the shortest path costs 32), and at the energy end of the front (Naive
+    N = 0 and N = 1) no Naive point dominates it. Not yet achieved, and so not asserted: a front dominating
+    Naive's everywhere and ≥ 95 % of the data at w = (1, 0) (README, "Where the learner stands")."""
+    policy = MosacPolicy.load(SHIPPED / "policy.pt", world.scenario, greedy=True)
+    greedy = evaluate_preference_policy(world, policy.act_batch, "greedy", placements=5, seed_base=3_000_000)
+    naive = evaluate_naive(world, placements=5, seed_base=3_000_000)
+    assert greedy.battery[0] <= 34.0
+    front = greedy.front()
+    for point in naive.returns[:2]:                    # N = 0, 1: (data fraction, −battery fraction)
+        assert (front >= point - np.array([0.0, 0.01])).all(axis=1).any(), point
