@@ -213,7 +213,7 @@ def test_f_a_plain_cyclonedds_participant_hears_the_pose_and_is_heard_on_prefere
     domain = unique_domain()
     qos = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.Durability.Volatile,
               Policy.History.KeepLast(10))
-    with GraphUnderTest(domain, sim={"seed": 1_000_003, "pace_hz": 30.0, "wait_for": PEERS[:3]},
+    with GraphUnderTest(domain, sim={"seed": 1_000_003, "pace_hz": 30.0, "wait_for": PEERS[:3], "missions": 0},
                         policy={"preference": [0.0, 1.0]}) as g:
         dp = DomainParticipant(domain)                      # the loopback CYCLONEDDS_URI is in the environment
         poses = DataReader(dp, Topic(dp, "rt/uav/pose", PoseStamped), qos=qos)
@@ -224,8 +224,9 @@ def test_f_a_plain_cyclonedds_participant_hears_the_pose_and_is_heard_on_prefere
                    for p in heard)
         assert wait_until(lambda: len(writer.get_matched_subscriptions()) > 0, 10)
         writer.write(Float32MultiArray(MultiArrayLayout([MultiArrayDimension("objective", 2, 2)]), [1.0, 0.0]))
-        g.finish()
-    assert any(tr["preference"] == [1.0, 0.0] for tr in g.transitions), g.output()
+        assert wait_until(lambda: any(tr["preference"] == [1.0, 0.0] for tr in g.transitions), 20, g.poll), \
+            g.output()
+        time.sleep(0.3)
     assert "preference now [1.0, 0.0]" in g.output()
 
 
@@ -235,7 +236,8 @@ def test_cli_preference_and_topics_reach_a_running_graph():
     domain = unique_domain()
     env = {**os.environ, "ROS_DOMAIN_ID": str(domain)}
     cli = [sys.executable, "-m", "uav_morl.cli"]
-    with GraphUnderTest(domain, sim={"seed": 1_000_005, "pace_hz": 15.0}, policy={"preference": [0.0, 1.0]}) as g:
+    with GraphUnderTest(domain, sim={"seed": 1_000_005, "pace_hz": 15.0, "missions": 0},      # until stopped
+                        policy={"preference": [0.0, 1.0]}) as g:
         assert wait_until(lambda: len(g.transitions) >= 2, 60, g.poll), g.output()
         echo = subprocess.run(cli + ["topics", "echo", "/uav/pose", "--count", "2"], env=env, capture_output=True,
                               text=True, timeout=30)
@@ -245,8 +247,9 @@ def test_cli_preference_and_topics_reach_a_running_graph():
         assert "/uav/pose" in listed and "geometry_msgs/msg/PoseStamped" in listed and "/channel/snr" in listed
         sent = subprocess.run(cli + ["preference", "0.8", "0.2"], env=env, capture_output=True, text=True, timeout=30)
         assert sent.returncode == 0 and "normalised [0.8, 0.2]" in sent.stdout, sent.stderr
-        g.finish()
-    assert any(np.allclose(tr["preference"], [0.8, 0.2]) for tr in g.transitions)
+        assert wait_until(lambda: any(np.allclose(tr["preference"], [0.8, 0.2]) for tr in g.transitions), 20,
+                          g.poll), g.output()
+        time.sleep(0.3)
     assert "preference now [0.8, 0.2]" in g.output()
 
 
