@@ -52,8 +52,10 @@ def device_array(values, slot: int) -> Float64MultiArray:
     return Float64MultiArray(layout, values)
 
 
-def parse_device_array(msg: Float64MultiArray, num_devices: int | None = None) -> tuple[int, np.ndarray]:
-    """(slot, values) of a per-device array; ``num_devices`` checks the length."""
+def parse_device_array(msg: Float64MultiArray, num_devices: int | None = None,
+                       non_negative: bool = False) -> tuple[int, np.ndarray]:
+    """(slot, values) of a per-device array; ``num_devices`` checks the length, ``non_negative`` the sign (data
+    amounts; SNRs in dB may be negative). Non-finite values are always refused."""
     dims = msg.layout.dim
     if not dims or not dims[0].label.startswith("slot="):
         raise MalformedMessage(f"per-device array without a 'slot=<n>' dimension (layout {dims!r})")
@@ -64,6 +66,10 @@ def parse_device_array(msg: Float64MultiArray, num_devices: int | None = None) -
     values = np.asarray(msg.data, dtype=np.float64)
     if num_devices is not None and len(values) != num_devices:
         raise MalformedMessage(f"per-device array of slot {slot} holds {len(values)} values, expected {num_devices}")
+    if not np.all(np.isfinite(values)):
+        raise MalformedMessage(f"per-device array of slot {slot} holds non-finite values: {values.tolist()}")
+    if non_negative and np.any(values < 0):
+        raise MalformedMessage(f"per-device array of slot {slot} holds negative amounts: {values.tolist()}")
     return slot, values
 
 

@@ -184,3 +184,20 @@ def test_missions_follow_one_another_with_fresh_buffers_and_seeds():
         assert [t["step"] for t in mine] == list(range(len(mine)))
         rule_check = replay(1_000_010 + m, lambda n, obs, mask, r=NaivePolicy.for_scenario(sim.scenario, 6): r.act(obs, mask))
         assert_same_mission(mine, rule_check)
+
+
+def test_non_finite_and_negative_amounts_are_refused_and_a_lost_grant_does_not_stall_the_mission():
+    g, sim, pol, transitions, _ = graph(1_000_004, policy="naive")
+    devices = g.nodes[1]
+    g.start()
+    g.run(until=lambda: len(transitions) >= 3)
+    g.inject(tp.DEVICE_COLLECTED, cv.device_array([float("nan")] + [0.0] * 5, sim.slot))
+    g.inject(tp.DEVICE_COLLECTED, cv.device_array([-5.0] + [0.0] * 5, sim.slot))
+    g.inject(tp.GRANT, String('{"slot": 99999, "device": 0, "rate": -700.0}'))
+    g.inject(tp.GRANT, String('{"slot": 99999, "device": 0, "rate": NaN}'))
+    g.run(until=lambda: len(transitions) >= 6)
+    assert sim.counters["malformed"] == 2 and devices.counters["malformed"] == 2
+    expected = devices.next_slot
+    g.inject(tp.GRANT, String(json.dumps({"slot": expected + 2, "device": -1, "rate": 0.0})))
+    g.run(until=lambda: devices.counters["missed_grants"] > 0)
+    assert devices.counters["missed_grants"] == 2

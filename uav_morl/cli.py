@@ -64,6 +64,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
     scenario = _scenario_of_config(config_path, cfg)
     if args.from_bags:
         from uav_morl.learn.offline import OfflineTrainer
+        if (Path(args.out) / "metrics.csv").exists():
+            print(f"{args.out} already holds a run; offline training does not resume (the replay is rebuilt from "
+                  f"the bags): use a new --out", file=sys.stderr)
+            return 2
         trainer = OfflineTrainer(cfg, scenario, args.out, args.from_bags)
         out = trainer.run(show_progress=not args.quiet)
         print(f"trained {cfg.name} offline from {trainer.source['transitions']:,} transitions to "

@@ -71,6 +71,11 @@ def fly_missions(out: Path, policy: str, seed: int, switch_slot: int, domain: in
                     dds.publish(tp.PREFERENCE, cv.preference_message(MISSIONS[m + 1][1]))   # during the pause
             time.sleep(0.002)
         time.sleep(0.2)
+        for msg in transitions.take(N=256):               # what arrived after the simulator's last poll
+            if isinstance(msg, tp.TOPICS[tp.TRANSITION].type):
+                tr = json.loads(msg.data)
+                if tr not in per_mission[tr["mission"]]:
+                    per_mission[tr["mission"]].append(tr)
     log.close()
     return bag, per_mission
 

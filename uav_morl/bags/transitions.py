@@ -69,32 +69,55 @@ def transitions_from_bags(paths, scenario: Scenario, damage: list | None = None)
     return out
 
 
-def _one_bag(path: Path, s: Scenario, out: Transitions, damage) -> None:
-    device_xy = remaining = None
-    mission_start = None
+def missions_of(path: Path, s: Scenario, damage) -> list[tuple[np.ndarray, list[dict]]]:
+    """The bag's missions, each (device positions, its transition records in slot order).
+
+    A transition belongs to the mission with the latest start slot not after its own slot — not to whatever
+    came before it in the file: a recorder may write a mission's last transition after the next mission's
+    positions (they are published in the same instant on different topics)."""
+    starts: dict[int, np.ndarray] = {}
+    records: list[dict] = []
     for m in read_bag(path, topics={tp.DEVICE_POSITIONS, tp.TRANSITION}, damage=damage):
         if m.topic == tp.DEVICE_POSITIONS:
             t0 = cv.slot_of(m.msg.header, s.slot)
-            if mission_start is not None and t0 <= mission_start:
-                continue                                       # a latched copy of the same mission
-            device_xy = cv.parse_device_poses(m.msg)
-            if len(device_xy) != s.num_devices:
-                raise ValueError(f"{path}: a mission with {len(device_xy)} devices, the scenario has "
-                                 f"{s.num_devices}")
-            remaining = np.full(s.num_devices, s.initial_data)
-            mission_start = t0
-            out.missions += 1
+            xy = cv.parse_device_poses(m.msg)
+            if len(xy) != s.num_devices:
+                raise ValueError(f"{path}: a mission with {len(xy)} devices, the scenario has {s.num_devices}")
+            starts.setdefault(t0, xy)                         # a latched copy repeats the same mission
             continue
-        tr = json.loads(m.msg.data)
-        if mission_start is None or tr["slot"] < mission_start:
-            out.skipped += 1
+        try:
+            records.append(json.loads(m.msg.data))
+        except json.JSONDecodeError:
             continue
-        out.obs.append(observation(s, tr["position"], tr["battery"], remaining, device_xy, tr["snr"]))
-        remaining = remaining - np.asarray(tr["collected_by_device"], np.float64)
-        out.next_obs.append(observation(s, tr["next_position"], tr["battery"] - tr["energy"], remaining, device_xy,
-                                        tr["next_snr"]))
-        out.action.append(tr["action"])
-        out.reward.append(np.asarray(tr["reward"], np.float64).astype(np.float32))
-        out.terminated.append(bool(tr["terminated"]))
-        out.mask.append(tr["mask"])
-        out.next_mask.append(tr["next_mask"])
+    order = sorted(starts)
+    missions = {t0: (starts[t0], []) for t0 in order}
+    for tr in sorted(records, key=lambda r: r.get("slot", -1)):
+        slot = tr.get("slot", -1)
+        owner = max((t0 for t0 in order if t0 <= slot), default=None)
+        if owner is not None:
+            missions[owner][1].append(tr)
+    return [missions[t0] for t0 in order]
+
+
+def _one_bag(path: Path, s: Scenario, out: Transitions, damage) -> None:
+    required = ("position", "battery", "snr", "collected_by_device", "next_position", "energy", "next_snr",
+                "action", "reward", "terminated", "mask", "next_mask", "step")
+    for device_xy, records in missions_of(path, s, damage):
+        out.missions += 1
+        complete = [tr for tr in records if all(k in tr for k in required)]
+        out.skipped += len(records) - len(complete)
+        if not complete or complete[0]["step"] != 0 or \
+                [tr["step"] for tr in complete] != list(range(len(complete))):
+            out.skipped += len(complete)                      # joined late or a gap: the buffers are unknown
+            continue
+        remaining = np.full(s.num_devices, s.initial_data)
+        for tr in complete:
+            out.obs.append(observation(s, tr["position"], tr["battery"], remaining, device_xy, tr["snr"]))
+            remaining = remaining - np.asarray(tr["collected_by_device"], np.float64)
+            out.next_obs.append(observation(s, tr["next_position"], tr["battery"] - tr["energy"], remaining,
+                                            device_xy, tr["next_snr"]))
+            out.action.append(tr["action"])
+            out.reward.append(np.asarray(tr["reward"], np.float64).astype(np.float32))
+            out.terminated.append(bool(tr["terminated"]))
+            out.mask.append(tr["mask"])
+            out.next_mask.append(tr["next_mask"])

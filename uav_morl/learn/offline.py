@@ -2,8 +2,9 @@
 
 The replay buffer is filled once with every transition the bags hold (:mod:`uav_morl.bags.transitions`) — its
 capacity is the config's ``buffer_size`` or the data's size, whichever is larger — and the trainer then only
-updates: each loop step does ``num_envs × updates_per_step`` updates and advances the schedules by ``num_envs``
-steps, exactly the cadence of an online run of the same config, so the two compare at equal budgets. A damaged
+updates: each loop step advances the schedules by ``num_envs`` steps and, once past ``warmup_steps``, does
+``num_envs × updates_per_step`` updates — the cadence of an online run of the same config, so the two compare at
+equal budgets (the same number of updates at the same schedule values). A damaged
 bag is reported (file, byte, messages read) and what it held before the damage is used; the other bags are used
 whole.
 """
@@ -43,12 +44,16 @@ class OfflineTrainer(Trainer):
         self.buffer.add(arrays["obs"], arrays["action"], arrays["reward"], arrays["next_obs"], arrays["terminated"],
                         arrays["mask"], arrays["next_mask"])
         self.source = {"bags": [str(f) for f in files], "transitions": len(data), "missions": data.missions,
+                       "skipped": data.skipped,
                        "damaged": [str(d) for d in self.damage]}
-        log(f"replay filled from {len(files)} bag(s): {len(data):,} transitions of {data.missions:,} missions")
+        log(f"replay filled from {len(files)} bag(s): {len(data):,} transitions of {data.missions:,} missions"
+            + (f"; {data.skipped:,} transitions left out (missions recorded from the middle, or incomplete "
+               f"records)" if data.skipped else ""))
 
     def collect_and_update(self) -> None:
         self.progress.step += self.cfg.num_envs          # no simulator: the schedules advance as online
-        self.update_for_steps(self.cfg.num_envs)
+        if self.progress.step >= self.cfg.warmup_steps:  # and, as online, no update during the warm-up
+            self.update_for_steps(self.cfg.num_envs)
 
     def state_dict(self):
         state = super().state_dict()

@@ -6,6 +6,8 @@ them for ``t0``; on a grant for slot ``t`` it delivers ``Q·Δt = min(R·Δt, D)
 buffers for ``t + 1``.
 """
 
+import math
+
 import numpy as np
 
 from msg_adapters import conversions as cv
@@ -27,7 +29,7 @@ class Devices(Node):
         self.scenario = Scenario.load(params.scenario_path)
         self.buffers: DeviceBuffers | None = None
         self.next_slot: int | None = None       # the slot whose grant is expected
-        self.counters = {"grants": 0, "delivered": 0.0, "stale_grants": 0, "malformed": 0}
+        self.counters = {"grants": 0, "delivered": 0.0, "stale_grants": 0, "missed_grants": 0, "malformed": 0}
         delivered(1.0, 1.0, 1.0)           # load the compiled function now, not in the first slot
 
     def subscriptions(self):
@@ -54,16 +56,20 @@ class Devices(Node):
         try:
             fields = cv.parse_json(msg, ("slot", "device", "rate"), "grant")
             slot, device = cv.parse_int(fields, "slot", "grant"), cv.parse_int(fields, "device", "grant")
-            rate = float(fields["rate"])
+            rate = fields["rate"]
+            if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not math.isfinite(rate) or rate < 0:
+                raise cv.MalformedMessage(f"grant: 'rate' must be a finite number ≥ 0, got {rate!r}")
             if self.buffers is not None and not -1 <= device < len(self.buffers.remaining):
                 raise cv.MalformedMessage(f"grant: device {device} out of range -1..{len(self.buffers.remaining) - 1}")
         except (cv.MalformedMessage, TypeError, ValueError) as err:
             self.counters["malformed"] += 1
             self.bus.log("warn", f"refused a grant: {err}")
             raise cv.MalformedMessage(str(err)) from None
-        if self.buffers is None or slot != self.next_slot:
+        if self.buffers is None or slot < self.next_slot:
             self.counters["stale_grants"] += 1
             return
+        if slot > self.next_slot:                      # a grant went missing: serve this one, count the gap
+            self.counters["missed_grants"] += slot - self.next_slot
         collected = np.zeros(len(self.buffers.remaining))
         if device >= 0:
             amount = delivered(rate, self.buffers.remaining[device], self.scenario.slot)

@@ -128,12 +128,12 @@ class PolicyServer(Node):
         self._try_decide()
 
     def on_collected(self, msg):
-        slot, values = self._device_array(msg)
+        slot, values = self._device_array(msg, non_negative=True)
         self.pending_collected[slot] = values
         self._try_decide()
 
     def on_buffers(self, msg):
-        slot, values = self._device_array(msg)
+        slot, values = self._device_array(msg, non_negative=True)
         self.buffers[slot] = values
         for old in [s for s in self.buffers if s < slot - 20]:
             del self.buffers[old]
@@ -152,9 +152,9 @@ class PolicyServer(Node):
         self.snr[slot] = values
         self._try_decide()
 
-    def _device_array(self, msg):
+    def _device_array(self, msg, non_negative=False):
         try:
-            return cv.parse_device_array(msg, self.scenario.num_devices)
+            return cv.parse_device_array(msg, self.scenario.num_devices, non_negative)
         except cv.MalformedMessage as err:
             self.counters["malformed"] += 1
             self.bus.log("warn", f"refused a device array: {err}")

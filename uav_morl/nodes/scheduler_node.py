@@ -43,11 +43,11 @@ class Scheduler(Node):
         self._store(self.snr, msg, "SNR")
 
     def on_buffers(self, msg):
-        self._store(self.buffers, msg, "buffers")
+        self._store(self.buffers, msg, "buffers", non_negative=True)
 
-    def _store(self, table, msg, what):
+    def _store(self, table, msg, what, non_negative=False):
         try:
-            slot, values = cv.parse_device_array(msg)
+            slot, values = cv.parse_device_array(msg, non_negative=non_negative)
         except cv.MalformedMessage as err:
             self.counters["malformed"] += 1
             self.bus.log("warn", f"refused {what}: {err}")

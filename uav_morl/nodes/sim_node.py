@@ -104,7 +104,7 @@ class Simulator(Node):
 
     def on_collected(self, msg):
         try:
-            slot, values = cv.parse_device_array(msg, self.scenario.num_devices)
+            slot, values = cv.parse_device_array(msg, self.scenario.num_devices, non_negative=True)
         except cv.MalformedMessage as err:
             self.counters["malformed"] += 1
             self.bus.log("warn", f"refused a collection: {err}")

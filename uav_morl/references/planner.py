@@ -22,7 +22,7 @@ from uav_morl.learn.evaluation import FrontReport, evaluation_seeds, indicators,
 from uav_morl.learn.metrics import non_dominated, preference_grid
 from uav_morl.sim.channel import ChannelParams, path_gain_db, snr_db
 from uav_morl.sim.observation import DEVICE_FEATURES, UAV_FEATURES
-from uav_morl.sim.uav import HOVER, toward_destination
+from uav_morl.sim.uav import toward_destination
 from uav_morl.sim.world import World
 
 _U, _D = len(UAV_FEATURES), len(DEVICE_FEATURES)
@@ -99,8 +99,8 @@ class PlanExecutor:
                     t = self.targets[e, self.index[e]]
                     gi, gj = (self.cells[t] if t >= 0 else (self.fi, self.fj))
             a = toward_destination(pi[e], pj[e], gi, gj)       # towards the goal, x first; HOVER when there
-            if mask[e, a] == 0:
-                a = HOVER if mask[e, HOVER] and a == HOVER else toward_destination(pi[e], pj[e], self.fi, self.fj)
+            if mask[e, a] == 0:                              # the safety controller's move
+                a = toward_destination(pi[e], pj[e], self.fi, self.fj)
             actions[e] = a
         self.last_left = left
         return actions
