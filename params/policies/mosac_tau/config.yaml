@@ -1,6 +1,6 @@
-# The config as run by `uav-morl train --config params/train/mosac_tau.yaml --out runs/xs2` (seed 0), stopped at
-# 422 000 of its 500 000 steps for the session's time; policy.pt is its best.pt (step 340 000). Scenario path
-# rewritten relative to this folder.
+# The config as run by `uav-morl train --config params/train/mosac_tau.yaml --out runs/xs2` (seed 0), all 500 000
+# steps (interrupted at 422 000 and resumed exactly from its 420 000 checkpoint); policy.pt is its best.pt
+# (step 340 000). Scenario path rewritten relative to this folder.
 mosac_trainer:
   ros__parameters:
     hidden:
