@@ -132,8 +132,9 @@ def collect(world: World, act: Callable, episodes: int, out: str | Path, num_env
 def _write_mission(bag: BagWriter, s, log: MissionLog, clock: dict, written: dict, lean: bool) -> None:
     t0 = clock["slot"]
     k = s.num_devices
-    bag.write(tp.DEVICE_POSITIONS, cv.device_poses(log.device_xy, t0, s.slot), t0 * NS)
-    bag.write(tp.PREFERENCE, cv.preference_message(log.preference), t0 * NS)
+    start = int(t0 * s.slot * NS)
+    bag.write(tp.DEVICE_POSITIONS, cv.device_poses(log.device_xy, t0, s.slot), start)
+    bag.write(tp.PREFERENCE, cv.preference_message(log.preference), start)
     remaining = np.full(k, s.initial_data)
     for n, rec in enumerate(log.slots):
         t = t0 + n

@@ -12,8 +12,6 @@ Missions follow one another (``missions``); the slot after a mission's last is l
 the old mission carries a slot of the new one.
 """
 
-import time
-
 import numpy as np
 from gymnasium.utils import seeding
 
@@ -43,17 +41,16 @@ class Simulator(Node):
                  tp.TRANSITION, tp.MARKERS)
     subscribes = (tp.UAV_CMD, tp.DEVICE_COLLECTED, tp.STATUS)
 
-    def __init__(self, params: SimParams, clock=time.monotonic):
+    def __init__(self, params: SimParams):
         self.p = params
         self.scenario = Scenario.load(params.scenario_path)
         self.world = world_for(self.scenario)
-        self.clock = clock
         s = self.scenario
         self.state = BatchState.empty(1, s.num_devices, s.max_steps)
         self.mask = np.zeros((1, NUM_ACTIONS), np.uint8)
         self.phase = WAITING
         self.heard: set[str] = set()
-        self.started_at = clock()
+        self.started_at: float | None = None       # the runtime's time of the first tick
         self.settle_until: float | None = None
         self.slot = 0                  # the graph's slot counter (sim time / Δt), across missions
         self.mission = -1
@@ -100,7 +97,12 @@ class Simulator(Node):
         if self.phase != FLYING or slot != self.slot or self.command is not None:
             self.counters["stale_commands"] += 1
             return
-        self.command = {**fields, "action": action}
+        preference = fields.get("preference")
+        try:
+            preference = [float(v) for v in cv.parse_preference(cv.preference_message(preference))]
+        except (TypeError, ValueError):
+            preference = None                       # informative only: an unreadable one is not recorded
+        self.command = {**fields, "action": action, "preference": preference}
 
     def on_collected(self, msg):
         try:
@@ -115,6 +117,8 @@ class Simulator(Node):
     # --- the slot loop ------------------------------------------------------------------------------------
     def tick(self, now):
         if self.phase == WAITING:
+            if self.started_at is None:
+                self.started_at = now
             if self.settle_until is None:
                 missing = sorted(set(self.p.wait_for) - self.heard) + self.unmatched()
                 if not missing or now - self.started_at > self.p.startup_timeout:

@@ -56,3 +56,21 @@ TOPICS: dict[str, Topic] = {
     TRANSITION: Topic(String, False, "JSON account of the slot: action asked/applied, reward, next mask, end"),
     MARKERS: Topic(MarkerArray, True, "buildings, devices, start and destination for RViz"),
 }
+
+
+# ---- history depths, one rule for every runtime ----------------------------------------------------------------
+WRITER_DEPTH = 10                 # rclpy's default; a latched writer keeps its last sample only
+LATCHED_READER_DEPTH = 32
+"""A reader of a latched topic keeps more than one sample: on a keyless topic its history is shared by every
+writer, and a late joiner receives each writer's latched sample at once (the status of every node, say)."""
+
+
+def writer_depth(topic: str) -> int:
+    return 1 if TOPICS[topic].latched else WRITER_DEPTH
+
+
+def reader_depth(topic: str, lossless: bool = False) -> int | None:
+    """Samples a subscription keeps until taken; None: all of them (keep-all, the writer waits)."""
+    if lossless:
+        return None
+    return LATCHED_READER_DEPTH if TOPICS[topic].latched else WRITER_DEPTH

@@ -29,7 +29,7 @@ from cyclonedds.util import duration
 
 from msg_adapters.conversions import MalformedMessage
 from uav_morl.nodes.node import Node
-from uav_morl.nodes.topics import TOPICS
+from uav_morl.nodes.topics import TOPICS, reader_depth, writer_depth
 
 LOOPBACK_CONFIG = (
     "<CycloneDDS><Domain id=\"any\"><General><Interfaces><NetworkInterface name=\"lo\"/></Interfaces>"
@@ -37,14 +37,14 @@ LOOPBACK_CONFIG = (
     "<MaxAutoParticipantIndex>100</MaxAutoParticipantIndex><Peers><Peer address=\"127.0.0.1\"/></Peers>"
     "</Discovery></Domain></CycloneDDS>")
 
-DEFAULT_QOS = Qos(Policy.Reliability.Reliable(duration(infinite=True)), Policy.Durability.Volatile,
-                  Policy.History.KeepLast(10), Policy.WriterDataLifecycle(autodispose=False))
-LATCHED_QOS = Qos(Policy.Reliability.Reliable(duration(infinite=True)), Policy.Durability.TransientLocal,
-                  Policy.History.KeepLast(1), Policy.WriterDataLifecycle(autodispose=False))
-# a reader keeps more: on a keyless topic its history is shared by every writer, and a late joiner receives
-# each writer's latched sample at once (the status of every node, say)
-LATCHED_READER_QOS = Qos(Policy.Reliability.Reliable(duration(infinite=True)), Policy.Durability.TransientLocal,
-                         Policy.History.KeepLast(32))
+def _qos(topic: str, depth: int | None, writer: bool) -> Qos:
+    """Reliable with infinite blocking; transient local where latched; keep last ``depth`` (None: keep all)."""
+    policies = [Policy.Reliability.Reliable(duration(infinite=True)),
+                Policy.Durability.TransientLocal if TOPICS[topic].latched else Policy.Durability.Volatile,
+                Policy.History.KeepAll if depth is None else Policy.History.KeepLast(depth)]
+    if writer:
+        policies.append(Policy.WriterDataLifecycle(autodispose=False))
+    return Qos(*policies)
 
 
 def configure_environment() -> None:
@@ -67,10 +67,6 @@ def dds_topic_name(topic: str) -> str:
     return "rt" + topic
 
 
-def qos_for(topic: str) -> Qos:
-    return LATCHED_QOS if TOPICS[topic].latched else DEFAULT_QOS
-
-
 class DdsParticipant:
     """A participant with the graph's topics, writers and readers created on demand (also used by the CLI)."""
 
@@ -87,15 +83,11 @@ class DdsParticipant:
 
     def writer(self, name: str) -> DataWriter:
         if name not in self.writers:
-            self.writers[name] = DataWriter(self.dp, self.topic(name), qos=qos_for(name))
+            self.writers[name] = DataWriter(self.dp, self.topic(name), qos=_qos(name, writer_depth(name), True))
         return self.writers[name]
 
     def reader(self, name: str, lossless: bool = False) -> DataReader:
-        qos = LATCHED_READER_QOS if TOPICS[name].latched else DEFAULT_QOS
-        if lossless:
-            qos = Qos(Policy.Reliability.Reliable(duration(infinite=True)), Policy.History.KeepAll,
-                      Policy.Durability.TransientLocal if TOPICS[name].latched else Policy.Durability.Volatile)
-        return DataReader(self.dp, self.topic(name), qos=qos)
+        return DataReader(self.dp, self.topic(name), qos=_qos(name, reader_depth(name, lossless), False))
 
     def publish(self, topic: str, msg) -> None:
         self.writer(topic).write(msg)

@@ -9,6 +9,7 @@ timeouts cost no wall-clock time.
 from collections import deque
 from typing import Any, Callable
 
+from msg_adapters.conversions import MalformedMessage
 from uav_morl.nodes.node import Node
 from uav_morl.nodes.topics import TOPICS
 
@@ -61,7 +62,7 @@ class LocalGraph:
                 for handler in handlers:
                     try:
                         handler(msg)
-                    except ValueError:
+                    except MalformedMessage:
                         self.refused[topic] = self.refused.get(topic, 0) + 1
                 continue
             for node in self.nodes:

@@ -9,9 +9,11 @@ usual; relative paths resolve against the installed ``share/uav_morl/params``.
 
 import dataclasses
 import importlib
+import traceback
 
+from msg_adapters.conversions import MalformedMessage
 from uav_morl.nodes.params import PARAMS
-from uav_morl.nodes.topics import TOPICS
+from uav_morl.nodes.topics import TOPICS, reader_depth, writer_depth
 
 
 def ros_message_class(idl_type: type):
@@ -23,7 +25,7 @@ def ros_message_class(idl_type: type):
 def run_with_rclpy(name: str, argv: list[str]) -> int:
     import rclpy
     from rclpy.node import Node as RosNode
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     from uav_morl.runtime.main import build_node
 
@@ -44,13 +46,14 @@ def run_with_rclpy(name: str, argv: list[str]) -> int:
         base = str(PARAMS_DIR)
     node = build_node(name, cls(node=name, base_dir=base, **values))
 
-    def qos(topic):
-        if TOPICS[topic].latched:
-            return QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        return QoSProfile(depth=10)
+    def qos(topic, depth):                  # the DDS runtime's rule (uav_morl.nodes.topics), in rclpy's terms
+        latched = TOPICS[topic].latched
+        return QoSProfile(history=HistoryPolicy.KEEP_ALL if depth is None else HistoryPolicy.KEEP_LAST,
+                          depth=depth or 1, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
-    publishers = {t: ros.create_publisher(ros_message_class(TOPICS[t].type), t, qos(t)) for t in node.publishes}
+    publishers = {t: ros.create_publisher(ros_message_class(TOPICS[t].type), t, qos(t, writer_depth(t)))
+                  for t in node.publishes}
 
     class Port:
         def publish(self, topic, msg):
@@ -68,14 +71,16 @@ def run_with_rclpy(name: str, argv: list[str]) -> int:
         def callback(data: bytes):
             try:
                 handler(bytes(data) if node.raw else cls.deserialize(bytes(data)))
-            except ValueError:
+            except MalformedMessage:
                 pass                        # refused: the node counted and logged it
+            except Exception:               # a bug: say so, keep the node alive (as the DDS runtime does)
+                ros.get_logger().error(f"handler of {topic} failed:\n{traceback.format_exc()}")
             wake()
         return callback
 
     for topic, handler in node.subscriptions().items():
-        ros.create_subscription(ros_message_class(TOPICS[topic].type), topic, deliver(topic, handler), qos(topic),
-                                raw=True)
+        ros.create_subscription(ros_message_class(TOPICS[topic].type), topic, deliver(topic, handler),
+                                qos(topic, reader_depth(topic, node.lossless)), raw=True)
     import time
     state = {"next": 0.0}
     now = time.monotonic                    # timeouts are wall-clock, as in the DDS runtime

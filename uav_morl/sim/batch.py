@@ -10,7 +10,8 @@ one and puts the last observation of the finished one (and its mask) in ``info["
 
 **Exploring starts** (training only, off by default). With ``exploring_starts = p``, each new episode starts, with
 probability p, from a random state instead of (p_I, b0, full buffers): a uniformly random lattice point other
-than p_F, a battery drawn uniformly on the 0.5-unit grid between what that point needs to reach p_F (b_SC) and
+than p_F (and within the battery's reach of it), a battery drawn uniformly on the grid of the hover cost (0.5
+units) between what that point needs to reach p_F (b_SC) and
 b0, and each device's buffer, with probability ½, drained to a uniform fraction of D0. The MDP is unchanged —
 these are states a mission can be in — but the learner now sees states near p_F with battery to spare, where
 "go home now" visibly saves energy; from p_I alone a high-entropy policy almost never gets there early, and
@@ -99,9 +100,9 @@ class HarvestBatch:
         (ni, nj), (fi, fj) = s.lattice_shape, s.destination_index
         while True:
             i, j = int(rng.integers(ni)), int(rng.integers(nj))
-            if (i, j) != (fi, fj):
+            b_sc = s.move_cost * (abs(i - fi) + abs(j - fj))
+            if (i, j) != (fi, fj) and b_sc <= s.battery_capacity:
                 break
-        b_sc = s.move_cost * (abs(i - fi) + abs(j - fj))
         grid = s.hover_cost
         st.position[e] = (i, j)
         st.battery[e] = b_sc + grid * int(rng.integers(int((s.battery_capacity - b_sc) / grid) + 1))
