@@ -17,8 +17,9 @@ TINY = dict(name="tiny", total_steps=400, num_envs=2, warmup_steps=100, updates_
             entropy_end=0.3, entropy_decay_steps=300)
 
 
-def test_interrupted_run_resumes_exactly(tmp_path, scenario, world):
-    cfg = TrainConfig(**TINY)
+@pytest.mark.parametrize("n_step", [1, 3])
+def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step):
+    cfg = TrainConfig(**TINY, n_step=n_step)
     straight = Trainer(cfg, scenario, tmp_path / "straight", world=world)
     straight.run(show_progress=False)
 

@@ -48,6 +48,9 @@ class TrainConfig(MosacHyperparameters):
     """Fraction of training missions (after the warm-up) flown by the Naive family — N drawn per mission, each action
     replaced by a random valid one with probability ``warmup_random`` — instead of π^τ. Off-policy data of missions
     that fly home with battery to spare; the critic still evaluates π."""
+    n_step: int = 1
+    """Rewards summed per critic target (1: the paper's eq. (20); n > 1: the n-step target, see
+    :mod:`uav_morl.learn.replay`). Online training only."""
     updates_per_step: float = 1.0
     """Gradient updates per environment step (the paper's protocol: 1)."""
     batch_size: int = 256
@@ -75,7 +78,7 @@ class TrainConfig(MosacHyperparameters):
 
     def __post_init__(self) -> None:
         positive_int = ("total_steps", "num_envs", "batch_size", "buffer_size", "num_preferences", "eval_every",
-                        "eval_placements", "checkpoint_every", "threads", "entropy_decay_steps",
+                        "eval_placements", "checkpoint_every", "threads", "n_step", "entropy_decay_steps",
                         "temperature_decay_steps")
         for key in positive_int:
             value = getattr(self, key)

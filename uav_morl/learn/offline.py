@@ -30,6 +30,9 @@ def bag_files(source: str | Path) -> list[Path]:
 
 class OfflineTrainer(Trainer):
     def __init__(self, config: TrainConfig, scenario: Scenario, out, bags: str | Path, log=print):
+        if config.n_step != 1:
+            raise ValueError(f"training parameter 'n_step' = {config.n_step}: offline training uses one-step "
+                             f"targets (bags hold missions one after another, not the trainer's parallel streams)")
         super().__init__(config, scenario, out)
         self.damage: list = []
         files = bag_files(bags)

@@ -4,6 +4,14 @@ Masks are stored for both states: the actor's loss needs π(·|s, w) over the va
 target needs π(·|s', w) over those of s'. ``not_done`` is 0 only for a true termination (arrival); a truncated
 episode still bootstraps. Sampling uses the buffer's own ``torch.Generator``, so a resumed run draws the same
 batches.
+
+**n-step returns** (``n_step`` > 1, not in the paper): the trainer adds one row per parallel scenario per step,
+always in the same order, so the next transition of the scenario in row i is row i + ``streams``. A sample then
+sums the vector rewards of up to n consecutive transitions of one mission, r_t + γ r_{t+1} + … + γ^{m−1} r_{t+m−1}
+(m ≤ n, cut where the mission ends), and returns the state, mask and done flag after the last of them, with
+``not_done`` scaled by γ^{m−1} — so eq. (20)'s γ·not_done becomes γ^m and the critic target is the n-step one
+(the entropy bonus is taken at the bootstrap state only). The newest n − 1 rows of each stream are not sampled
+until their successors exist. With n = 1 (the default) this is the paper's one-step target, bit for bit.
 """
 
 import torch
@@ -12,10 +20,17 @@ import torch
 class ReplayBuffer:
     FIELDS = ("obs", "action", "reward", "next_obs", "not_done", "mask", "next_mask")
 
-    def __init__(self, capacity: int, obs_dim: int, num_actions: int, num_objectives: int = 2, seed: int = 0):
+    def __init__(self, capacity: int, obs_dim: int, num_actions: int, num_objectives: int = 2, seed: int = 0,
+                 n_step: int = 1, gamma: float = 1.0, streams: int = 1):
         if capacity <= 0:
             raise ValueError(f"replay capacity must be positive, got {capacity}")
+        if n_step < 1:
+            raise ValueError(f"n_step must be at least 1, got {n_step}")
+        if streams < 1:
+            raise ValueError(f"streams must be at least 1, got {streams}")
         self.capacity = int(capacity)
+        self.n_step, self.gamma, self.streams = int(n_step), float(gamma), int(streams)
+        self.ends = torch.zeros(capacity, dtype=torch.bool)     # the mission ends with this row (arrival or cap)
         self.obs = torch.zeros(capacity, obs_dim)
         self.next_obs = torch.zeros(capacity, obs_dim)
         self.action = torch.zeros(capacity, dtype=torch.int64)
@@ -30,9 +45,16 @@ class ReplayBuffer:
     def __len__(self) -> int:
         return self.size
 
-    def add(self, obs, action, reward, next_obs, terminated, mask, next_mask) -> None:
-        """Append a batch of transitions (numpy arrays or tensors with a leading batch axis)."""
+    def add(self, obs, action, reward, next_obs, terminated, mask, next_mask, ends=None) -> None:
+        """Append a batch of transitions (numpy arrays or tensors with a leading batch axis).
+
+        ``ends`` marks rows after which their mission does not go on (terminated or truncated); it defaults to
+        ``terminated``. With n-step returns every call must add one row per stream, in the same stream order.
+        """
         n = len(action)
+        if self.n_step > 1 and n != self.streams:
+            raise ValueError(f"with n_step = {self.n_step} each add must hold one row per stream "
+                             f"({self.streams}), got {n} rows")
         idx = (torch.arange(n) + self.cursor) % self.capacity
         self.obs[idx] = torch.as_tensor(obs, dtype=torch.float32)
         self.action[idx] = torch.as_tensor(action, dtype=torch.int64)
@@ -41,18 +63,41 @@ class ReplayBuffer:
         self.not_done[idx] = 1.0 - torch.as_tensor(terminated, dtype=torch.float32)
         self.mask[idx] = torch.as_tensor(mask).bool()
         self.next_mask[idx] = torch.as_tensor(next_mask).bool()
+        self.ends[idx] = torch.as_tensor(terminated if ends is None else ends).bool()
         self.cursor = (self.cursor + n) % self.capacity
         self.size = min(self.size + n, self.capacity)
 
     def sample(self, batch_size: int) -> tuple[torch.Tensor, ...]:
         if self.size == 0:
             raise RuntimeError("cannot sample from an empty replay buffer")
-        idx = torch.randint(0, self.size, (batch_size,), generator=self.generator)
-        return tuple(getattr(self, f)[idx] for f in self.FIELDS)
+        if self.n_step == 1:
+            idx = torch.randint(0, self.size, (batch_size,), generator=self.generator)
+            return tuple(getattr(self, f)[idx] for f in self.FIELDS)
+        return self._sample_n_step(batch_size)
+
+    def _sample_n_step(self, batch_size: int) -> tuple[torch.Tensor, ...]:
+        lag = (self.n_step - 1) * self.streams
+        if self.size <= lag:
+            raise RuntimeError(f"an {self.n_step}-step sample needs more than {lag} rows, the buffer holds {self.size}")
+        oldest = (self.cursor - self.size) % self.capacity
+        first = (oldest + torch.randint(0, self.size - lag, (batch_size,), generator=self.generator)) % self.capacity
+        reward = torch.zeros_like(self.reward[first])
+        last = first.clone()
+        steps = torch.ones(batch_size)
+        alive = torch.ones(batch_size, dtype=torch.bool)
+        for k in range(self.n_step):
+            rows = (first + k * self.streams) % self.capacity
+            reward += (alive.float() * self.gamma ** k).unsqueeze(1) * self.reward[rows]
+            last = torch.where(alive, rows, last)
+            steps = torch.where(alive, torch.full_like(steps, k + 1), steps)
+            alive = alive & ~self.ends[rows]
+        not_done = self.not_done[last] * self.gamma ** (steps - 1)
+        return (self.obs[first], self.action[first], reward, self.next_obs[last], not_done, self.mask[first],
+                self.next_mask[last])
 
     def state_dict(self) -> dict:
         n = self.size
-        data = {f: getattr(self, f)[:n].clone() for f in self.FIELDS}
+        data = {f: getattr(self, f)[:n].clone() for f in self.FIELDS + ("ends",)}
         return {"data": data, "size": n, "cursor": self.cursor, "capacity": self.capacity,
                 "generator": self.generator.get_state()}
 
@@ -60,7 +105,8 @@ class ReplayBuffer:
         if state["capacity"] != self.capacity:
             raise ValueError(f"replay capacity {state['capacity']} in the checkpoint, {self.capacity} configured")
         n = state["size"]
-        for f in self.FIELDS:
-            getattr(self, f)[:n] = state["data"][f]
+        for f in self.FIELDS + ("ends",):
+            if f in state["data"]:                  # states saved before n-step returns hold no "ends"
+                getattr(self, f)[:n] = state["data"][f]
         self.size, self.cursor = n, state["cursor"]
         self.generator.set_state(state["generator"])

@@ -62,7 +62,8 @@ class Trainer:
         torch.set_num_threads(config.threads)
         obs_dim = observation_size(scenario.num_devices)
         self.agent = Mosac(obs_dim, NUM_ACTIONS, 2, config.hyperparameters(), seed=config.seed)
-        self.buffer = ReplayBuffer(config.buffer_size, obs_dim, NUM_ACTIONS, 2, seed=config.seed + 1)
+        self.buffer = ReplayBuffer(config.buffer_size, obs_dim, NUM_ACTIONS, 2, seed=config.seed + 1,
+                                   n_step=config.n_step, gamma=config.gamma, streams=config.num_envs)
         self.batch = HarvestBatch(config.num_envs, world=self.world, exploring_starts=config.exploring_starts)
         self.rng = np.random.default_rng(config.seed + 2)            # warm-up actions, behaviour preferences
         self.act_generator = torch.Generator().manual_seed(config.seed + 3)
@@ -114,7 +115,8 @@ class Trainer:
         actions = self._behaviour()
         guided_before = self.guided.copy()
         obs, reward, terminated, truncated, info = self.batch.step(actions)
-        self.buffer.add(self.obs, actions, reward, info["final_obs"], terminated, self.mask, info["final_mask"])
+        self.buffer.add(self.obs, actions, reward, info["final_obs"], terminated, self.mask, info["final_mask"],
+                        ends=terminated | truncated)
         self.obs, self.mask = obs, info["action_mask"]
         if "episode_done" in info:
             done = info["episode_done"]
