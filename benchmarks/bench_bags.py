@@ -1,15 +1,17 @@
 """Bag throughput: how much recording slows the lockstep graph, and how fast the simulator writes bags.
 
-    python benchmarks/bench_bags.py [--missions 5] [--episodes 200]
+    python benchmarks/bench_bags.py [--missions 5] [--repeats 3] [--episodes 400]
 
-1. The lockstep graph (4 processes over DDS, Naive policy) flies ``missions`` missions without and then with the
-   recorder node; slots/s from the first to the last /mission/transition seen by a listener. Goal: ≤ 10 % slower.
+1. The lockstep graph (4 processes over DDS, Naive policy) flies ``missions`` missions without and with the
+   recorder node (every topic), alternately ``repeats`` times; slots/s from the first to the last
+   /mission/transition seen by a listener, medians compared. Goal: ≤ 10 % slower.
 2. ``collect`` (batched simulator → MCAP) writes ``episodes`` missions with every topic and with ``--lean``
    (positions and transitions only); slots/s to disk. Goal: ≥ 50 000 slots/s.
 """
 
 import argparse
 import os
+import statistics
 import sys
 import tempfile
 import time
@@ -52,13 +54,18 @@ def graph_rate(missions: int, domain: int, record: Path | None) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--missions", type=int, default=5)
-    parser.add_argument("--episodes", type=int, default=200)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--episodes", type=int, default=400)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        plain = graph_rate(args.missions, 161, None)
-        recorded = graph_rate(args.missions, 162, Path(tmp) / "graph.mcap")
+        plain_runs, recorded_runs = [], []
+        for r in range(args.repeats):
+            plain_runs.append(graph_rate(args.missions, 161 + 2 * r, None))
+            recorded_runs.append(graph_rate(args.missions, 162 + 2 * r, Path(tmp) / f"graph{r}.mcap"))
+        plain, recorded = statistics.median(plain_runs), statistics.median(recorded_runs)
         print(f"lockstep graph, Naive policy: {plain:,.0f} slots/s without the recorder, {recorded:,.0f} with it "
-              f"({(1 - recorded / plain) * 100:+.1f} % slower; goal ≤ 10 %)")
+              f"(medians of {args.repeats}: {[round(x) for x in plain_runs]} / {[round(x) for x in recorded_runs]}; "
+              f"{(1 - recorded / plain) * 100:.1f} % slower; goal ≤ 10 %)")
         from uav_morl.bags.collect import behaviour, collect
         from uav_morl.scenario import Scenario
         from uav_morl.sim.world import world_for

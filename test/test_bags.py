@@ -22,6 +22,7 @@ from uav_morl.bags.writer import BagWriter
 from uav_morl.nodes import topics as tp
 from uav_morl.nodes.node import status_dict
 from uav_morl.runtime.dds import DdsParticipant
+from messages_support import example_transition
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 
@@ -41,7 +42,7 @@ def test_a_written_bag_is_read_back_by_mcap_and_rosbags(tmp_path):
     path = tmp_path / "b.mcap"
     msgs = [(tp.UAV_POSE, cv.uav_pose(20.0 * i, 200.0, 60.0, i, 1.0)) for i in range(50)]
     msgs += [(tp.CHANNEL_SNR, cv.device_array([15.5, -3.25], i)) for i in range(50)]
-    msgs += [(tp.TRANSITION, cv.json_message(slot=3, action=1)), (tp.PREFERENCE, cv.preference_message([0.8, 0.2]))]
+    msgs += [(tp.TRANSITION, example_transition()), (tp.PREFERENCE, cv.preference_message([0.8, 0.2]))]
     with BagWriter(path, chunk_size=1024) as bag:
         for n, (topic, msg) in enumerate(msgs):
             bag.write(topic, msg, 1_000 + n)
@@ -240,3 +241,43 @@ def test_a_bag_recorded_from_the_graph_gives_back_the_environments_transitions(t
             obs, over = nxt, term or trunc
     for key, values in expected.items():
         assert np.array_equal(got[key], np.array(values).astype(got[key].dtype)), key
+
+
+def test_collect_writes_byte_for_byte_the_messages_the_graph_would(tmp_path, world):
+    """The vectorised writer's CDR equals serialize() of the messages the conversions build from the same slot,
+    across label widths (slots 9 → 10, 99 → 100, ...), and every reader accepts the file: ours (record by
+    record), mcap's indexed reader (summary, chunk and message indexes) and rosbags."""
+    from msg_adapters.transition import parse_transition
+    from uav_morl.bags.collect import behaviour, collect
+    s = world.scenario
+    result = collect(world, behaviour("random", s, seed=4), episodes=10, out=tmp_path / "c.mcap", num_envs=3,
+                     seed=4, show_progress=False)
+    raw = [(ch.topic, m.log_time, m.data) for _, ch, m in make_reader(open(result["path"], "rb")).iter_messages()]
+    assert len(raw) == result["messages"] == 10 * 2 + result["slots"] * 6
+    ours = list(read_bag(result["path"]))
+    assert [(m.topic, m.log_time_ns, m.msg.serialize()) for m in ours] == raw
+    checked, slots_seen = 0, set()
+    remaining = None
+    for m in ours:
+        if m.topic == tp.DEVICE_POSITIONS:
+            remaining = np.full(s.num_devices, s.initial_data)
+        if m.topic != tp.TRANSITION:
+            continue
+        t = parse_transition(m.msg)
+        by_topic = {x.topic: x.msg.serialize() for x in ours if x.log_time_ns == m.log_time_ns}
+        expected = {tp.UAV_POSE: cv.uav_pose(*t["position"], s.altitude, t["slot"], s.slot),
+                    tp.UAV_BATTERY: cv.battery_state(t["battery"], s.battery_capacity, t["slot"], s.slot),
+                    tp.CHANNEL_SNR: cv.device_array(t["snr"], t["slot"]),
+                    tp.DEVICE_BUFFERS: cv.device_array(remaining, t["slot"]),
+                    tp.DEVICE_COLLECTED: cv.device_array(t["collected_by_device"], t["slot"])}
+        for topic, msg in expected.items():
+            assert by_topic[topic] == msg.serialize(), (topic, t["slot"])
+        remaining = remaining - np.asarray(t["collected_by_device"])
+        slots_seen.add(t["slot"])
+        checked += 1
+    assert checked == result["slots"] and {9, 10, 99, 100} <= slots_seen
+    with AnyReader([Path(result["path"])], default_typestore=STORE) as r:
+        assert sum(1 for c, _, data in r.messages() if r.deserialize(data, c.msgtype) is not None) == len(raw)
+    summary = make_reader(open(result["path"], "rb")).get_summary()
+    assert summary.statistics.message_count == len(raw) and len(summary.chunk_indexes) >= 1
+    assert sum(summary.statistics.channel_message_counts.values()) == len(raw)

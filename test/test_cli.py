@@ -20,9 +20,8 @@ def test_city_command(tmp_path, capsys):
 
 
 def test_demo_flies_four_missions_over_the_graph_and_writes_bags_rerun_and_pictures(tmp_path, capsys):
-    import json
-
     from graph_support import unique_domain
+    from msg_adapters.transition import parse_transition
     from uav_morl.bags.reader import read_bag
     from uav_morl.bags.transitions import transitions_from_bags
     from uav_morl.scenario import Scenario
@@ -33,7 +32,7 @@ def test_demo_flies_four_missions_over_the_graph_and_writes_bags_rerun_and_pictu
         assert name in text
     bags = sorted((tmp_path / "bags").glob("mission*.mcap"))
     assert len(bags) == 4
-    switched = [json.loads(m.msg.data) for m in read_bag(bags[3], topics={"/mission/transition"})]
+    switched = [parse_transition(m.msg) for m in read_bag(bags[3], topics={"/mission/transition"})]
     prefs = [tuple(t["preference"]) for t in switched]
     assert prefs[0] == (0.0, 1.0) and prefs[-1] == (1.0, 0.0)              # switched on /preference mid-flight
     assert all(len(transitions_from_bags([b], Scenario.load())) > 20 for b in bags)

@@ -16,6 +16,7 @@ import pytest
 from graph_support import assert_same_mission, mosac, replay, unique_domain, wait_until
 from msg_adapters import conversions as cv
 from msg_adapters.std_msgs import Float32MultiArray, MultiArrayLayout
+from msg_adapters.transition import parse_transition
 from uav_morl.nodes import topics as tp
 from uav_morl.nodes.node import Node, status_dict
 from uav_morl.runtime.dds import DdsParticipant
@@ -50,7 +51,7 @@ class GraphUnderTest:
 
     @property
     def transitions(self):
-        return [json.loads(m.data) for m in self.messages[tp.TRANSITION]]
+        return [parse_transition(m) for m in self.messages[tp.TRANSITION]]
 
     def status(self, node):
         found = [status_dict(m)[f"uav_morl/{node}"] for m in self.messages[tp.STATUS]

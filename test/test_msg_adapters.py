@@ -16,6 +16,7 @@ from msg_adapters import conversions as cv
 from msg_adapters.std_msgs import (ColorRGBA, Float32MultiArray, Float64MultiArray, Header, Int32MultiArray,
                                    MultiArrayDimension, MultiArrayLayout, String)
 from msg_adapters.visualization_msgs import Marker, MarkerArray, MeshFile, UVCoordinate
+from messages_support import example_transition
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 HEADER = Header(Time(12, 500_000_000), "map")
@@ -29,7 +30,8 @@ EXAMPLES = [
                       [21.512345678901234, -3.25, 1e-300]),
     cv.device_array([15.000000000000002, 3000.0], 4), cv.uav_pose(120.0, 200.0, 60.0, 9, 1.0),
     cv.battery_state(71.5, 100.0, 9, 1.0), cv.device_poses(np.array([[12.5, 7.5], [402.5, 597.5]]), 3, 1.0),
-    cv.preference_message([0.8, 0.2]), cv.json_message(slot=3, action=1, preference=[0.1, 0.9]),
+    cv.preference_message([0.8, 0.2]), cv.json_message(slot=3, action=1, preference=[0.1, 0.9]), example_transition(),
+    example_transition(slot=12, num_devices=6, preference=None),
     Vector3(1.0, 2.0, 3.0), POSE, PoseStamped(HEADER, POSE), PoseArray(HEADER, [POSE, Pose()]),
     BatteryState(HEADER, voltage=0.0, charge=71.5, capacity=100.0, percentage=0.715, power_supply_status=2,
                  present=True, cell_voltage=[3.7, 3.8], location="uav", serial_number="sim"),
@@ -107,3 +109,49 @@ def test_per_device_arrays_carry_their_slot_and_floats_bit_for_bit():
         cv.parse_device_array(msg, 6)
     with pytest.raises(cv.MalformedMessage, match="slot"):
         cv.parse_device_array(Float64MultiArray(MultiArrayLayout(), [1.0]))
+
+
+def test_transition_record_round_trips_bit_for_bit_and_names_its_fields():
+    from msg_adapters.transition import parse_transition
+    msg = example_transition(slot=12, num_devices=6)
+    again = type(msg).deserialize(msg.serialize())
+    tr = parse_transition(again)
+    assert tr["slot"] == 12 and tr["action"] == 1 and tr["refused"] is True and tr["truncated"] is True
+    assert tr["snr"][:2] == [15.000000000000002, -3.25] and tr["next_snr"][1] == 1e-300
+    assert tr["mask"] == [1, 1, 0, 1, 1] and tr["preference"] == [0.1, 0.9]
+    assert msg.layout.dim[0].label.startswith("slot mission step asked action refused timed_out collected "
+                                              "collected_by_device:6 energy reward:2 mask:5")
+    assert msg.layout.dim[0].size == len(msg.data) == 30 + 3 * 6
+    assert parse_transition(example_transition(preference=None))["preference"] is None
+
+
+@pytest.mark.parametrize("damage, match", [
+    (lambda m: m.data.pop(), "numbers"),
+    (lambda m: setattr(m.layout.dim[0], "label", "step mission"), "expected one dimension"),
+    (lambda m: setattr(m.layout.dim[0], "label", m.layout.dim[0].label.replace("reward:2", "reward")),
+     "not the 2-device layout"),
+    (lambda m: setattr(m.layout.dim[0], "size", 7), "not the 2-device layout"),
+])
+def test_a_malformed_transition_record_is_refused_naming_the_fault(damage, match):
+    from msg_adapters.transition import parse_transition
+    msg = example_transition()
+    damage(msg)
+    with pytest.raises(cv.MalformedMessage, match=match):
+        parse_transition(msg)
+
+
+def test_encoded_transition_and_path_bytes_equal_the_serialisers():
+    from msg_adapters.encoded import PathEncoder
+    from msg_adapters.nav_msgs import Path as NavPath
+    from msg_adapters.transition import encoded_transition, parse_transition
+    for k, preference in ((2, (0.1, 0.9)), (6, None)):
+        msg = example_transition(num_devices=k, preference=preference)
+        fields = parse_transition(msg)
+        assert encoded_transition(**fields).serialize() == msg.serialize()
+    rng = np.random.default_rng(1)
+    poses = [cv.uav_pose(*rng.uniform(0, 600, 2), 60.0, i, 1.0) for i in range(40)]
+    encoder = PathEncoder()
+    for n in (1, 2, 3, 17, 40):
+        assert encoder.encode(poses[:n]).serialize() == NavPath(poses[n - 1].header, poses[:n]).serialize(), n
+    other = poses[5:9]                                    # a new mission's path: the cache starts again
+    assert encoder.encode(other).decode() == NavPath(other[-1].header, other)

@@ -9,6 +9,7 @@ import pytest
 from graph_support import assert_same_mission, mosac, replay
 from msg_adapters import conversions as cv
 from msg_adapters.std_msgs import Float32MultiArray, MultiArrayLayout, String
+from msg_adapters.transition import parse_transition
 from uav_morl.nodes import topics as tp
 from uav_morl.nodes.device_node import Devices
 from uav_morl.nodes.node import status_dict
@@ -28,7 +29,7 @@ def graph(seed=1_000_000, policy=None, preference=(0.5, 0.5), sim=None, **policy
     g = LocalGraph([sim_node, Devices(load_node_params("device_node")), Scheduler(load_node_params("scheduler_node")),
                     pol])
     transitions, statuses = [], []
-    g.tap(tp.TRANSITION, lambda m: transitions.append(json.loads(m.data)))
+    g.tap(tp.TRANSITION, lambda m: transitions.append(parse_transition(m)))
     g.tap(tp.STATUS, lambda m: statuses.append(status_dict(m)))
     return g, sim_node, pol, transitions, statuses
 

@@ -99,7 +99,7 @@ def test_shipped_configs_follow_the_paper():
     from pathlib import Path
     folder = Path(__file__).parent.parent / "params" / "train"
     configs = {p.stem: TrainConfig.load(p) for p in sorted(folder.glob("*.yaml"))}
-    assert set(configs) == {"mosac_tau", "mosac_h01", "mosac_h03", "mosac_h05", "mosac_h07"}
+    assert {"mosac_tau", "mosac_h01", "mosac_h03", "mosac_h05", "mosac_h07"} <= set(configs)
     for cfg in configs.values():
         assert (folder / cfg.scenario).resolve().exists()
         assert cfg.hidden == [256, 256] and cfg.num_preferences == 3 and 0 < cfg.updates_per_step <= 1.0
@@ -112,3 +112,7 @@ def test_shipped_configs_follow_the_paper():
         # the variants differ from MOSAC-τ in H, τ and the label only
         differ = {k for k, v in cfg.parameters().items() if tau.parameters()[k] != v}
         assert differ <= {"name", "entropy_start", "entropy_end", "temperature_start", "temperature_end"}
+    for stem, cfg in configs.items():          # experiments beside them: MOSAC-τ with one documented change
+        if stem.startswith("mosac_tau_"):
+            differ = {k for k, v in cfg.parameters().items() if tau.parameters()[k] != v}
+            assert len(differ) == 1, (stem, differ)

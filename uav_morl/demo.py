@@ -8,7 +8,6 @@ becomes a Rerun recording; the trajectories are drawn on the city map and the po
 Naive rule's; a table summarises each mission, and the commands to open the results are printed.
 """
 
-import json
 import os
 import time
 from pathlib import Path
@@ -16,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from msg_adapters import conversions as cv
+from msg_adapters.transition import parse_transition
 from uav_morl.bags.reader import read_bag
 from uav_morl.bags.writer import BagWriter
 from uav_morl.nodes import topics as tp
@@ -58,7 +58,7 @@ def fly_missions(out: Path, policy: str, seed: int, switch_slot: int, domain: in
             for msg in transitions.take(N=256):
                 if not isinstance(msg, tp.TOPICS[tp.TRANSITION].type):
                     continue
-                tr = json.loads(msg.data)
+                tr = parse_transition(msg)
                 m = tr["mission"]
                 per_mission[m].append(tr)
                 name, w = MISSIONS[m]
@@ -73,7 +73,7 @@ def fly_missions(out: Path, policy: str, seed: int, switch_slot: int, domain: in
         time.sleep(0.2)
         for msg in transitions.take(N=256):               # what arrived after the simulator's last poll
             if isinstance(msg, tp.TOPICS[tp.TRANSITION].type):
-                tr = json.loads(msg.data)
+                tr = parse_transition(msg)
                 if tr not in per_mission[tr["mission"]]:
                     per_mission[tr["mission"]].append(tr)
     log.close()

@@ -8,13 +8,13 @@ is written by the simulator's own :func:`~uav_morl.sim.observation.observe_into`
 bit, those the simulator handed the replay buffer (tested).
 """
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from msg_adapters import conversions as cv
+from msg_adapters.transition import parse_transition
 from uav_morl.bags.reader import read_bag
 from uav_morl.nodes import topics as tp
 from uav_morl.scenario import Scenario
@@ -86,8 +86,8 @@ def missions_of(path: Path, s: Scenario, damage) -> list[tuple[np.ndarray, list[
             starts.setdefault(t0, xy)                         # a latched copy repeats the same mission
             continue
         try:
-            records.append(json.loads(m.msg.data))
-        except json.JSONDecodeError:
+            records.append(parse_transition(m.msg))
+        except cv.MalformedMessage:
             continue
     order = sorted(starts)
     missions = {t0: (starts[t0], []) for t0 in order}

@@ -130,6 +130,15 @@ class RecorderParams(NodeParams):
     chunk_size: int = 65536
     """Bytes per compressed chunk: at most this much is lost if the recorder is killed (SIGKILL)."""
     compression: str = "zstd"
+    batch_ms: float = 50.0
+    """Milliseconds the recorder lets samples gather between takes (keep-all readers: nothing is lost, and a
+    SIGKILL loses at most this much beyond the last chunk). One wake-up per message would take CPU from the
+    lockstep chain it records; 0: take each as it arrives."""
+    nice: int = 19
+    """Scheduling niceness added to the recorder's process, DDS threads included: it is not on the lockstep
+    chain, so the chain goes first and the recorder takes the idle CPU (0: none). Measured on 2 cores
+    (benchmarks/bench_bags.py): nice 0 and no batching slow the graph 16 %, nice 5 + 20 ms 10 %, nice 19 + 50 ms
+    6–7 %."""
 
     def __post_init__(self):
         from uav_morl.nodes.topics import TOPICS
@@ -139,6 +148,10 @@ class RecorderParams(NodeParams):
         if self.compression not in ("zstd", "lz4", "none"):
             self.fail("compression", "must be zstd, lz4 or none")
         self._positive("chunk_size")
+        if not (isinstance(self.batch_ms, (int, float)) and 0 <= self.batch_ms <= 1000):
+            self.fail("batch_ms", "must lie in [0, 1000]")
+        if isinstance(self.nice, bool) or not isinstance(self.nice, int) or not 0 <= self.nice <= 19:
+            self.fail("nice", "must be an integer in 0..19")
 
 
 @dataclass(frozen=True)

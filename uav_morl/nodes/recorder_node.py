@@ -26,6 +26,7 @@ class Recorder(Node):
         self.topics = list(params.topics) or list(tp.TOPICS)
         self.subscribes = tuple(self.topics)
         self.clock = clock
+        self.batch_seconds = params.batch_ms / 1000.0
         self.writer = BagWriter(params.path, chunk_size=params.chunk_size, compression=params.compression)
         for topic in self.topics:                # channels up front: a bag lists them even if a topic stays silent
             self.writer.channel(topic)

@@ -18,9 +18,10 @@ from gymnasium.utils import seeding
 from msg_adapters import conversions as cv
 from msg_adapters.builtin_interfaces import Duration
 from msg_adapters.diagnostic_msgs import DiagnosticStatus
+from msg_adapters.encoded import PathEncoder
 from msg_adapters.geometry_msgs import Point, Pose, Vector3
-from msg_adapters.nav_msgs import Path
 from msg_adapters.std_msgs import ColorRGBA
+from msg_adapters.transition import encoded_transition
 from msg_adapters.visualization_msgs import Marker, MarkerArray
 from uav_morl.nodes import topics as tp
 from uav_morl.nodes.node import Node, status_dict
@@ -61,6 +62,7 @@ class Simulator(Node):
         self.opened_at = 0.0
         self.open_at: float | None = None
         self.path: list = []
+        self.path_encoder = PathEncoder()
         self.counters = {"slots": 0, "timeouts": 0, "refused": 0, "stale_commands": 0, "malformed": 0,
                          "missing_collections": 0}
         self.totals = np.zeros(3)      # data, battery used, slots of the mission
@@ -153,9 +155,10 @@ class Simulator(Node):
 
     def publish_path(self):
         """The mission's path so far, for viewers: every PATH_EVERY slots and at the end, and only when someone
-        listens (serialising a 150-pose Path costs ~6 ms; every slot would halve the graph's rate)."""
+        listens. The bytes grow by one pose a slot (:class:`~msg_adapters.encoded.PathEncoder`): serialising a
+        150-pose Path anew costs ~6 ms in Python, which a recorder listening to it would take from every slot."""
         if self.path and self.wanted(tp.UAV_PATH):
-            self.bus.publish(tp.UAV_PATH, Path(self.path[-1].header, list(self.path)))
+            self.bus.publish(tp.UAV_PATH, self.path_encoder.encode(self.path))
 
     def wanted(self, topic: str) -> bool:
         matched = getattr(self.bus, "matched", None)
@@ -260,7 +263,7 @@ class Simulator(Node):
         ni, nj = st.position[0]
         action_mask_into(next_mask, ni, nj, st.battery[0], *s.destination_index, *s.lattice_shape, s.move_cost,
                          s.hover_cost)
-        self.bus.publish(tp.TRANSITION, cv.json_message(
+        self.bus.publish(tp.TRANSITION, encoded_transition(
             slot=self.slot, mission=self.mission, step=int(st.step[0]) - 1, asked=asked, action=int(a),
             refused=bool(refused), timed_out=timed_out, collected=collected,
             collected_by_device=[float(v) for v in collected_by_device], energy=energy, reward=reward,

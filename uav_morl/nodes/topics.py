@@ -53,7 +53,8 @@ TOPICS: dict[str, Topic] = {
     GRANT: Topic(String, False, 'JSON {"slot", "device" (−1: none), "rate", "snr_db"}'),
     PREFERENCE: Topic(Float32MultiArray, False, "[w_data, w_energy], finite, ≥ 0, positive sum"),
     STATUS: Topic(DiagnosticArray, True, "each node's diagnostics (counters, refusals, mission progress)"),
-    TRANSITION: Topic(String, False, "JSON account of the slot: action asked/applied, reward, next mask, end"),
+    TRANSITION: Topic(Float64MultiArray, False, "record of the slot (fields named in layout.dim): action asked/applied, "
+                                                "reward, masks, next position and SNRs, end"),
     MARKERS: Topic(MarkerArray, True, "buildings, devices, start and destination for RViz"),
 }
 

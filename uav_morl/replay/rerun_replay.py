@@ -13,12 +13,12 @@ Entities, all on the ``slot`` timeline (sequence = the graph's slot counter):
 The default blueprint puts the 3-D view beside the four time-series views.
 """
 
-import json
 from pathlib import Path
 
 import numpy as np
 
 from msg_adapters import conversions as cv
+from msg_adapters.transition import parse_transition
 from uav_morl.bags.reader import read_bag
 from uav_morl.nodes import topics as tp
 from uav_morl.scenario import Scenario
@@ -90,7 +90,7 @@ class RerunLogger:
             pass                                                 # the policy node refuses it too
 
     def transition(self, msg) -> None:
-        tr = json.loads(msg.data)
+        tr = parse_transition(msg)
         if self.device_xy is None:
             return
         rr, s = self.rr, self.s

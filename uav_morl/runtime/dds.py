@@ -28,6 +28,7 @@ from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
 from msg_adapters.conversions import MalformedMessage
+from msg_adapters.encoded import Encoded
 from uav_morl.nodes.node import Node
 from uav_morl.nodes.topics import TOPICS, reader_depth, writer_depth
 
@@ -90,6 +91,13 @@ class DdsParticipant:
         return DataReader(self.dp, self.topic(name), qos=_qos(name, reader_depth(name, lossless), False))
 
     def publish(self, topic: str, msg) -> None:
+        if isinstance(msg, Encoded):                      # bytes made already: written as they are
+            from cyclonedds._clayer import ddspy_write
+            cdr = msg.cdr.ljust((len(msg.cdr) + 3) & ~3, b"\0")
+            writer = self.writer(topic)
+            if ddspy_write(writer._ref, cdr) < 0:
+                raise RuntimeError(f"writing {len(cdr)} encoded bytes on {topic} failed")
+            return
         self.writer(topic).write(msg)
 
     def matched(self, topic: str) -> int:
@@ -153,6 +161,9 @@ class DdsRuntime(DdsParticipant):
                 next_tick = now + max(self.node.tick(now), 0.0)
             if self.node.finished:
                 break
+            if handled and self.node.batch_seconds > 0:
+                time.sleep(self.node.batch_seconds)           # let a batch gather (keep-all: nothing is lost)
+                continue
             wait = next_tick - time.monotonic()
             if wait > 0:
                 self.waitset.wait(duration(seconds=min(wait, 0.5)))

@@ -10,6 +10,7 @@ from collections import deque
 from typing import Any, Callable
 
 from msg_adapters.conversions import MalformedMessage
+from msg_adapters.encoded import Encoded
 from uav_morl.nodes.node import Node
 from uav_morl.nodes.topics import TOPICS
 
@@ -46,7 +47,7 @@ class LocalGraph:
 
     def _publish(self, topic: str, msg: Any) -> None:
         spec = TOPICS[topic]
-        wire = type(msg).deserialize(msg.serialize())
+        wire = msg.decode() if isinstance(msg, Encoded) else type(msg).deserialize(msg.serialize())
         if spec.latched:
             self.latched.setdefault(topic, []).append(wire)
         self.queue.append((topic, wire, list(self.handlers.get(topic, []))))

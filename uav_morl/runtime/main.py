@@ -6,6 +6,7 @@ imported, Cyclone DDS otherwise; ``--runtime dds|rclpy`` overrides.
 """
 
 import argparse
+import os
 import signal
 import sys
 from pathlib import Path
@@ -30,6 +31,8 @@ def build_node(name: str, params):
         return PolicyServer(params)
     if name == "recorder_node":
         from uav_morl.nodes.recorder_node import Recorder
+        if params.nice:
+            os.nice(params.nice)                 # the recorder is not on the lockstep chain: let the chain go first
         return Recorder(params)
     if name == "rerun_node":
         from uav_morl.nodes.rerun_node import RerunView
