@@ -91,6 +91,26 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_compare(args: argparse.Namespace) -> int:
+    import torch
+
+    from uav_morl.console import make_console
+    from uav_morl.learn.compare import compare
+    from uav_morl.scenario import Scenario
+    from uav_morl.sim.world import world_for
+
+    torch.set_num_threads(args.threads)
+    console = make_console()
+    scenario = Scenario.load(args.params)
+    summary = compare(world_for(scenario), args.algorithms, args.steps, args.seeds, args.eval_every or args.steps,
+                      args.placements, args.out, Path(args.params).parent, planner=not args.no_planner,
+                      log=console.print, show_progress=not args.quiet)
+    console.print((Path(args.out) / "table.md").read_text())
+    console.print(f"compare: {summary['wall_s'] / 60:.1f} min; wrote {args.out}/table.md, table.csv, curves.csv, "
+                  f"fronts.csv, fig1_learning_curves.png, fig2_fronts.png")
+    return 0
+
+
 def _cmd_collect(args: argparse.Namespace) -> int:
     from uav_morl.bags.collect import behaviour, collect
     from uav_morl.scenario import Scenario
@@ -273,6 +293,23 @@ def build_parser() -> argparse.ArgumentParser:
     collect_.add_argument("--lean", action="store_true", help="only what training needs (positions, transitions)")
     collect_.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")
     collect_.set_defaults(func=_cmd_collect)
+
+    from uav_morl.learn.compare import ALGORITHMS
+    compare_ = sub.add_parser("compare", help="MOSAC (4 H0), MOSAC-τ, Envelope and GPI-LS at one step budget: "
+                                              "the paper's Fig. 1, Fig. 2 and Table I, with Naive and the planner")
+    compare_.add_argument("--steps", type=int, default=20_000, help="environment steps per run")
+    compare_.add_argument("--seeds", type=int, nargs="+", default=[0])
+    compare_.add_argument("--algorithms", nargs="+", default=list(ALGORITHMS), choices=ALGORITHMS, metavar="ALG",
+                          help=f"any of {', '.join(ALGORITHMS)} (default: all)")
+    compare_.add_argument("--eval-every", dest="eval_every", type=int, default=None,
+                          help="steps between evaluations (default: only at the end)")
+    compare_.add_argument("--placements", type=int, default=5, help="held-out placements per evaluation")
+    compare_.add_argument("--no-planner", dest="no_planner", action="store_true", help="skip the planner's front")
+    compare_.add_argument("--threads", type=int, default=2, help="torch threads")
+    compare_.add_argument("--out", default="runs/compare")
+    compare_.add_argument("--quiet", action="store_true", help="no progress bars")
+    compare_.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")
+    compare_.set_defaults(func=_cmd_compare)
 
     planner = sub.add_parser("planner", help="the full-knowledge planner's front on held-out placements")
     planner.add_argument("--placements", type=int, default=5)

@@ -49,3 +49,31 @@ def curves_figure(path: str | Path, rows: list[dict], title: str = "") -> Path:
     axes[0].legend()
     fig.suptitle(title, fontsize=10)
     return save_figure(fig, path, dpi=110)
+
+
+def comparison_curves_figure(path: str | Path, curves: list[dict], labels: dict[str, str], title: str = "") -> Path:
+    """The paper's Fig. 1: greedy HV, EUM and Sparsity against environment steps, mean ± std over seeds."""
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    algorithms = list(dict.fromkeys(r["algorithm"] for r in curves))
+    for name in algorithms:
+        rows = [r for r in curves if r["algorithm"] == name]
+        steps = sorted({r["step"] for r in rows})
+        for ax, key in zip(axes, ("hypervolume", "eum", "sparsity")):
+            values = [[r[f"greedy_{key}"] for r in rows if r["step"] == s] for s in steps]
+            mean = np.array([np.mean(v) for v in values])
+            std = np.array([np.std(v) for v in values])
+            line, = ax.plot(steps, mean, marker=".", label=labels.get(name, name))
+            ax.fill_between(steps, mean - std, mean + std, color=line.get_color(), alpha=0.15)
+    for ax, key in zip(axes, ("hypervolume", "EUM", "sparsity")):
+        ax.set_xlabel("environment steps")
+        ax.set_title(key)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    return save_figure(fig, path, dpi=110)
+
+
+def comparison_fronts_figure(path: str | Path, fronts: Sequence[FrontReport], references: Sequence[FrontReport],
+                             title: str = "") -> Path:
+    """The paper's Fig. 2: each algorithm's mean final front beside the Naive rule and the Planner."""
+    return front_figure(path, list(fronts) + list(references), title=title)

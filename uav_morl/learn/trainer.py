@@ -42,6 +42,7 @@ class Progress:
     updates: int = 0
     update_credit: float = 0.0
     wall_s: float = 0.0
+    eval_s: float = 0.0          # of wall_s, the time spent evaluating (training time = wall_s − eval_s)
     best_hv: float = -1.0
 
 
@@ -248,7 +249,10 @@ class Trainer:
                "alpha": self.agent.alpha, "loss_q": float(self.last_losses.get("loss_q", float("nan"))),
                "loss_pi": float(self.last_losses.get("loss_pi", float("nan"))),
                "train_data": float(recent[:, 0].mean()), "train_battery": float(recent[:, 1].mean())}
+        row["train_s"] = round(p.wall_s - p.eval_s, 2)      # wall-clock of training alone, up to this evaluation
+        evaluating = time.perf_counter()
         row.update(self.evaluate())
+        p.eval_s += time.perf_counter() - evaluating
         with open(self.out / "metrics.jsonl", "a") as fh:
             fh.write(json.dumps(row) + "\n")
         new = not (self.out / "metrics.csv").exists()

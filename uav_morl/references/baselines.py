@@ -31,11 +31,12 @@ is cut short where the budget ends (the weight-support bookkeeping that follows 
 reached). The count is asserted at the end. Gradient updates are counted by a post-step hook on the agent's
 optimizer (one ``step()`` per gradient update), which also shows that ``log=False`` leaves training intact.
 
-**GPI-LS's own evaluations.** GPI-LS selects its next weight by evaluating its GPI policy: after each complete
-iteration it flies 5 episodes for every weight of its support set, and before the next one 5 episodes for every
-corner weight for every corner weight (quadratic in the corners; ``num_eval_episodes_for_front`` = 5). Those are
-part of the algorithm, so they fly on a second environment (seeded ``seed + 1``) and count in ``wall_s``, but not
-in ``step`` (the training steps); their number is logged. Runs shorter than one iteration (10 000 steps) make
+**GPI-LS's own evaluations.** GPI-LS selects its next weight by evaluating its GPI policy
+(``num_eval_episodes_for_front`` = 5 episodes per weight): after each complete iteration for every weight of that
+iteration's set (support, up to 4 corner weights, the iteration's weight), and before the next iteration the
+whole corner set once per corner weight (quadratic in the corners). Those episodes are part of the algorithm, so
+they fly on a second environment (seeded ``seed + 1``) and count in ``wall_s``, but not in ``step`` (the
+training steps); their number is logged at each evaluation. Runs shorter than one iteration (10 000 steps) make
 none. The library prints its weight-selection progress ("Next weight vector: ...", "CCS: ...") to stdout.
 
 **Defaults (morl-baselines 1.3.0, read from its source).**
@@ -87,7 +88,8 @@ ALGORITHMS = ("envelope", "gpi-ls")
 LABELS = {"envelope": "Envelope", "gpi-ls": "GPI-LS"}
 METRIC_COLUMNS = ["step", "wall_s", "updates", "greedy_hypervolume", "greedy_eum", "greedy_eu_max",
                   "greedy_sparsity"]
-INSTALL_HINT = "pip install .[baselines]  (morl-baselines 1.3.0; its pycddlib 2.1.6 builds from source and needs libgmp-dev)"
+INSTALL_HINT = ("pip install .[baselines]  (morl-baselines 1.3.0; its pycddlib 2.1.6 builds from source and needs "
+                "libgmp-dev)")
 
 
 class BudgetSpent(Exception):
