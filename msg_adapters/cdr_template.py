@@ -4,8 +4,10 @@ Messages whose strings and sequence lengths are fixed (a pose, a battery state, 
 record) serialise to the same bytes except where their numbers go. A :class:`CdrTemplate` serialises one example
 built with sentinel values — numbers drawn at random, so their bytes occur once — finds each field's bytes, and
 then writes N messages as an (N, size) ``uint8`` array: the example tiled, each field's column filled from a numpy
-array. The bytes are those ``serialize()`` would give message by message (tested byte for byte); a field whose
-sentinel is not found exactly once is an error at construction, never a wrong byte later.
+array. The bytes are those ``serialize()`` would give message by message (tested byte for byte); a sentinel found
+more than once (a one-digit label may occur inside another field's bytes) is drawn again, and a field that cannot
+be located is an error at construction, never a wrong byte later. ``make`` gets a float for a field of count 1:
+one that is a list of length 1 (a one-device array) must wrap it itself.
 """
 
 from typing import Callable
@@ -22,7 +24,16 @@ class CdrTemplate:
     string of that many decimal digits); :meth:`fill` takes an array per field, (N,) or (N, count).
     """
 
-    def __init__(self, make: Callable, fields: dict[str, tuple[str, int]], seed: int = 0x5EED):
+    def __init__(self, make: Callable, fields: dict[str, tuple[str, int]], seed: int = 0x5EED, tries: int = 32):
+        for attempt in range(tries):            # a short sentinel (one digit) may also occur elsewhere: draw again
+            located = self._locate(make, fields, seed + attempt)
+            if isinstance(located, dict):
+                self.columns = located
+                return
+        raise ValueError(f"CDR template: field {located!r} is not found exactly once in the example")
+
+    def _locate(self, make: Callable, fields: dict[str, tuple[str, int]], seed: int):
+        """The columns of every field, or the name of one whose sentinel is absent or ambiguous."""
         rng = np.random.default_rng(seed)
         sentinels: dict[str, np.ndarray | str] = {}
         values = {}
@@ -40,15 +51,15 @@ class CdrTemplate:
             values[name] = raw.tolist() if count > 1 else raw.tolist()[0]
         self.example = make(**values).serialize()
         self.size = len(self.example)
-        self.columns: dict[str, tuple[int, np.dtype | None, int]] = {}
+        columns: dict[str, tuple[int, np.dtype | None, int]] = {}
         for name, (kind, count) in fields.items():
             s = sentinels[name]
             pattern = s.encode() if isinstance(s, str) else s.tobytes()
             at = self.example.find(pattern)
             if at < 0 or self.example.find(pattern, at + 1) >= 0:
-                raise ValueError(f"CDR template: field {name!r} is not found exactly once in the example "
-                                 f"({'absent' if at < 0 else 'ambiguous'})")
-            self.columns[name] = (at, None if kind == "digits" else _KINDS[kind], count)
+                return name
+            columns[name] = (at, None if kind == "digits" else _KINDS[kind], count)
+        return columns
 
     def fill(self, n: int, **arrays) -> np.ndarray:
         """(n, size) uint8: row i is the message with row i of every field's array."""

@@ -72,9 +72,7 @@ def encoded_transition(**values) -> Encoded:
     """The same record as CDR bytes, without cyclonedds' serialiser (~5 µs instead of ~100 µs): what the
     simulator node publishes every slot."""
     k = len(values["snr"])
-    if k not in _TEMPLATES:
-        _TEMPLATES[k] = CdrTemplate(lambda data: Float64MultiArray(layout(k), data), {"data": ("f8", record_size(k))})
-    template = _TEMPLATES[k]
+    template = cdr_template(k)
     at = template.columns["data"][0]
     example = template.example
     return Encoded(Float64MultiArray, example[:at] + _record(k, values).astype("<f8").tobytes()
@@ -82,6 +80,14 @@ def encoded_transition(**values) -> Encoded:
 
 
 _TEMPLATES: dict[int, CdrTemplate] = {}
+
+
+def cdr_template(num_devices: int) -> CdrTemplate:
+    """The record's CDR with ``data`` located (one field of 30 + 3K float64), built once per K."""
+    k = num_devices
+    if k not in _TEMPLATES:
+        _TEMPLATES[k] = CdrTemplate(lambda data: Float64MultiArray(layout(k), data), {"data": ("f8", record_size(k))})
+    return _TEMPLATES[k]
 
 
 def _record(k: int, values: dict) -> np.ndarray:
@@ -92,7 +98,11 @@ def _record(k: int, values: dict) -> np.ndarray:
             if name == "preference":
                 continue
             raise ValueError(f"transition record without {name!r}")
-        data[where] = np.asarray(value, np.float64).ravel()
+        value = np.asarray(value, np.float64).ravel()
+        if len(value) != where.stop - where.start:
+            raise ValueError(f"transition record: {name!r} holds {len(value)} numbers, the {k}-device layout has "
+                             f"{where.stop - where.start}")
+        data[where] = value
     return data
 
 

@@ -155,3 +155,19 @@ def test_encoded_transition_and_path_bytes_equal_the_serialisers():
         assert encoder.encode(poses[:n]).serialize() == NavPath(poses[n - 1].header, poses[:n]).serialize(), n
     other = poses[5:9]                                    # a new mission's path: the cache starts again
     assert encoder.encode(other).decode() == NavPath(other[-1].header, other)
+
+
+@pytest.mark.parametrize("num_devices", [1, 6, 15, 16])
+def test_cdr_templates_of_device_arrays_equal_the_serialiser_for_any_device_count_and_label_width(num_devices):
+    """One-device arrays (a float handed to make), and counts whose one-digit slot sentinel also occurs inside
+    the float sentinels (drawn again), both give serialize()'s bytes."""
+    from msg_adapters.cdr_template import CdrTemplate
+    rng = np.random.default_rng(num_devices)
+    for digits in range(1, 8):
+        template = CdrTemplate(lambda slot, values: cv.device_array(np.atleast_1d(values), int(slot)),
+                               {"slot": ("digits", digits), "values": ("f8", num_devices)})
+        slots = rng.integers(10 ** (digits - 1) if digits > 1 else 0, 10 ** digits, 5)
+        values = rng.normal(size=(5, num_devices)) * 1e3
+        rows = template.fill(5, slot=slots, values=values)
+        for row, slot, v in zip(rows, slots, values):
+            assert row.tobytes() == cv.device_array(v, int(slot)).serialize(), (digits, slot)

@@ -52,13 +52,22 @@ def test_n_step_sample_sums_rewards_of_one_mission_and_bootstraps_after_them(cap
         assert (4, 0) in seen or (3, 0) in seen
 
 
-def test_one_step_buffer_is_unchanged_by_the_n_step_option():
-    a = ReplayBuffer(100, 1, 5, 2, seed=7)
-    b = ReplayBuffer(100, 1, 5, 2, seed=7, n_step=1, gamma=0.9, streams=2)
-    for buf in (a, b):
-        _fill(buf, 10, 2, set(), {(5, 1)})
-    for x, y in zip(a.sample(32), b.sample(32)):
-        assert torch.equal(x, y)
+def test_n_step_sample_of_one_transition_missions_is_the_one_step_transition():
+    """Every row ends its mission: an n-step sample is then exactly the stored one-step transition."""
+    buffer = ReplayBuffer(100, 1, 5, 2, seed=7, n_step=4, gamma=0.9, streams=2)
+    ends = {(t, e) for t in range(10) for e in range(2)}
+    _fill(buffer, 10, 2, ends, {(5, 1)})
+    obs, action, reward, next_obs, not_done, _, _ = buffer.sample(64)
+    for i in range(64):
+        t, e = divmod(int(obs[i, 0]), 100)
+        assert reward[i].tolist() == [t + e, -1.0] and next_obs[i, 0] == -(100 * t + e)
+        assert not_done[i] == (0.0 if (t, e) == (5, 1) else 1.0)
+
+
+def test_n_step_needs_a_warm_up_longer_than_its_lag():
+    from uav_morl.learn.config import ConfigError, TrainConfig
+    with pytest.raises(ConfigError, match="'n_step' = 3 needs warmup_steps and buffer_size above .* = 32, got 16"):
+        TrainConfig(n_step=3, num_envs=16, warmup_steps=16)
 
 
 def test_n_step_add_refuses_a_batch_that_is_not_one_row_per_stream():

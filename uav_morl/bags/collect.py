@@ -167,13 +167,12 @@ class MissionWriter:
             {**stamp, **{f"{c}{d}": ("f8", 1) for d in range(k) for c in "xy"}})
         self.preference = CdrTemplate(lambda w: cv.preference_message(w), {"w": ("f4", 2)})
         self.arrays: dict[int, CdrTemplate] = {}              # per number of digits of the slot label
-        self.transition = CdrTemplate(lambda data: Float64MultiArray(tr.layout(k), data),
-                                      {"data": ("f8", tr.record_size(k))})
+        self.transition = tr.cdr_template(k)
         self.where = tr.offsets(k)
 
     def device_array(self, digits: int) -> CdrTemplate:
         if digits not in self.arrays:
-            self.arrays[digits] = CdrTemplate(lambda slot, values: cv.device_array(values, int(slot)),
+            self.arrays[digits] = CdrTemplate(lambda slot, values: cv.device_array(np.atleast_1d(values), int(slot)),
                                               {"slot": ("digits", digits), "values": ("f8", self.s.num_devices)})
         return self.arrays[digits]
 

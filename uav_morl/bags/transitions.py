@@ -91,27 +91,21 @@ def missions_of(path: Path, s: Scenario, damage) -> list[tuple[np.ndarray, list[
             continue
     order = sorted(starts)
     missions = {t0: (starts[t0], []) for t0 in order}
-    for tr in sorted(records, key=lambda r: r.get("slot", -1)):
-        slot = tr.get("slot", -1)
-        owner = max((t0 for t0 in order if t0 <= slot), default=None)
+    for tr in sorted(records, key=lambda r: r["slot"]):
+        owner = max((t0 for t0 in order if t0 <= tr["slot"]), default=None)
         if owner is not None:
             missions[owner][1].append(tr)
     return [missions[t0] for t0 in order]
 
 
 def _one_bag(path: Path, s: Scenario, out: Transitions, damage) -> None:
-    required = ("position", "battery", "snr", "collected_by_device", "next_position", "energy", "next_snr",
-                "action", "reward", "terminated", "mask", "next_mask", "step")
-    for device_xy, records in missions_of(path, s, damage):
+    for device_xy, records in missions_of(path, s, damage):           # every record holds every field
         out.missions += 1
-        complete = [tr for tr in records if all(k in tr for k in required)]
-        out.skipped += len(records) - len(complete)
-        if not complete or complete[0]["step"] != 0 or \
-                [tr["step"] for tr in complete] != list(range(len(complete))):
-            out.skipped += len(complete)                      # joined late or a gap: the buffers are unknown
+        if not records or [tr["step"] for tr in records] != list(range(len(records))):
+            out.skipped += len(records)                       # joined late or a gap: the buffers are unknown
             continue
         remaining = np.full(s.num_devices, s.initial_data)
-        for tr in complete:
+        for tr in records:
             out.obs.append(observation(s, tr["position"], tr["battery"], remaining, device_xy, tr["snr"]))
             remaining = remaining - np.asarray(tr["collected_by_device"], np.float64)
             out.next_obs.append(observation(s, tr["next_position"], tr["battery"] - tr["energy"], remaining,

@@ -66,26 +66,13 @@ def train_mosac(name: str, world, steps: int, seed: int, eval_every: int, placem
 
 
 def train_baseline_run(name: str, world, steps: int, seed: int, eval_every: int, placements: int, out: Path,
-                       show_progress: bool = True) -> tuple[list[dict], FrontReport]:
+                       log: Callable = print, show_progress: bool = True) -> tuple[list[dict], FrontReport]:
     from uav_morl.references.baselines import train_baseline
-    rows = train_baseline(name, world, steps, seed, eval_every, placements, out, show_progress=show_progress)
-    front = _front_from_csv(out / "front.csv", LABELS[name], world)
+    final: list[FrontReport] = []
+    rows = train_baseline(name, world, steps, seed, eval_every, placements, out, log=log,
+                          show_progress=show_progress, on_final=final.append)
     return [{"step": r["step"], "train_s": r["wall_s"], "updates": r.get("updates"),
-             **{k: r[k] for k in r if k.startswith("greedy_")}} for r in rows], front
-
-
-def _front_from_csv(path: Path, name: str, world) -> FrontReport:
-    s = world.scenario
-    weights, data, battery, arrived = [], [], [], []
-    with open(path) as fh:
-        for row in csv.DictReader(fh):
-            weights.append((float(row["w_data"]), float(row["w_energy"])))
-            data.append(float(row["data_units"]))
-            battery.append(float(row["battery_units"]))
-            arrived.append(float(row["arrived"]))
-    weights, data, battery = np.array(weights), np.array(data), np.array(battery)
-    returns = np.stack([data / s.total_data, -battery / s.battery_capacity], axis=1)
-    return FrontReport(name, weights, returns, data, battery, np.array(arrived), indicators(returns, weights))
+             **{k: r[k] for k in r if k.startswith("greedy_")}} for r in rows], final[0]
 
 
 def compare(world, algorithms: list[str], steps: int, seeds: list[int], eval_every: int, placements: int,
@@ -112,7 +99,7 @@ def compare(world, algorithms: list[str], steps: int, seeds: list[int], eval_eve
                 rows, front = train_mosac(name, world, steps, seed, eval_every, placements, run_dir, params_dir,
                                           show_progress)
             else:
-                rows, front = train_baseline_run(name, world, steps, seed, eval_every, placements, run_dir,
+                rows, front = train_baseline_run(name, world, steps, seed, eval_every, placements, run_dir, log,
                                                  show_progress)
             curves += [{"algorithm": name, "seed": seed, **r} for r in rows]
             fronts.setdefault(name, []).append(front)

@@ -115,6 +115,10 @@ class TrainConfig(MosacHyperparameters):
             if not 0 <= getattr(self, key) <= 1:
                 raise ConfigError(f"training parameter {key!r} must be a fraction of H_max in [0, 1], got "
                                   f"{getattr(self, key)!r}")
+        lag = (self.n_step - 1) * self.num_envs
+        if self.n_step > 1 and (self.warmup_steps <= lag or self.buffer_size <= lag):
+            raise ConfigError(f"training parameter 'n_step' = {self.n_step} needs warmup_steps and buffer_size above "
+                              f"(n_step − 1) × num_envs = {lag}, got {self.warmup_steps} and {self.buffer_size}")
         if not self.hidden or not all(isinstance(h, int) and h > 0 for h in self.hidden):
             raise ConfigError(f"training parameter 'hidden' must be a list of positive widths, got {self.hidden!r}")
         if self.seed + self.num_envs >= 1_000_000:

@@ -34,7 +34,8 @@ class Node:
     lossless = False
     """Subscriptions keep every sample until taken (DDS keep-all, the writer waits) instead of the last 10."""
     raw = False
-    """Handlers receive the CDR bytes of each message (with its encapsulation header) instead of the message."""
+    """Handlers receive the CDR bytes of each message (with its encapsulation header) instead of the message, and,
+    where the runtime knows it, the writer's timestamp in ns since the epoch as a second argument."""
     batch_seconds = 0.0
     """After handling what arrived, the runtime waits this long before looking again, so that samples are taken
     many at a time (a recorder: one wake-up per batch instead of one per message; with ``lossless`` nothing is

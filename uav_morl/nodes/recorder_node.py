@@ -2,7 +2,10 @@
 
 It announces itself on ``/mission/status`` like the other nodes, so a simulator that lists ``recorder_node`` in
 ``wait_for`` starts only once the recorder listens (``uav-morl launch --record`` does that). Messages are logged
-at their arrival time. SIGINT/SIGTERM close the file properly (summary, statistics, footer); after a SIGKILL the
+at the time their writer stamped them (DDS source timestamp; where a runtime does not give it, the time they are
+taken). Over DDS the recorder takes what has gathered every ``batch_ms`` (not under rclpy, whose executor calls
+back per message), so the file is in take order, topic by topic within a batch; readers that want log-time order
+use the index (``mcap``'s reader does). SIGINT/SIGTERM close the file properly (summary, statistics, footer); after a SIGKILL the
 file is readable up to its last complete chunk (:mod:`uav_morl.bags.writer`).
 """
 
@@ -37,9 +40,9 @@ class Recorder(Node):
     def _recorder(self, topic):
         msg_type = tp.TOPICS[topic].type
 
-        def record(cdr: bytes):
+        def record(cdr: bytes, sent_ns: int | None = None):
             if not self.writer.closed:
-                self.writer.write_raw(topic, cdr, self.clock(), msg_type)
+                self.writer.write_raw(topic, cdr, sent_ns or self.clock(), msg_type)
         return record
 
     def start(self, bus):

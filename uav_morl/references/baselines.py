@@ -179,12 +179,14 @@ class EvaluationLog:
 
 
 def train_baseline(name: str, world: World, total_steps: int, seed: int, eval_every: int, eval_placements: int,
-                   out, log=print, show_progress: bool = True) -> list[dict]:
+                   out, log=print, show_progress: bool = True,
+                   on_final: Callable[[FrontReport], None] | None = None) -> list[dict]:
     """Train `name` for exactly `total_steps` environment steps; every `eval_every` steps and at the end,
     evaluate by DESIGN §4 and append a row {"step", "wall_s" (training wall-clock so far, evaluation time
     EXCLUDED), "updates" (gradient updates so far, if countable, else None), and for mode "greedy":
     "greedy_hypervolume", "greedy_eum", "greedy_eu_max", "greedy_sparsity"}. Writes out/metrics.csv and
-    out/metrics.jsonl (same rows), out/front.csv of the final evaluation; returns the rows."""
+    out/metrics.jsonl (same rows), out/front.csv of the final evaluation; returns the rows. ``on_final`` receives
+    the final evaluation's report (full precision, unlike the CSV)."""
     if name not in ALGORITHMS:
         raise ValueError(f"unknown baseline {name!r}: choose one of {', '.join(ALGORITHMS)}")
     for parameter, value in (("total_steps", total_steps), ("eval_every", eval_every),
@@ -232,6 +234,8 @@ def train_baseline(name: str, world: World, total_steps: int, seed: int, eval_ev
     evaluations(total_steps)
     bar.close()
     write_front_csv(out / "front.csv", [evaluations.report])
+    if on_final is not None:
+        on_final(evaluations.report)
     log(f"{label}: wrote {out / 'metrics.csv'}, {out / 'metrics.jsonl'}, {out / 'front.csv'}")
     return evaluations.rows
 

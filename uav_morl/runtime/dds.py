@@ -161,7 +161,7 @@ class DdsRuntime(DdsParticipant):
                 next_tick = now + max(self.node.tick(now), 0.0)
             if self.node.finished:
                 break
-            if handled and self.node.batch_seconds > 0:
+            if 0 < handled < 256 and self.node.batch_seconds > 0:   # a full take: more is waiting, go on
                 time.sleep(self.node.batch_seconds)           # let a batch gather (keep-all: nothing is lost)
                 continue
             wait = next_tick - time.monotonic()
@@ -191,7 +191,8 @@ class DdsRuntime(DdsParticipant):
         return handled
 
     def _drain_raw(self) -> int:
-        """The CDR bytes as they came off the wire: no deserialising, for a recorder."""
+        """The CDR bytes as they came off the wire, with the writer's timestamp (ns since the epoch): no
+        deserialising, for a recorder."""
         from cyclonedds._clayer import ddspy_take
         mask = SampleState.Any | ViewState.Any | InstanceState.Any
         handled = 0
@@ -203,5 +204,5 @@ class DdsRuntime(DdsParticipant):
             for data, info in got:
                 if info.valid_data:
                     handled += 1
-                    handler(bytes(data))
+                    handler(bytes(data), info.source_timestamp)
         return handled
