@@ -24,7 +24,7 @@ from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, S
                           SummaryOffset)
 
 from msg_adapters.schema import ros2msg, ros_name
-from uav_morl.bags.writer import LIBRARY, offered_qos_profiles
+from uav_morl.bags.writer import LIBRARY, UnbufferedFile, offered_qos_profiles
 from uav_morl.nodes.topics import TOPICS
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -42,7 +42,7 @@ class BulkBagWriter:
         self.chunk_size, self.compression = int(chunk_size), compression
         self._zstd = zstandard.ZstdCompressor(level=1) if compression == "zstd" else None
         self._file = open(self.path, "wb", buffering=0)
-        self._offset = 0
+        self._sink = UnbufferedFile(self._file)          # every write straight to the OS, its position counted
         self._schemas: dict[type, Schema] = {}
         self._channels: dict[str, Channel] = {}
         self._sequence: dict[int, int] = {}
@@ -59,11 +59,11 @@ class BulkBagWriter:
 
     # --- records ------------------------------------------------------------------------------------------
     def _write(self, data) -> None:
-        view = memoryview(data)
-        while view:
-            n = self._file.write(view)
-            view = view[n:]
-            self._offset += n
+        self._sink.write(data)
+
+    @property
+    def _offset(self) -> int:
+        return self._sink.tell()
 
     def _records(self, *records) -> None:
         builder = RecordBuilder()

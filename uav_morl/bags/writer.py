@@ -39,7 +39,7 @@ def offered_qos_profiles(latched: bool) -> str:
     return _QOS.format(durability=1 if latched else 2)
 
 
-class _ToDisk:
+class UnbufferedFile:
     """What the mcap writer writes to: every write goes straight to the OS (the mcap writer would wrap a raw file
     in a Python buffer of its own, which a killed process never flushes)."""
 
@@ -71,7 +71,7 @@ class BagWriter:
         kinds = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
         if compression not in kinds:
             raise ValueError(f"compression must be one of {', '.join(kinds)}, got {compression!r}")
-        self._writer = Writer(_ToDisk(self._file), chunk_size=chunk_size, compression=kinds[compression])
+        self._writer = Writer(UnbufferedFile(self._file), chunk_size=chunk_size, compression=kinds[compression])
         self._writer.start(profile="ros2", library=LIBRARY)
         self._schemas: dict[type, int] = {}
         self._channels: dict[str, int] = {}
