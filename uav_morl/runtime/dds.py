@@ -120,6 +120,7 @@ class DdsRuntime(DdsParticipant):
         super().__init__()
         self.node = node
         self.stopping = False
+        self.full_take = False
         self.errors = 0
         for topic in node.publishes:
             self.writer(topic)
@@ -161,7 +162,7 @@ class DdsRuntime(DdsParticipant):
                 next_tick = now + max(self.node.tick(now), 0.0)
             if self.node.finished:
                 break
-            if 0 < handled < 256 and self.node.batch_seconds > 0:   # a full take: more is waiting, go on
+            if handled and not self.full_take and self.node.batch_seconds > 0:   # after a full take, go on at once
                 time.sleep(self.node.batch_seconds)           # let a batch gather (keep-all: nothing is lost)
                 continue
             wait = next_tick - time.monotonic()
@@ -196,11 +197,13 @@ class DdsRuntime(DdsParticipant):
         from cyclonedds._clayer import ddspy_take
         mask = SampleState.Any | ViewState.Any | InstanceState.Any
         handled = 0
+        self.full_take = False                        # some reader had more than one take holds: more is waiting
         for topic, reader, handler in self.readers:
             got = ddspy_take(reader._ref, mask, 256)
             if isinstance(got, int):
                 self.log("error", f"taking {topic} failed (DDS code {got})")
                 continue
+            self.full_take = self.full_take or len(got) == 256
             for data, info in got:
                 if info.valid_data:
                     handled += 1
