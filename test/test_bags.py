@@ -191,6 +191,29 @@ def test_collected_bag_gives_back_the_simulators_transitions_bit_for_bit(tmp_pat
     assert matched == 12
 
 
+def test_a_malformed_transition_record_is_refused_counted_and_its_mission_left_out(tmp_path, world):
+    from uav_morl.bags.collect import behaviour, collect
+    from uav_morl.bags.transitions import transitions_from_bags
+    result = collect(world, behaviour("random", world.scenario, seed=5), episodes=2, out=tmp_path, num_envs=1,
+                     seed=5, show_progress=False)
+    whole = transitions_from_bags([result["path"]], world.scenario)
+    assert whole.missions == 2 and not whole.malformed and whole.skipped == 0
+    broken = tmp_path / "broken.mcap"
+    seen = 0
+    with BagWriter(broken) as bag:
+        for m in read_bag(result["path"]):
+            if m.topic == tp.TRANSITION:
+                seen += 1
+                if seen == 3:                                   # the first mission's third slot loses a number
+                    m.msg.data = list(m.msg.data)[:-1]
+            bag.write(m.topic, m.msg, m.log_time_ns)
+    got = transitions_from_bags([broken], world.scenario)
+    assert len(got.malformed) == 1 and "broken.mcap" in got.malformed[0] and "numbers" in got.malformed[0]
+    first = len(whole) - got.skipped - 1                           # what is left: the second mission, whole
+    assert got.missions == 2 and len(got) == first and len(got) > 0
+    assert np.array_equal(got.arrays()["obs"], whole.arrays()["obs"][-len(got):])
+
+
 def test_offline_training_from_bags_uses_the_intact_ones_and_reports_the_damaged(tmp_path, world):
     from test_trainer import TINY
 
@@ -213,6 +236,11 @@ def test_offline_training_from_bags_uses_the_intact_ones_and_reports_the_damaged
     trainer.run(show_progress=False)
     assert trainer.progress.updates == int(cfg.total_steps * cfg.updates_per_step)
     assert (tmp_path / "run" / "policy.pt").exists() and (tmp_path / "run" / "metrics.csv").exists()
+    # bags hold no trainer streams: targets that need them are refused, naming the parameter
+    for key, value in (("n_step", 3), ("self_imitation", 1.0)):
+        with pytest.raises(ValueError, match=key):
+            OfflineTrainer(TrainConfig(**{**TINY, "warmup_steps": 100, key: value}), world.scenario,
+                           tmp_path / f"refused_{key}", bags)
 
 
 def test_a_bag_recorded_from_the_graph_gives_back_the_environments_transitions(tmp_path, scenario):

@@ -20,6 +20,7 @@ def test_train_then_evaluate(tmp_path, scenario, capsys):
     assert (out / "policy.pt").exists() and (out / "trainer_state.pt").exists()
     rows = (out / "metrics.csv").read_text().splitlines()
     assert rows[0].startswith("step,updates") and len(rows) == 2
+    assert (out / "curves.png").read_bytes()[:4] == b"\x89PNG"           # the learning curves, redrawn per evaluation
     # a finished run is not silently re-run; extending it resumes
     assert main(["train", "--config", str(config), "--out", str(out), "--quiet", "--total-steps", "400"]) == 0
     assert "resuming" in capsys.readouterr().out

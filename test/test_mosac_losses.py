@@ -120,3 +120,74 @@ def test_schedules():
     assert cfg.temperature(100_000) == 1.5 and cfg.temperature(400_000) == 1.5
     assert cfg.entropy_fraction(0) == 0.6 and cfg.entropy_fraction(100_000) == pytest.approx(0.45)
     assert cfg.entropy_fraction(10**7) == pytest.approx(0.3)
+
+
+def test_self_imitation_losses_by_hand():
+    from uav_morl.learn.mosac import self_imitation_losses
+    # two rows, M = 2, |A| = 2, w = (1, 0): the scalarised value is the first objective
+    w = torch.tensor([[1.0, 0.0], [1.0, 0.0]])
+    q = torch.zeros(2, 2, 2, 2, requires_grad=True)
+    with torch.no_grad():
+        q[0, 0, 0] = torch.tensor([1.0, 2.0])   # row 0: critic 0 w·Q = (1, 2), critic 1 (3, 0)
+        q[1, 0, 0] = torch.tensor([3.0, 0.0])
+        q[0, 1, 0] = torch.tensor([5.0, 5.0])   # row 1: both critics (5, 5)
+        q[1, 1, 0] = torch.tensor([5.0, 5.0])
+    pi = torch.tensor([[0.5, 0.5], [0.5, 0.5]])
+    log_pi = pi.log().requires_grad_(True)
+    alpha = torch.tensor(0.1)
+    ret = torch.tensor([[4.0, -7.0], [4.0, 0.0]])   # w·G = 4 on both rows
+    action = torch.tensor([1, 0])
+    actor, critic, active = self_imitation_losses(q, pi, log_pi, action, ret, torch.tensor([True, True]), w, alpha)
+    # row 0: min over critics (1, 0); V = 0.5(1 − 0.1 ln .5) + 0.5(0 − 0.1 ln .5) = 0.5 − 0.1 ln .5
+    v0 = 0.5 - 0.1 * math.log(0.5)
+    # row 1: V = 5 − 0.1 ln .5 > 4 → no advantage
+    assert float(actor.detach()) == pytest.approx(-(4 - v0) * math.log(0.5) / 2)
+    assert float(active) == pytest.approx(0.5)
+    # critic term: row 0, action 1: w·Q = (2, 0) → ½(2² + 4²); row 1: w·Q = 5 ≥ 4 → 0; mean over the 2 rows
+    assert float(critic.detach()) == pytest.approx(0.5 * (4 + 16) / 2)
+    critic.backward()
+    assert q.grad[0, 0, 0, 1] == pytest.approx(-2 / 2) and q.grad[1, 0, 0, 1] == pytest.approx(-4 / 2)
+    assert float(q.grad[:, 1].abs().sum()) == 0.0            # row 1 is bounded already
+    assert float(q.grad[:, :, 1].abs().sum()) == 0.0         # w = (1, 0): the energy head gets no bound
+    # an invalid row (its mission was cut) contributes nothing
+    actor2, critic2, _ = self_imitation_losses(q, pi, log_pi, action, ret, torch.tensor([False, True]), w, alpha)
+    assert float(actor2.detach()) == 0.0 and float(critic2.detach()) == 0.0
+
+
+def test_self_imitation_update_needs_returns_and_reports_its_terms():
+    hp = MosacHyperparameters(hidden=[8], self_imitation=1.0, self_imitation_critic=0.01)
+    agent = Mosac(3, 5, 2, hp, seed=0)
+    b = 4
+    batch = (torch.randn(b, 3), torch.zeros(b, dtype=torch.int64), torch.rand(b, 2), torch.randn(b, 3),
+             torch.ones(b), torch.ones(b, 5, dtype=torch.bool), torch.ones(b, 5, dtype=torch.bool))
+    with pytest.raises(ValueError, match="returns"):
+        agent.update(*batch, 0.3)
+    before = [p.detach().clone() for p in agent.actor.parameters()]
+    out = agent.update(*batch, 0.3, torch.full((b, 2), 50.0), torch.ones(b, dtype=torch.bool))
+    assert float(out["sil_active"]) == 1.0 and float(out["sil_actor"]) > 0 and float(out["sil_critic"]) > 0
+    assert any(not torch.equal(a, p) for a, p in zip(before, agent.actor.parameters()))
+    # with every return invalid the imitation terms vanish
+    out = agent.update(*batch, 0.3, torch.full((b, 2), 50.0), torch.zeros(b, dtype=torch.bool))
+    assert float(out["sil_active"]) == 0.0 and float(out["sil_critic"]) == 0.0
+
+
+def test_nearest_first_makes_the_networks_blind_to_the_devices_numbering():
+    from uav_morl.learn.networks import Actor, TwinCritic, nearest_first
+    torch.manual_seed(0)
+    k = 4
+    obs = torch.randn(5, 4 + 6 * k)
+    obs[:, 4 + 3::6] = torch.rand(5, k) + 0.1          # data left > 0
+    obs[0, 4 + 6 * 1 + 3] = 0.0                          # row 0: device 1 is empty
+    perm = torch.tensor([2, 0, 3, 1])
+    shuffled = torch.cat([obs[:, :4], obs[:, 4:].view(5, k, 6)[:, perm].flatten(1)], dim=1)
+    w = torch.rand(5, 2)
+    actor, critic = Actor(obs.shape[1], 2, 5, [16], "nearest"), TwinCritic(obs.shape[1], 2, 5, [16], True, "nearest")
+    assert torch.allclose(actor(obs, w), actor(shuffled, w)) and torch.allclose(critic(obs, w), critic(shuffled, w))
+    fixed = Actor(obs.shape[1], 2, 5, [16], "fixed")
+    assert not torch.allclose(fixed(obs, w), fixed(shuffled, w))
+    sorted_obs = nearest_first(obs).view(5, -1)[:, 4:].view(5, k, 6)
+    full = sorted_obs[0, :-1]                            # row 0: the three devices with data, by distance, then the empty
+    assert torch.all(full[1:, 2] >= full[:-1, 2]) and sorted_obs[0, -1, 3] == 0.0
+    assert torch.equal(nearest_first(obs)[:, :4], obs[:, :4])
+    with pytest.raises(ValueError, match="device_order"):
+        Actor(obs.shape[1], 2, 5, [16], "random")

@@ -40,13 +40,15 @@ def test_shipped_policy_against_naive_on_placements_no_evaluation_used(world):
     """Quality, on 5 placements that neither checkpoint selection nor the committed evaluation saw (seeds 3e6+).
 
     What the shipped policy achieves of issue 3's targets, checked so that a regression fails: at w = (0, 1) it
-    flies home for ≤ 34 battery units (the shortest path costs 32), and at the energy end of the front (Naive
-    N = 0 and N = 1) no Naive point dominates it. Not yet achieved, and so not asserted: a front dominating
-    Naive's everywhere and ≥ 95 % of the data at w = (1, 0) (README, "Where the learner stands")."""
+    flies home for ≤ 34 battery units (the shortest path costs 32); its greedy front dominates every Naive point
+    (N = 0..K: some front point collects at least as much for no more battery), and its hypervolume clearly beats
+    Naive's. Not achieved, and so not asserted: ≥ 95 % of the data at w = (1, 0) (README, "Where the learner
+    stands")."""
     policy = MosacPolicy.load(SHIPPED / "policy.pt", world.scenario, greedy=True)
     greedy = evaluate_preference_policy(world, policy.act_batch, "greedy", placements=5, seed_base=3_000_000)
     naive = evaluate_naive(world, placements=5, seed_base=3_000_000)
     assert greedy.battery[0] <= 34.0
     front = greedy.front()
-    for point in naive.returns[:2]:                    # N = 0, 1: (data fraction, −battery fraction)
-        assert (front >= point - np.array([0.0, 0.01])).all(axis=1).any(), point
+    for n, point in enumerate(naive.returns):          # (data fraction, −battery fraction) for N = 0..K
+        assert (front >= point).all(axis=1).any(), (n, point)
+    assert greedy.metrics["hypervolume"] >= naive.metrics["hypervolume"] + 0.05

@@ -17,9 +17,9 @@ TINY = dict(name="tiny", total_steps=400, num_envs=2, warmup_steps=100, updates_
             entropy_end=0.3, entropy_decay_steps=300)
 
 
-@pytest.mark.parametrize("n_step", [1, 3])
-def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step):
-    cfg = TrainConfig(**TINY, n_step=n_step)
+@pytest.mark.parametrize("n_step, imitation", [(1, 0.0), (3, 0.0), (1, 1.0)])
+def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imitation):
+    cfg = TrainConfig(**TINY, n_step=n_step, self_imitation=imitation, self_imitation_critic=imitation / 10)
     straight = Trainer(cfg, scenario, tmp_path / "straight", world=world)
     straight.run(show_progress=False)
 
@@ -33,6 +33,9 @@ def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step):
     for a, b in zip(straight.agent.state_dict().values(), second.agent.state_dict().values()):
         assert torch.equal(a, b)
     assert torch.equal(straight.buffer.obs, second.buffer.obs)
+    if imitation:
+        assert torch.equal(straight.buffer.ret, second.buffer.ret) and straight.buffer.ret_valid.any()
+        assert "sil_active" in straight.last_losses
     assert np.array_equal(straight.obs, second.obs)
     rows_a = [json.loads(line) for line in (tmp_path / "straight" / "metrics.jsonl").read_text().splitlines()]
     rows_b = [json.loads(line) for line in (tmp_path / "split" / "metrics.jsonl").read_text().splitlines()]
@@ -49,8 +52,9 @@ def test_resume_with_another_config_is_refused(tmp_path, scenario, world):
         resume_or_start(other, scenario, tmp_path / "run")
 
 
-def test_policy_checkpoint_round_trip_and_mismatch(tmp_path, scenario, world):
-    cfg = TrainConfig(**TINY)
+@pytest.mark.parametrize("device_order", ["fixed", "nearest"])
+def test_policy_checkpoint_round_trip_and_mismatch(tmp_path, scenario, world, device_order):
+    cfg = TrainConfig(**TINY, device_order=device_order)
     trainer = Trainer(cfg, scenario, tmp_path / "run", world=world)
     trainer.run(show_progress=False, stop_after=200)
     policy = MosacPolicy.load(tmp_path / "run" / "policy.pt", scenario)
@@ -61,6 +65,7 @@ def test_policy_checkpoint_round_trip_and_mismatch(tmp_path, scenario, world):
     expected = trainer.agent.act(torch.from_numpy(obs), torch.from_numpy(w), torch.ones(7, 5, dtype=torch.bool),
                                  greedy=True).numpy()
     assert np.array_equal(policy.act_batch(obs, mask, w), expected)
+    assert policy.actor.device_order == device_order
     with pytest.raises(checkpoint.CheckpointMismatch, match="initial_data = 3000.0 in the checkpoint, 2000.0"):
         MosacPolicy.load(tmp_path / "run" / "policy.pt", scenario.replace(initial_data=2000.0))
     with pytest.raises(checkpoint.CheckpointMismatch, match="K = 6 in the checkpoint, 4 in the scenario"):
@@ -86,6 +91,9 @@ def test_unsafe_or_corrupt_checkpoints_are_refused(tmp_path):
     ("entropy_start", 1.5, "'entropy_start' must be a fraction of H_max in [0, 1], got 1.5"),
     ("hidden", [], "'hidden' must be a list of positive widths"),
     ("critic_lr", -1.0, "'critic_lr' must be a positive number, got -1.0"),
+    ("device_order", "sorted", "'device_order' must be one of fixed, nearest, got 'sorted'"),
+    ("self_imitation", -0.5, "'self_imitation' must be a non-negative number, got -0.5"),
+    ("self_imitation_critic", float("nan"), "'self_imitation_critic' must be a non-negative number, got nan"),
 ])
 def test_config_validation(key, value, message):
     with pytest.raises(ConfigError) as err:
@@ -105,6 +113,7 @@ def test_shipped_configs_follow_the_paper():
         assert cfg.hidden == [256, 256] and cfg.num_preferences == 3 and 0 < cfg.updates_per_step <= 1.0
     tau = configs["mosac_tau"]
     assert (tau.entropy_start, tau.entropy_end, tau.temperature_start, tau.temperature_end) == (0.6, 0.3, 5.0, 1.5)
+    assert tau.device_order == "nearest"
     for stem in ("mosac_h01", "mosac_h03", "mosac_h05", "mosac_h07"):
         cfg = configs[stem]
         h = int(stem[-2:]) / 10
@@ -115,4 +124,7 @@ def test_shipped_configs_follow_the_paper():
     for stem, cfg in configs.items():          # experiments beside them: MOSAC-τ with one documented change
         if stem.startswith("mosac_tau_"):
             differ = {k for k, v in cfg.parameters().items() if tau.parameters()[k] != v}
-            assert len(differ) == 1, (stem, differ)
+            # one change (self-imitation's two weights count as one), on the config as it was when the experiment
+            # ran: before the shipped config read the devices nearest first
+            differ -= {"device_order"} if cfg.device_order == "fixed" else set()
+            assert len(differ) == 1 or differ == {"self_imitation", "self_imitation_critic"}, (stem, differ)

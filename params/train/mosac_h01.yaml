@@ -16,6 +16,7 @@ mosac_trainer:
     buffer_size: 500000
     hidden: [256, 256]
     critic_layer_norm: true
+    device_order: nearest
     gamma: 0.995
     critic_lr: 0.0003
     actor_lr: 0.0003

@@ -6,7 +6,9 @@
 # critics (the plain ones diverged after ~60K updates in every run of session 1), exploring starts (half the
 # training missions begin from a random feasible state; evaluation: p_I only) and guided missions (a quarter are
 # flown by the Naive family with 20 % random actions: missions that reach p_F with battery to spare, which a
-# high-entropy policy almost never flies — without them the critic cannot see that flying home saves energy).
+# high-entropy policy almost never flies — without them the critic cannot see that flying home saves energy),
+# and networks that read the devices nearest first (device_order: nearest, session 4: exactly invariant to the
+# devices' numbering; the observation itself keeps its fixed order — uav_morl/learn/networks.py nearest_first).
 mosac_trainer:
   ros__parameters:
     name: MOSAC-tau
@@ -23,6 +25,7 @@ mosac_trainer:
     buffer_size: 500000
     hidden: [256, 256]
     critic_layer_norm: true
+    device_order: nearest
     gamma: 0.995
     critic_lr: 0.0003
     actor_lr: 0.0003

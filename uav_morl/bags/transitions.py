@@ -33,6 +33,7 @@ class Transitions:
     next_mask: list = field(default_factory=list)
     missions: int = 0
     skipped: int = 0          # transitions of missions whose start (device positions) is not in the bag
+    malformed: list = field(default_factory=list)   # why each refused transition record was refused
 
     def __len__(self) -> int:
         return len(self.action)
@@ -69,8 +70,11 @@ def transitions_from_bags(paths, scenario: Scenario, damage: list | None = None)
     return out
 
 
-def missions_of(path: Path, s: Scenario, damage) -> list[tuple[np.ndarray, list[dict]]]:
+def missions_of(path: Path, s: Scenario, damage, malformed: list | None = None) -> list[tuple[np.ndarray, list[dict]]]:
     """The bag's missions, each (device positions, its transition records in slot order).
+
+    A record that does not parse is refused and its reason appended to ``malformed`` (its mission then has a gap
+    and is left out whole: without that slot the buffers after it are unknown).
 
     A transition belongs to the mission with the latest start slot not after its own slot — not to whatever
     came before it in the file: a recorder may write a mission's last transition after the next mission's
@@ -87,8 +91,9 @@ def missions_of(path: Path, s: Scenario, damage) -> list[tuple[np.ndarray, list[
             continue
         try:
             records.append(parse_transition(m.msg))
-        except cv.MalformedMessage:
-            continue
+        except cv.MalformedMessage as err:
+            if malformed is not None:
+                malformed.append(f"{path.name}, {m.topic} logged at {m.log_time_ns} ns: {err}")
     order = sorted(starts)
     missions = {t0: (starts[t0], []) for t0 in order}
     for tr in sorted(records, key=lambda r: r["slot"]):
@@ -99,7 +104,7 @@ def missions_of(path: Path, s: Scenario, damage) -> list[tuple[np.ndarray, list[
 
 
 def _one_bag(path: Path, s: Scenario, out: Transitions, damage) -> None:
-    for device_xy, records in missions_of(path, s, damage):           # every record holds every field
+    for device_xy, records in missions_of(path, s, damage, out.malformed):   # every record holds every field
         out.missions += 1
         if not records or [tr["step"] for tr in records] != list(range(len(records))):
             out.skipped += len(records)                       # joined late or a gap: the buffers are unknown

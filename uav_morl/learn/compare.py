@@ -59,8 +59,12 @@ def train_mosac(name: str, world, steps: int, seed: int, eval_every: int, placem
     trainer = Trainer(config, world.scenario, out, world=world)
     trainer.run(show_progress=show_progress)
     rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
-    front = evaluate_preference_policy(world, agent_policy(trainer.agent, greedy=True), LABELS[name],
-                                       placements=placements)
+    # the run's own evaluation at its last step is the final front (the trainer evaluates at total_steps)
+    front = trainer.last_reports.get("greedy")
+    if front is None or rows[-1]["step"] != trainer.progress.step:
+        front = evaluate_preference_policy(world, agent_policy(trainer.agent, greedy=True), LABELS[name],
+                                           placements=placements)
+    front = dataclasses.replace(front, name=LABELS[name])
     return [{"step": r["step"], "train_s": r["train_s"], "updates": r["updates"],
              **{k: r[k] for k in r if k.startswith("greedy_")}} for r in rows], front
 

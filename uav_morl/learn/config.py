@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from uav_morl.learn.mosac import MosacHyperparameters
+from uav_morl.learn.networks import DEVICE_ORDERS
 from uav_morl.ros_params import node_parameters
 
 TRAINER_NODE = "mosac_trainer"
@@ -93,9 +94,16 @@ class TrainConfig(MosacHyperparameters):
             value = getattr(self, key)
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
                 raise ConfigError(f"training parameter {key!r} must be a positive number, got {value!r}")
+        for key in ("self_imitation", "self_imitation_critic"):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+                raise ConfigError(f"training parameter {key!r} must be a non-negative number, got {value!r}")
         if not isinstance(self.critic_layer_norm, bool):
             raise ConfigError(f"training parameter 'critic_layer_norm' must be true or false, got "
                               f"{self.critic_layer_norm!r}")
+        if self.device_order not in DEVICE_ORDERS:
+            raise ConfigError(f"training parameter 'device_order' must be one of {', '.join(DEVICE_ORDERS)}, got "
+                              f"{self.device_order!r}")
         if self.warmup_policy not in ("uniform", "naive"):
             raise ConfigError(f"training parameter 'warmup_policy' must be 'uniform' or 'naive', got "
                               f"{self.warmup_policy!r}")

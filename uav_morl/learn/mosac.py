@@ -7,6 +7,10 @@ The four equations the learner is made of are the four functions below, named af
 * :func:`actor_loss` — J_π(φ), eq. (22);
 * :func:`alpha_loss` — J(α), eq. (24).
 
+Not in the paper, off by default: :func:`self_imitation_losses`, self-imitation learning (Oh et al., ICML 2018)
+in the preference-conditioned soft setting — the actor imitates, and the critic is bounded below by, the
+decisions of past missions whose scalarised return w·G beat the critics' value (see the function).
+
 Choices the paper leaves open, and why:
 
 * **Twin critics in the multi-objective sense.** The paper trains two critics (Alg. 1 step 15) but writes eq.
@@ -56,6 +60,13 @@ class MosacHyperparameters:
     """Initial entropy coefficient α."""
     critic_layer_norm: bool = False
     """Layer normalisation in the critics' hidden layers (not in the paper; see :class:`TwinCritic`)."""
+    device_order: str = "fixed"
+    """How the networks see the devices: ``fixed`` (the observation's order, the paper) or ``nearest``
+    (:func:`uav_morl.learn.networks.nearest_first`: exactly invariant to the devices' numbering)."""
+    self_imitation: float = 0.0
+    """β_π, weight of the self-imitation actor term (0: the paper's MOSAC; see :func:`self_imitation_losses`)."""
+    self_imitation_critic: float = 0.0
+    """β_Q, weight of the self-imitation lower bound on the critics."""
 
 
 # ---- the paper's equations ---------------------------------------------------------------------------------
@@ -104,6 +115,31 @@ def alpha_loss(pi: torch.Tensor, log_pi: torch.Tensor, log_alpha: torch.Tensor,
     return -(log_alpha.exp() * gap.detach()).mean()
 
 
+def self_imitation_losses(q: torch.Tensor, pi: torch.Tensor, log_pi: torch.Tensor, action: torch.Tensor,
+                          ret: torch.Tensor, valid: torch.Tensor, preference: torch.Tensor, alpha: torch.Tensor):
+    """Self-imitation (Oh et al. 2018), for rows whose mission's discounted vector return-to-go G is known.
+
+    With A⁺ = max(w·G − V(s, w), 0), V(s, w) = π(s, w)ᵀ[min_k w·Q_k(s, ·) − α log π(s, w)] (the soft value,
+    held fixed), the actor term is E[−A⁺ log π(a|s, w)] and the critic term E ½ Σ_k max(w·G − w·Q_k(s, a), 0)²:
+    a mission that beat the critics' estimate under w is imitated at w, and its return bounds Q from below
+    (a return of any policy is below the optimal soft value). Rows with ``valid`` False (a mission cut by the cap,
+    or still in flight) contribute 0. ``q`` are the online critics (2, B, M, A) *with* their graph (the critic
+    term's gradient flows through them); ``pi``, ``log_pi`` the actor's (B, A), with its graph. Returns
+    (actor term, critic term, fraction of rows with A⁺ > 0).
+    """
+    valid = valid.float()
+    g = (ret * preference).sum(dim=-1)                                          # w·G, (B,)
+    value = scalarise(q.detach(), preference).min(dim=0).values                 # (B, A)
+    v = (pi.detach() * (value - alpha * log_pi.detach())).sum(dim=-1)          # soft V(s, w)
+    advantage = (g - v).clamp(min=0) * valid
+    log_pi_a = log_pi.gather(-1, action.view(-1, 1)).squeeze(-1)
+    actor = -(advantage * log_pi_a).mean()
+    index = action.view(1, -1, 1, 1).expand(q.shape[0], -1, q.shape[2], 1)
+    q_taken = (q.gather(-1, index).squeeze(-1) * preference.unsqueeze(0)).sum(dim=-1)   # w·Q_k(s, a), (2, B)
+    critic = 0.5 * (((g - q_taken).clamp(min=0) * valid) ** 2).sum(dim=0).mean()
+    return actor, critic, (advantage > 0).float().mean()
+
+
 def target_entropy(mask: torch.Tensor, fraction: float) -> torch.Tensor:
     """H0 per state: ``fraction`` of the largest entropy its valid actions allow, log(n_valid)."""
     return fraction * torch.log(mask.sum(dim=-1).clamp(min=1).to(torch.float32))
@@ -125,10 +161,11 @@ class Mosac(nn.Module):
         self.hp = hp or MosacHyperparameters()
         self.obs_dim, self.num_actions, self.num_objectives = obs_dim, num_actions, num_objectives
         torch.manual_seed(seed)
-        self.actor = Actor(obs_dim, num_objectives, num_actions, self.hp.hidden)
-        self.critic = TwinCritic(obs_dim, num_objectives, num_actions, self.hp.hidden, self.hp.critic_layer_norm)
+        self.actor = Actor(obs_dim, num_objectives, num_actions, self.hp.hidden, self.hp.device_order)
+        self.critic = TwinCritic(obs_dim, num_objectives, num_actions, self.hp.hidden, self.hp.critic_layer_norm,
+                                 self.hp.device_order)
         self.target_critic = TwinCritic(obs_dim, num_objectives, num_actions, self.hp.hidden,
-                                        self.hp.critic_layer_norm)
+                                        self.hp.critic_layer_norm, self.hp.device_order)
         self.target_critic.load_state_dict(self.critic.state_dict())            # Alg. 1 step 3
         self.target_critic.requires_grad_(False)
         self.log_alpha = nn.Parameter(torch.tensor(math.log(self.hp.initial_alpha)))
@@ -144,12 +181,22 @@ class Mosac(nn.Module):
     def alpha(self) -> float:
         return float(self.log_alpha.detach().exp())
 
-    def update(self, obs, action, reward, next_obs, not_done, mask, next_mask, entropy_fraction: float) -> dict:
-        """One gradient step on a batch of B transitions, each paired with J sampled preferences."""
+    def update(self, obs, action, reward, next_obs, not_done, mask, next_mask, entropy_fraction: float,
+               ret: torch.Tensor | None = None, ret_valid: torch.Tensor | None = None) -> dict:
+        """One gradient step on a batch of B transitions, each paired with J sampled preferences.
+
+        ``ret``/``ret_valid`` (the missions' vector returns-to-go, :class:`ReplayBuffer` with ``returns``) are
+        needed when self-imitation is on, ignored otherwise.
+        """
         j = self.hp.num_preferences
+        imitate = self.hp.self_imitation > 0 or self.hp.self_imitation_critic > 0
+        if imitate and ret is None:
+            raise ValueError("self-imitation needs the missions' returns: sample from a ReplayBuffer(returns=True)")
         w = sample_preferences(obs.shape[0] * j, self.num_objectives, self.generator)
         obs, action, reward, next_obs, not_done, mask, next_mask = (
             t.repeat_interleave(j, dim=0) for t in (obs, action, reward, next_obs, not_done, mask, next_mask))
+        if imitate:
+            ret, ret_valid = ret.repeat_interleave(j, dim=0), ret_valid.repeat_interleave(j, dim=0)
         alpha = self.log_alpha.exp().detach()
         with torch.no_grad():
             next_pi, next_log_pi = masked_policy(self.actor(next_obs, w), next_mask)
@@ -157,12 +204,19 @@ class Mosac(nn.Module):
                             self.hp.gamma)
         q = self.critic(obs, w)
         loss_q = critic_loss(q, action, y)
+        pi, log_pi = masked_policy(self.actor(obs, w), mask)
+        extra = {}
+        if imitate:
+            sil_pi, sil_q, active = self_imitation_losses(q, pi, log_pi, action, ret, ret_valid, w, alpha)
+            extra = {"sil_actor": sil_pi.detach(), "sil_critic": sil_q.detach(), "sil_active": active}
+        total_q = loss_q + self.hp.self_imitation_critic * sil_q if imitate else loss_q
         self.critic_opt.zero_grad(set_to_none=True)
-        loss_q.backward()
+        total_q.backward()
         self.critic_opt.step()
 
-        pi, log_pi = masked_policy(self.actor(obs, w), mask)
         loss_pi = actor_loss(pi, log_pi, q.detach(), w, alpha)
+        if imitate:
+            loss_pi = loss_pi + self.hp.self_imitation * sil_pi
         self.actor_opt.zero_grad(set_to_none=True)
         loss_pi.backward()
         self.actor_opt.step()
@@ -175,7 +229,7 @@ class Mosac(nn.Module):
         with torch.no_grad():
             torch._foreach_lerp_(self._target, self._online, self.hp.polyak)      # Alg. 1 step 18
         return {"loss_q": loss_q.detach(), "loss_pi": loss_pi.detach(), "alpha": alpha,
-                "entropy": -(pi.detach() * log_pi.detach()).sum(-1).mean()}
+                "entropy": -(pi.detach() * log_pi.detach()).sum(-1).mean(), **extra}
 
     @torch.no_grad()
     def act(self, obs: torch.Tensor, preference: torch.Tensor, mask: torch.Tensor, temperature: float = 1.0,

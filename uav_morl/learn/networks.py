@@ -10,6 +10,30 @@ import math
 import torch
 from torch import nn
 
+UAV_FEATURES, DEVICE_FEATURES = 4, 6          # the observation's layout (uav_morl.sim.observation)
+DEVICE_ORDERS = ("fixed", "nearest")
+
+
+def nearest_first(obs: torch.Tensor) -> torch.Tensor:
+    """The observation with its device blocks reordered: devices with data left, nearest first, then the empty ones.
+
+    The MDP does not change when the devices are renumbered, so a value or a policy may as well be a function of
+    the devices as a set. Sorting the blocks makes the networks exactly invariant to the devices' numbering
+    (``device_order: nearest``; not in the paper) without changing the 2 × 256 MLPs: the 720 numberings of six
+    devices become one, instead of each having to be learnt from the placements seen in training. The observation
+    itself (and every topic and bag) keeps the fixed order of DESIGN §2.
+    """
+    k = (obs.shape[-1] - UAV_FEATURES) // DEVICE_FEATURES
+    devices = obs[..., UAV_FEATURES:].reshape(*obs.shape[:-1], k, DEVICE_FEATURES)
+    key = devices[..., 2] + 10.0 * (devices[..., 3] <= 0)       # distance; empty devices after all others
+    order = key.argsort(dim=-1, stable=True).unsqueeze(-1).expand_as(devices)
+    return torch.cat([obs[..., :UAV_FEATURES], devices.gather(-2, order).flatten(-2)], dim=-1)
+
+
+def _check_order(device_order: str) -> None:
+    if device_order not in DEVICE_ORDERS:
+        raise ValueError(f"device_order must be one of {DEVICE_ORDERS}, got {device_order!r}")
+
 
 class EnsembleLinear(nn.Module):
     """``members`` independent affine maps applied to a (members, batch, in) tensor."""
@@ -38,11 +62,16 @@ def mlp(in_features: int, hidden: list[int], out_features: int) -> nn.Sequential
 class Actor(nn.Module):
     """Logits l(s, w) over the actions; masking and the temperature are applied by the caller."""
 
-    def __init__(self, obs_dim: int, num_objectives: int, num_actions: int, hidden: list[int]):
+    def __init__(self, obs_dim: int, num_objectives: int, num_actions: int, hidden: list[int],
+                 device_order: str = "fixed"):
         super().__init__()
+        _check_order(device_order)
+        self.device_order = device_order
         self.net = mlp(obs_dim + num_objectives, hidden, num_actions)
 
     def forward(self, obs: torch.Tensor, preference: torch.Tensor) -> torch.Tensor:
+        if self.device_order == "nearest":
+            obs = nearest_first(obs)
         return self.net(torch.cat([obs, preference], dim=-1))
 
 
@@ -67,8 +96,10 @@ class TwinCritic(nn.Module):
     """
 
     def __init__(self, obs_dim: int, num_objectives: int, num_actions: int, hidden: list[int],
-                 layer_norm: bool = False):
+                 layer_norm: bool = False, device_order: str = "fixed"):
         super().__init__()
+        _check_order(device_order)
+        self.device_order = device_order
         self.num_objectives, self.num_actions = num_objectives, num_actions
         sizes = [obs_dim + num_objectives] + list(hidden)
         self.hidden = nn.ModuleList(EnsembleLinear(2, a, b) for a, b in zip(sizes[:-1], sizes[1:]))
@@ -76,6 +107,8 @@ class TwinCritic(nn.Module):
         self.out = EnsembleLinear(2, sizes[-1], num_objectives * num_actions)
 
     def forward(self, obs: torch.Tensor, preference: torch.Tensor) -> torch.Tensor:
+        if self.device_order == "nearest":
+            obs = nearest_first(obs)
         x = torch.cat([obs, preference], dim=-1).expand(2, -1, -1)
         for i, layer in enumerate(self.hidden):
             x = layer(x)

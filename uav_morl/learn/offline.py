@@ -33,6 +33,10 @@ class OfflineTrainer(Trainer):
         if config.n_step != 1:
             raise ValueError(f"training parameter 'n_step' = {config.n_step}: offline training uses one-step "
                              f"targets (bags hold missions one after another, not the trainer's parallel streams)")
+        if config.self_imitation > 0 or config.self_imitation_critic > 0:
+            raise ValueError(f"training parameters 'self_imitation' = {config.self_imitation} and "
+                             f"'self_imitation_critic' = {config.self_imitation_critic}: offline training has no "
+                             f"missions' returns-to-go; set both to 0")
         super().__init__(config, scenario, out)
         self.damage: list = []
         files = bag_files(bags)
@@ -47,11 +51,14 @@ class OfflineTrainer(Trainer):
         self.buffer.add(arrays["obs"], arrays["action"], arrays["reward"], arrays["next_obs"], arrays["terminated"],
                         arrays["mask"], arrays["next_mask"])
         self.source = {"bags": [str(f) for f in files], "transitions": len(data), "missions": data.missions,
-                       "skipped": data.skipped,
+                       "skipped": data.skipped, "malformed": len(data.malformed),
                        "damaged": [str(d) for d in self.damage]}
         log(f"replay filled from {len(files)} bag(s): {len(data):,} transitions of {data.missions:,} missions"
             + (f"; {data.skipped:,} transitions left out (missions recorded from the middle, or incomplete "
                f"records)" if data.skipped else ""))
+        if data.malformed:
+            log(f"warning: {len(data.malformed):,} transition record(s) refused as malformed (first: "
+                f"{data.malformed[0]})")
 
     def collect_and_update(self) -> None:
         self.progress.step += self.cfg.num_envs          # no simulator: the schedules advance as online

@@ -33,7 +33,8 @@ class MosacPolicy:
         if scenario is not None:
             checkpoint.check_compatible(meta, scenario, path)
         obs_dim = len(meta["observation_layout"])
-        actor = Actor(obs_dim, meta["num_objectives"], meta["num_actions"], meta["hidden"])
+        actor = Actor(obs_dim, meta["num_objectives"], meta["num_actions"], meta["hidden"],
+                      meta.get("device_order", "fixed"))
         actor.load_state_dict(payload["actor"])
         return cls(actor, meta, greedy, seed)
 

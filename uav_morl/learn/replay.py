@@ -12,8 +12,14 @@ sums the vector rewards of up to n consecutive transitions of one mission, r_t +
 ``not_done`` scaled by γ^{m−1} — so eq. (20)'s γ·not_done becomes γ^m and the critic target is the n-step one
 (the entropy bonus is taken at the bootstrap state only). The newest n − 1 rows of each stream are not sampled
 until their successors exist. With n = 1 (the default) this is the paper's one-step target, bit for bit.
+
+**Returns-to-go** (``returns=True``, for self-imitation; not in the paper): when a stream's mission arrives, every
+row of it gets its discounted vector return-to-go G_t = Σ_k γ^k r_{t+k} and is marked valid; ``sample`` then also
+returns ``ret`` and ``ret_valid``. Rows of a mission still in flight, or cut by the step cap (its tail unknown),
+stay invalid. Like n-step returns this relies on one row per stream per ``add``.
 """
 
+import numpy as np
 import torch
 
 
@@ -21,7 +27,7 @@ class ReplayBuffer:
     FIELDS = ("obs", "action", "reward", "next_obs", "not_done", "mask", "next_mask")
 
     def __init__(self, capacity: int, obs_dim: int, num_actions: int, num_objectives: int = 2, seed: int = 0,
-                 n_step: int = 1, gamma: float = 1.0, streams: int = 1):
+                 n_step: int = 1, gamma: float = 1.0, streams: int = 1, returns: bool = False):
         if capacity <= 0:
             raise ValueError(f"replay capacity must be positive, got {capacity}")
         if n_step < 1:
@@ -30,6 +36,13 @@ class ReplayBuffer:
             raise ValueError(f"streams must be at least 1, got {streams}")
         self.capacity = int(capacity)
         self.n_step, self.gamma, self.streams = int(n_step), float(gamma), int(streams)
+        self.returns = bool(returns)
+        if self.returns:
+            self.ret = torch.zeros(capacity, num_objectives)
+            self.ret_valid = torch.zeros(capacity, dtype=torch.bool)
+            self.mission_start = np.zeros(self.streams, np.int64)     # first row of each stream's mission in flight
+            self.mission_length = np.zeros(self.streams, np.int64)    # its rows so far; −1: began before a resume
+                                                                      # that knew nothing of it (never valid)
         self.ends = torch.zeros(capacity, dtype=torch.bool)     # the mission ends with this row (arrival or cap)
         self.obs = torch.zeros(capacity, obs_dim)
         self.next_obs = torch.zeros(capacity, obs_dim)
@@ -52,9 +65,9 @@ class ReplayBuffer:
         ``terminated``. With n-step returns every call must add one row per stream, in the same stream order.
         """
         n = len(action)
-        if self.n_step > 1 and n != self.streams:
-            raise ValueError(f"with n_step = {self.n_step} each add must hold one row per stream "
-                             f"({self.streams}), got {n} rows")
+        if (self.n_step > 1 or self.returns) and n != self.streams:
+            what = f"n_step = {self.n_step}" if self.n_step > 1 else "returns-to-go"
+            raise ValueError(f"with {what} each add must hold one row per stream ({self.streams}), got {n} rows")
         idx = (torch.arange(n) + self.cursor) % self.capacity
         self.obs[idx] = torch.as_tensor(obs, dtype=torch.float32)
         self.action[idx] = torch.as_tensor(action, dtype=torch.int64)
@@ -66,14 +79,40 @@ class ReplayBuffer:
         self.ends[idx] = torch.as_tensor(terminated if ends is None else ends).bool()
         self.cursor = (self.cursor + n) % self.capacity
         self.size = min(self.size + n, self.capacity)
+        if self.returns:
+            self._track_returns(idx.numpy(), np.asarray(terminated, bool),
+                                np.asarray(terminated if ends is None else ends, bool))
+
+    def _track_returns(self, rows: np.ndarray, terminated: np.ndarray, ends: np.ndarray) -> None:
+        self.ret_valid[torch.from_numpy(rows)] = False                     # overwritten rows lose their old return
+        fresh = self.mission_length == 0
+        self.mission_start[fresh] = rows[fresh]
+        self.mission_length[self.mission_length >= 0] += 1
+        for e in np.flatnonzero(ends):
+            length = int(self.mission_length[e])
+            if terminated[e] and 0 < length and length * self.streams <= self.capacity:
+                mission = torch.from_numpy((self.mission_start[e] + self.streams * np.arange(length)) % self.capacity)
+                rewards = self.reward[mission].double().numpy()
+                ret = np.empty_like(rewards)
+                acc = np.zeros(rewards.shape[1])
+                for t in range(length - 1, -1, -1):                       # G_t = r_t + γ G_{t+1}, G after arrival = 0
+                    acc = rewards[t] + self.gamma * acc
+                    ret[t] = acc
+                self.ret[mission] = torch.from_numpy(ret).float()
+                self.ret_valid[mission] = True
+            self.mission_length[e] = 0
 
     def sample(self, batch_size: int) -> tuple[torch.Tensor, ...]:
         if self.size == 0:
             raise RuntimeError("cannot sample from an empty replay buffer")
         if self.n_step == 1:
             idx = torch.randint(0, self.size, (batch_size,), generator=self.generator)
-            return tuple(getattr(self, f)[idx] for f in self.FIELDS)
-        return self._sample_n_step(batch_size)
+            batch = tuple(getattr(self, f)[idx] for f in self.FIELDS)
+        else:
+            idx, batch = self._sample_n_step(batch_size)
+        if self.returns:
+            batch = batch + (self.ret[idx], self.ret_valid[idx])
+        return batch
 
     def _sample_n_step(self, batch_size: int) -> tuple[torch.Tensor, ...]:
         lag = (self.n_step - 1) * self.streams
@@ -92,21 +131,32 @@ class ReplayBuffer:
             steps = torch.where(alive, torch.full_like(steps, k + 1), steps)
             alive = alive & ~self.ends[rows]
         not_done = self.not_done[last] * self.gamma ** (steps - 1)
-        return (self.obs[first], self.action[first], reward, self.next_obs[last], not_done, self.mask[first],
-                self.next_mask[last])
+        return first, (self.obs[first], self.action[first], reward, self.next_obs[last], not_done, self.mask[first],
+                       self.next_mask[last])
 
     def state_dict(self) -> dict:
         n = self.size
-        data = {f: getattr(self, f)[:n].clone() for f in self.FIELDS + ("ends",)}
-        return {"data": data, "size": n, "cursor": self.cursor, "capacity": self.capacity,
-                "generator": self.generator.get_state()}
+        data = {f: getattr(self, f)[:n].clone() for f in self.FIELDS + ("ends",) + self._return_fields()}
+        state = {"data": data, "size": n, "cursor": self.cursor, "capacity": self.capacity,
+                 "generator": self.generator.get_state()}
+        if self.returns:
+            state["missions"] = torch.from_numpy(np.stack([self.mission_start, self.mission_length]))
+        return state
+
+    def _return_fields(self) -> tuple[str, ...]:
+        return ("ret", "ret_valid") if self.returns else ()
 
     def load_state_dict(self, state: dict) -> None:
         if state["capacity"] != self.capacity:
             raise ValueError(f"replay capacity {state['capacity']} in the checkpoint, {self.capacity} configured")
         n = state["size"]
-        for f in self.FIELDS + ("ends",):
+        for f in self.FIELDS + ("ends",) + self._return_fields():
             if f in state["data"]:                  # states saved before n-step returns hold no "ends"
                 getattr(self, f)[:n] = state["data"][f]
         self.size, self.cursor = n, state["cursor"]
+        if self.returns:
+            if "missions" in state:
+                self.mission_start, self.mission_length = (a.copy() for a in state["missions"].numpy())
+            else:                                   # saved without returns: the missions in flight stay unknown
+                self.mission_length[:] = -1
         self.generator.set_state(state["generator"])

@@ -1,9 +1,10 @@
 """Training MOSAC / MOSAC-τ on the batched simulator (Alg. 1), with evaluation, checkpoints and exact resume.
 
 The run folder holds ``config.yaml`` (the config as run), ``metrics.jsonl`` and ``metrics.csv`` (one row per
-evaluation), ``policy.pt`` (the latest actor and critics with metadata, what ``evaluate`` and the policy server
-load), ``best.pt`` (the evaluation with the highest greedy hypervolume) and ``trainer_state.pt`` (the replay
-buffer, the scenarios in flight and every generator: resuming from it continues the run bit for bit).
+evaluation), ``curves.png`` (hypervolume, EUM and sparsity against steps, redrawn at every evaluation),
+``policy.pt`` (the latest actor and critics with metadata, what ``evaluate`` and the policy server load),
+``best.pt`` (the evaluation with the highest greedy hypervolume) and ``trainer_state.pt`` (the replay buffer, the
+scenarios in flight and every generator: resuming from it continues the run bit for bit).
 """
 
 import csv
@@ -21,6 +22,7 @@ from tqdm import tqdm
 from uav_morl.learn import checkpoint
 from uav_morl.learn.config import TRAINER_NODE, TrainConfig
 from uav_morl.learn.evaluation import evaluate_preference_policy
+from uav_morl.learn.figures import curves_figure
 from uav_morl.learn.mosac import Mosac
 from uav_morl.learn.replay import ReplayBuffer
 from uav_morl.references.naive import NaivePolicy
@@ -64,7 +66,8 @@ class Trainer:
         obs_dim = observation_size(scenario.num_devices)
         self.agent = Mosac(obs_dim, NUM_ACTIONS, 2, config.hyperparameters(), seed=config.seed)
         self.buffer = ReplayBuffer(config.buffer_size, obs_dim, NUM_ACTIONS, 2, seed=config.seed + 1,
-                                   n_step=config.n_step, gamma=config.gamma, streams=config.num_envs)
+                                   n_step=config.n_step, gamma=config.gamma, streams=config.num_envs,
+                                   returns=config.self_imitation > 0 or config.self_imitation_critic > 0)
         self.batch = HarvestBatch(config.num_envs, world=self.world, exploring_starts=config.exploring_starts)
         self.rng = np.random.default_rng(config.seed + 2)            # warm-up actions, behaviour preferences
         self.act_generator = torch.Generator().manual_seed(config.seed + 3)
@@ -77,6 +80,7 @@ class Trainer:
         self.progress = Progress()
         self.last_losses: dict[str, torch.Tensor] = {}
         self.train_episodes: list[tuple[float, float]] = []
+        self.last_reports: dict[str, Any] = {}       # the latest evaluation's fronts, by mode (greedy, stochastic)
 
     # --- Alg. 1 -------------------------------------------------------------------------------------------
     def _draw_preferences(self, n: int) -> np.ndarray:
@@ -142,7 +146,8 @@ class Trainer:
         p.update_credit += steps * cfg.updates_per_step
         fraction = cfg.entropy_fraction(p.step)
         while p.update_credit >= 1.0:
-            self.last_losses = self.agent.update(*self.buffer.sample(cfg.batch_size), entropy_fraction=fraction)
+            batch = self.buffer.sample(cfg.batch_size)
+            self.last_losses = self.agent.update(*batch[:7], fraction, *batch[7:])
             p.update_credit -= 1.0
             p.updates += 1
 
@@ -152,6 +157,7 @@ class Trainer:
         for mode, greedy in (("greedy", True), ("stochastic", False)):
             report = evaluate_preference_policy(self.world, agent_policy(self.agent, greedy, self.eval_generator),
                                                 f"{self.cfg.name} ({mode})", placements=self.cfg.eval_placements)
+            self.last_reports[mode] = report
             for key in ("hypervolume", "eum", "eu_max", "sparsity"):
                 row[f"{mode}_{key}"] = report.metrics[key]
         return row
@@ -160,6 +166,7 @@ class Trainer:
     def policy_payload(self) -> dict[str, Any]:
         meta = checkpoint.policy_metadata(self.scenario, self.cfg.hidden, self.cfg.name, self.progress.step)
         meta["config"] = self.cfg.parameters()
+        meta["device_order"] = self.cfg.device_order          # how the actor reads the devices (MosacPolicy.load)
         return {"meta": meta, "actor": self.agent.actor.state_dict(), "critic": self.agent.critic.state_dict()}
 
     def state_dict(self) -> dict[str, Any]:
@@ -248,6 +255,8 @@ class Trainer:
                "temperature": self.cfg.temperature(p.step), "entropy_target": self.cfg.entropy_fraction(p.step),
                "alpha": self.agent.alpha, "loss_q": float(self.last_losses.get("loss_q", float("nan"))),
                "loss_pi": float(self.last_losses.get("loss_pi", float("nan"))),
+               **{k: float(self.last_losses[k]) for k in ("sil_active", "sil_actor", "sil_critic")
+                  if k in self.last_losses},
                "train_data": float(recent[:, 0].mean()), "train_battery": float(recent[:, 1].mean())}
         row["train_s"] = round(p.wall_s - p.eval_s, 2)      # wall-clock of training alone, up to this evaluation
         evaluating = time.perf_counter()
@@ -261,6 +270,9 @@ class Trainer:
             if new:
                 writer.writeheader()
             writer.writerow({k: row.get(k) for k in METRIC_COLUMNS})
+        rows = [json.loads(line) for line in (self.out / "metrics.jsonl").read_text().splitlines()]
+        curves_figure(self.out / "curves.png", rows, f"{self.cfg.name}: held-out evaluations during training "
+                                                     f"({self.cfg.eval_placements} placements × 101 preferences)")
         if row["greedy_hypervolume"] > p.best_hv:
             p.best_hv = row["greedy_hypervolume"]
             checkpoint.save(self.out / "best.pt", self.policy_payload())

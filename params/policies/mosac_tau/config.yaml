@@ -1,6 +1,7 @@
-# The config as run by `uav-morl train --config params/train/mosac_tau.yaml --out runs/xs2` (seed 0), all 500 000
-# steps (interrupted at 422 000 and resumed exactly from its 420 000 checkpoint); policy.pt is its best.pt
-# (step 340 000). Scenario path rewritten relative to this folder.
+# The config as run by `uav-morl train --config params/train/mosac_tau_nearest.yaml --out runs/nearest` (seed 0; that
+# file's parameters, all of them, are now params/train/mosac_tau.yaml's, which resumes or repeats the run), all
+# 500 000 steps in one go (75.6 min); policy.pt is its best.pt (step 440 000, the best greedy hypervolume of the
+# training-time evaluations). Scenario path rewritten relative to this folder.
 mosac_trainer:
   ros__parameters:
     hidden:
@@ -14,6 +15,9 @@ mosac_trainer:
     num_preferences: 3
     initial_alpha: 0.01
     critic_layer_norm: true
+    device_order: nearest
+    self_imitation: 0.0
+    self_imitation_critic: 0.0
     name: MOSAC-tau
     scenario: ../../scenario.yaml
     seed: 0
@@ -24,6 +28,7 @@ mosac_trainer:
     warmup_random: 0.2
     exploring_starts: 0.5
     guided_missions: 0.25
+    n_step: 1
     updates_per_step: 0.5
     batch_size: 128
     buffer_size: 500000
