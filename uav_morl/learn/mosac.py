@@ -28,6 +28,9 @@ Choices the paper leaves open, and why:
   update (detached), as in the simultaneous-update form of SAC: two critic forward passes saved per update.
 * The Polyak rate (``polyak``) and the softmax temperature (``temperature``) are separate names; the paper
   calls both τ.
+* **Devices read nearest first** (``device_order: nearest``, the shipped config): the networks sort the device
+  blocks before their first layer (:func:`uav_morl.learn.networks.nearest_first`), so they are exactly invariant
+  to the devices' numbering, as the MDP is; the observation keeps its fixed order.
 """
 
 import math
