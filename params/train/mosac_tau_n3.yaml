@@ -1,6 +1,7 @@
 # MOSAC-τ with 3-step critic targets (n_step: 3, not in the paper; see uav_morl/learn/replay.py): otherwise
 # the config of params/train/mosac_tau.yaml as it was when this ran
-# (device_order: fixed; the shipped config now reads the devices nearest first), whose comment follows. (Paper Sec. III-D.) The paper's settings are kept where it gives them
+# (device_order: fixed; the shipped config now reads the devices nearest first), whose comment follows.
+# (Paper Sec. III-D.) The paper's settings are kept where it gives them
 # (H0 = 0.6·H_max → H_final = 0.3·H_max, τ0 = 5 → τ_final = 1.5 over μ_τ = 100K steps, 2 × 256 MLPs, J = 3,
 # 500K environment steps). Parameters the paper leaves open are chosen here and explained in README.md
 # ("Parameters the paper left open"): among them, half an update per environment step over 16 parallel

@@ -1,5 +1,6 @@
 # MOSAC-τ with self-imitation (self_imitation: 1.0 on the actor, self_imitation_critic: 0.01 on the critics; not in
-# the paper, see uav_morl/learn/mosac.py self_imitation_losses): otherwise the config of params/train/mosac_tau.yaml as it was when this ran
+# the paper, see uav_morl/learn/mosac.py self_imitation_losses): otherwise the config of
+# params/train/mosac_tau.yaml as it was when this ran
 # (device_order: fixed; the shipped config now reads the devices nearest first),
 # whose comment follows.
 # MOSAC-τ, the shipped policy's config (paper Sec. III-D). The paper's settings are kept where it gives them

@@ -52,19 +52,14 @@ def budget_config(config: TrainConfig, steps: int, seed: int, eval_every: int, p
 
 def train_mosac(name: str, world, steps: int, seed: int, eval_every: int, placements: int, out: Path,
                 params_dir: Path, show_progress: bool = True) -> tuple[list[dict], FrontReport]:
-    from uav_morl.learn.evaluation import evaluate_preference_policy
-    from uav_morl.learn.trainer import Trainer, agent_policy
+    from uav_morl.learn.trainer import Trainer
     config = budget_config(TrainConfig.load(params_dir / "train" / MOSAC_CONFIGS[name]), steps, seed, eval_every,
                            placements)
     trainer = Trainer(config, world.scenario, out, world=world)
     trainer.run(show_progress=show_progress)
     rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
-    # the run's own evaluation at its last step is the final front (the trainer evaluates at total_steps)
-    front = trainer.last_reports.get("greedy")
-    if front is None or rows[-1]["step"] != trainer.progress.step:
-        front = evaluate_preference_policy(world, agent_policy(trainer.agent, greedy=True), LABELS[name],
-                                           placements=placements)
-    front = dataclasses.replace(front, name=LABELS[name])
+    # the trainer always evaluates at total_steps: its last greedy front is the run's final one
+    front = dataclasses.replace(trainer.last_reports["greedy"], name=LABELS[name])
     return [{"step": r["step"], "train_s": r["train_s"], "updates": r["updates"],
              **{k: r[k] for k in r if k.startswith("greedy_")}} for r in rows], front
 

@@ -71,6 +71,11 @@ class MosacHyperparameters:
     self_imitation_critic: float = 0.0
     """β_Q, weight of the self-imitation lower bound on the critics."""
 
+    @property
+    def imitates(self) -> bool:
+        """Self-imitation is on (either weight positive): updates need the missions' returns-to-go."""
+        return self.self_imitation > 0 or self.self_imitation_critic > 0
+
 
 # ---- the paper's equations ---------------------------------------------------------------------------------
 def masked_policy(logits: torch.Tensor, mask: torch.Tensor, temperature: float = 1.0):
@@ -192,7 +197,7 @@ class Mosac(nn.Module):
         needed when self-imitation is on, ignored otherwise.
         """
         j = self.hp.num_preferences
-        imitate = self.hp.self_imitation > 0 or self.hp.self_imitation_critic > 0
+        imitate = self.hp.imitates
         if imitate and ret is None:
             raise ValueError("self-imitation needs the missions' returns: sample from a ReplayBuffer(returns=True)")
         w = sample_preferences(obs.shape[0] * j, self.num_objectives, self.generator)

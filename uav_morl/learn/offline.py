@@ -33,7 +33,7 @@ class OfflineTrainer(Trainer):
         if config.n_step != 1:
             raise ValueError(f"training parameter 'n_step' = {config.n_step}: offline training uses one-step "
                              f"targets (bags hold missions one after another, not the trainer's parallel streams)")
-        if config.self_imitation > 0 or config.self_imitation_critic > 0:
+        if config.imitates:
             raise ValueError(f"training parameters 'self_imitation' = {config.self_imitation} and "
                              f"'self_imitation_critic' = {config.self_imitation_critic}: offline training has no "
                              f"missions' returns-to-go; set both to 0")

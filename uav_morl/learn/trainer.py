@@ -67,7 +67,7 @@ class Trainer:
         self.agent = Mosac(obs_dim, NUM_ACTIONS, 2, config.hyperparameters(), seed=config.seed)
         self.buffer = ReplayBuffer(config.buffer_size, obs_dim, NUM_ACTIONS, 2, seed=config.seed + 1,
                                    n_step=config.n_step, gamma=config.gamma, streams=config.num_envs,
-                                   returns=config.self_imitation > 0 or config.self_imitation_critic > 0)
+                                   returns=config.imitates)
         self.batch = HarvestBatch(config.num_envs, world=self.world, exploring_starts=config.exploring_starts)
         self.rng = np.random.default_rng(config.seed + 2)            # warm-up actions, behaviour preferences
         self.act_generator = torch.Generator().manual_seed(config.seed + 3)
