@@ -17,9 +17,11 @@ TINY = dict(name="tiny", total_steps=400, num_envs=2, warmup_steps=100, updates_
             entropy_end=0.3, entropy_decay_steps=300)
 
 
-@pytest.mark.parametrize("n_step, imitation", [(1, 0.0), (3, 0.0), (1, 1.0)])
-def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imitation):
-    cfg = TrainConfig(**TINY, n_step=n_step, self_imitation=imitation, self_imitation_critic=imitation / 10)
+@pytest.mark.parametrize("n_step, imitation, tours", [(1, 0.0, 0.0), (3, 0.0, 0.0), (1, 1.0, 0.0), (1, 0.0, 0.5)])
+def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imitation, tours):
+    guidance = dict(guided_missions=0.5, guided_random_order=tours, warmup_policy="naive") if tours else {}
+    cfg = TrainConfig(**TINY, n_step=n_step, self_imitation=imitation, self_imitation_critic=imitation / 10,
+                      **guidance)
     straight = Trainer(cfg, scenario, tmp_path / "straight", world=world)
     straight.run(show_progress=False)
 
@@ -92,6 +94,7 @@ def test_unsafe_or_corrupt_checkpoints_are_refused(tmp_path):
     ("hidden", [], "'hidden' must be a list of positive widths"),
     ("critic_lr", -1.0, "'critic_lr' must be a positive number, got -1.0"),
     ("device_order", "sorted", "'device_order' must be one of fixed, nearest, got 'sorted'"),
+    ("guided_random_order", 1.5, "'guided_random_order' must lie in [0, 1], got 1.5"),
     ("self_imitation", -0.5, "'self_imitation' must be a non-negative number, got -0.5"),
     ("self_imitation_critic", float("nan"), "'self_imitation_critic' must be a non-negative number, got nan"),
 ])
@@ -123,7 +126,7 @@ def test_shipped_configs_follow_the_paper():
         assert differ <= {"name", "entropy_start", "entropy_end", "temperature_start", "temperature_end"}
     for stem, cfg in configs.items():          # experiments beside them: MOSAC-τ with one documented change
         if stem.startswith("mosac_tau_"):
-            differ = {k for k, v in cfg.parameters().items() if tau.parameters()[k] != v}
+            differ = {k for k, v in cfg.parameters().items() if tau.parameters()[k] != v} - {"name"}
             # one change (self-imitation's two weights count as one), on the config as it was when the experiment
             # ran: before the shipped config read the devices nearest first
             differ -= {"device_order"} if cfg.device_order == "fixed" else set()

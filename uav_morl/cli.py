@@ -59,8 +59,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
     config_path = Path(args.config)
     cfg = TrainConfig.load(config_path)
-    if args.total_steps is not None:
-        cfg = TrainConfig.from_mapping({**cfg.parameters(), "total_steps": args.total_steps})
+    overrides = {key: value for key, value in (("total_steps", args.total_steps), ("seed", args.seed),
+                                               ("threads", args.threads)) if value is not None}
+    if overrides:       # the run folder's config.yaml records the parameters as run
+        cfg = TrainConfig.from_mapping({**cfg.parameters(), **overrides})
     scenario = _scenario_of_config(config_path, cfg)
     if args.from_bags:
         from uav_morl.learn.offline import OfflineTrainer
@@ -236,6 +238,9 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--config", required=True, help="training config, e.g. params/train/mosac_tau.yaml")
     train.add_argument("--out", required=True, help="run folder, e.g. runs/NAME")
     train.add_argument("--total-steps", type=int, default=None, help="override the config's total_steps")
+    train.add_argument("--seed", type=int, default=None, help="override the config's seed (a reproduction run)")
+    train.add_argument("--threads", type=int, default=None,
+                       help="override the config's torch threads (two runs side by side: 1 each)")
     train.add_argument("--no-resume", action="store_true", help="ignore a trainer_state.pt in --out")
     train.add_argument("--quiet", action="store_true", help="no progress bar")
     train.add_argument("--from-bags", default=None, metavar="DIR",

@@ -49,6 +49,10 @@ class TrainConfig(MosacHyperparameters):
     """Fraction of training missions (after the warm-up) flown by the Naive family — N drawn per mission, each action
     replaced by a random valid one with probability ``warmup_random`` — instead of π^τ. Off-policy data of missions
     that fly home with battery to spare; the critic still evaluates π."""
+    guided_random_order: float = 0.0
+    """Share of the guided missions (and of a ``naive`` warm-up's) that visit N devices drawn at random, in a random
+    order, instead of Naive's nearest first: tours that start with a far device, which a nearest-first rule never
+    flies (session 5: the data end misses devices in the corners of the map)."""
     n_step: int = 1
     """Rewards summed per critic target (1: the paper's eq. (20); n > 1: the n-step target, see
     :mod:`uav_morl.learn.replay`). Online training only."""
@@ -113,6 +117,9 @@ class TrainConfig(MosacHyperparameters):
         if not 0 <= self.guided_missions <= 1:
             raise ConfigError(f"training parameter 'guided_missions' must lie in [0, 1], got "
                               f"{self.guided_missions!r}")
+        if not 0 <= self.guided_random_order <= 1:
+            raise ConfigError(f"training parameter 'guided_random_order' must lie in [0, 1], got "
+                              f"{self.guided_random_order!r}")
         if not 0 <= self.warmup_random <= 1:
             raise ConfigError(f"training parameter 'warmup_random' must lie in [0, 1], got {self.warmup_random!r}")
         if not 0 <= self.gamma <= 1:   # 1 is sound here: every mission ends within max_steps slots

@@ -88,7 +88,11 @@ class Trainer:
         return (e / e.sum(axis=1, keepdims=True)).astype(np.float32)
 
     def _new_rule(self) -> NaivePolicy:
-        return NaivePolicy.for_scenario(self.scenario, int(self.rng.integers(self.scenario.num_devices + 1)))
+        k = self.scenario.num_devices
+        if self.cfg.guided_random_order > 0 and self.rng.random() < self.cfg.guided_random_order:
+            tour = self.rng.permutation(k)[:int(self.rng.integers(k + 1))]     # N random devices, random order
+            return NaivePolicy.for_scenario(self.scenario, len(tour), order=[int(d) for d in tour])
+        return NaivePolicy.for_scenario(self.scenario, int(self.rng.integers(k + 1)))
 
     def _behaviour(self) -> np.ndarray:
         p = self.progress
@@ -160,6 +164,10 @@ class Trainer:
             self.last_reports[mode] = report
             for key in ("hypervolume", "eum", "eu_max", "sparsity"):
                 row[f"{mode}_{key}"] = report.metrics[key]
+            # the shipped policy's targets (issue 3): data share at w = (1, 0), battery units at w = (0, 1)
+            data_end, energy_end = int(np.argmax(report.weights[:, 0])), int(np.argmax(report.weights[:, 1]))
+            row[f"{mode}_data_at_data_end"] = float(report.returns[data_end, 0])
+            row[f"{mode}_battery_at_energy_end"] = float(report.battery[energy_end])
         return row
 
     # --- persistence --------------------------------------------------------------------------------------

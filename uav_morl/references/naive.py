@@ -6,7 +6,13 @@ lattice point above the target and hovers while the target is reachable (ρ = 1)
 stays out of range for ``patience`` slots at that point (an NLoS device under a tall building) is given up and
 still counts as one of the N. After N devices it flies to p_F by the shortest route. Any move it wants that
 the mask forbids is replaced by the safety controller's move towards p_F.
+
+Given an ``order`` (device indices), the same rule flies a tour instead: those devices in that order (one with
+no data left is passed over), then p_F. The trainer's guided missions use random tours
+(``guided_random_order``); the Naive baseline is the nearest-first rule.
 """
+
+from typing import Sequence
 
 import numpy as np
 
@@ -21,10 +27,17 @@ class NaivePolicy:
     """Stateful per episode: call :meth:`reset` at each new episode."""
 
     def __init__(self, num_targets: int, num_devices: int, step_length: float, length_scale: float,
-                 patience: int = 3):
+                 patience: int = 3, order: Sequence[int] | None = None):
         if num_targets < 0 or num_targets > num_devices:
             raise ValueError(f"num_targets must lie in 0..{num_devices}, got {num_targets}")
+        if order is not None:
+            order = [int(k) for k in order]
+            if len(order) != num_targets or len(set(order)) != len(order) or \
+                    any(not 0 <= k < num_devices for k in order):
+                raise ValueError(f"order must be {num_targets} distinct device indices in 0..{num_devices - 1}, "
+                                 f"got {order}")
         self.num_targets = num_targets
+        self.order = order
         self.num_devices = num_devices
         self.step = step_length
         self.scale = length_scale
@@ -32,9 +45,10 @@ class NaivePolicy:
         self.reset()
 
     @classmethod
-    def for_scenario(cls, scenario, num_targets: int, patience: int = 3) -> "NaivePolicy":
+    def for_scenario(cls, scenario, num_targets: int, patience: int = 3,
+                     order: Sequence[int] | None = None) -> "NaivePolicy":
         return cls(num_targets, scenario.num_devices, scenario.step_length, max(scenario.area_x, scenario.area_y),
-                   patience)
+                   patience, order)
 
     def reset(self) -> None:
         self.done: list[int] = []
@@ -44,10 +58,12 @@ class NaivePolicy:
     def state(self) -> dict:
         """The per-episode memory, for checkpoints."""
         return {"num_targets": self.num_targets, "done": list(self.done),
-                "target": -1 if self.target is None else int(self.target), "waited": self.waited}
+                "target": -1 if self.target is None else int(self.target), "waited": self.waited,
+                "ordered": self.order is not None, "order": list(self.order or [])}
 
     def load_state(self, state: dict) -> None:
         self.num_targets = int(state["num_targets"])
+        self.order = [int(k) for k in state["order"]] if state.get("ordered", False) else None
         self.done = [int(k) for k in state["done"]]
         self.target = None if state["target"] < 0 else int(state["target"])
         self.waited = int(state["waited"])
@@ -60,9 +76,14 @@ class NaivePolicy:
         if self.target is not None and not left[self.target]:
             self._finish()
         if self.target is None and len(self.done) < self.num_targets:
-            candidates = [k for k in range(self.num_devices) if left[k] and k not in self.done]
-            if candidates:
-                self.target = min(candidates, key=lambda k: float(np.hypot(*offset[k])))
+            if self.order is None:      # Naive: the nearest device with data left
+                candidates = [k for k in range(self.num_devices) if left[k] and k not in self.done]
+                if candidates:
+                    self.target = min(candidates, key=lambda k: float(np.hypot(*offset[k])))
+            else:                       # a tour: the next device of the order that still holds data
+                candidates = [k for k in self.order if left[k] and k not in self.done]
+                if candidates:
+                    self.target = candidates[0]
         if self.target is None:
             return self._masked(self._toward(obs[2] * self.scale, obs[3] * self.scale), obs, mask)
         k = self.target

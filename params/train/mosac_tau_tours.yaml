@@ -1,0 +1,40 @@
+# Experiment (session 5): the shipped MOSAC-τ config with one change, random tours among the guided missions
+# (guided_random_order: 0.5). Half the guided missions visit N devices drawn at random, in a random order, instead
+# of Naive's nearest first. Why: at w = (1, 0) the shipped policy misses whole devices in the corners of the map
+# (a far device that should be visited first), and its own critic, acting greedily, does worse still — the
+# replay holds few missions that go to a far device early. Compared with seeds 0 and 1 of mosac_tau.yaml.
+mosac_trainer:
+  ros__parameters:
+    name: MOSAC-tau-tours
+    scenario: ../scenario.yaml
+    seed: 0
+    total_steps: 500000
+    num_envs: 16
+    warmup_steps: 10000
+    exploring_starts: 0.5
+    guided_missions: 0.25
+    guided_random_order: 0.5
+    warmup_random: 0.2
+    updates_per_step: 0.5
+    batch_size: 128
+    buffer_size: 500000
+    hidden: [256, 256]
+    critic_layer_norm: true
+    device_order: nearest
+    gamma: 0.995
+    critic_lr: 0.0003
+    actor_lr: 0.0003
+    alpha_lr: 0.0003
+    polyak: 0.005
+    num_preferences: 3
+    initial_alpha: 0.01
+    entropy_start: 0.6
+    entropy_end: 0.3
+    entropy_decay_steps: 250000
+    temperature_start: 5.0
+    temperature_end: 1.5
+    temperature_decay_steps: 100000
+    eval_every: 20000
+    eval_placements: 5
+    checkpoint_every: 20000
+    threads: 2
