@@ -110,8 +110,9 @@ class Trainer:
         return actions
 
     def _ruled(self, uniform: np.ndarray, which: np.ndarray) -> np.ndarray:
-        """The Naive family's actions (N drawn per mission) where ``which``, each replaced by a uniformly random
-        valid one with probability ``warmup_random``: missions that arrive early, at every trade-off."""
+        """The Naive family's actions (N drawn per mission; with ``guided_random_order``, some of them random tours)
+        where ``which``, each replaced by a uniformly random valid one with probability ``warmup_random``: missions
+        that arrive early, at every trade-off."""
         ruled = uniform.copy()
         for e in np.flatnonzero(which):
             ruled[e] = self.warmup_rules[e].act(self.obs[e], self.mask[e])
