@@ -13,9 +13,6 @@ from uav_morl.learn.policy import MosacPolicy
 SHIPPED = Path(__file__).resolve().parent.parent / "params" / "policies" / "mosac_tau"
 
 
-@pytest.fixture(scope="module")
-def committed():
-    return json.loads((SHIPPED / "evaluation.json").read_text())
 
 
 def test_shipped_files_are_there():
@@ -24,8 +21,11 @@ def test_shipped_files_are_there():
         assert (SHIPPED / name).stat().st_size > 100, name
 
 
-def test_committed_evaluation_is_reproduced(world, committed):
-    policy = MosacPolicy.load(SHIPPED / "policy.pt", world.scenario, greedy=True)
+@pytest.mark.parametrize("folder", [SHIPPED, SHIPPED / "reproduction" / "seed1"], ids=["shipped", "seed1"])
+def test_committed_evaluation_is_reproduced(world, folder):
+    """The evaluations committed beside the shipped policy and beside its second seed are what they do."""
+    committed = json.loads((folder / "evaluation.json").read_text())
+    policy = MosacPolicy.load(folder / "policy.pt", world.scenario, greedy=True)
     placements = committed["placements"]
     base = committed["seed_base"]
     greedy = evaluate_preference_policy(world, policy.act_batch, "greedy", placements=placements, seed_base=base)
