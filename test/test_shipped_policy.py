@@ -13,8 +13,6 @@ from uav_morl.learn.policy import MosacPolicy
 SHIPPED = Path(__file__).resolve().parent.parent / "params" / "policies" / "mosac_tau"
 
 
-
-
 def test_shipped_files_are_there():
     for name in ("policy.pt", "config.yaml", "metrics.csv", "evaluation.json", "front.csv", "front.png",
                  "trajectories.png"):

@@ -52,7 +52,8 @@ class TrainConfig(MosacHyperparameters):
     guided_random_order: float = 0.0
     """Share of the guided missions (and of a ``naive`` warm-up's) that visit N devices drawn at random, in a random
     order, instead of Naive's nearest first: tours that start with a far device, which a nearest-first rule never
-    flies (session 5: the data end misses devices in the corners of the map)."""
+    flies. Tried in session 5 for the data end, which misses far devices, and not kept: it lowered the held-out
+    hypervolume (README, "Tried and not kept")."""
     n_step: int = 1
     """Rewards summed per critic target (1: the paper's eq. (20); n > 1: the n-step target, see
     :mod:`uav_morl.learn.replay`). Online training only."""
