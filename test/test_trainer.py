@@ -41,6 +41,8 @@ def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imit
     assert np.array_equal(straight.obs, second.obs)
     rows_a = [json.loads(line) for line in (tmp_path / "straight" / "metrics.jsonl").read_text().splitlines()]
     rows_b = [json.loads(line) for line in (tmp_path / "split" / "metrics.jsonl").read_text().splitlines()]
+    assert 0 <= rows_a[-1]["greedy_data_at_data_end"] <= 1
+    assert rows_a[-1]["greedy_battery_at_energy_end"] >= scenario.shortest_path_cost
     keys = [k for k in rows_a[-1] if k.startswith(("greedy", "stochastic"))]
     assert [rows_a[-1][k] for k in keys] == [rows_b[-1][k] for k in keys]
     assert (tmp_path / "split" / "metrics.csv").read_text().count("\n") == 2   # header + one evaluation

@@ -38,6 +38,13 @@ class FrontReport:
     def front(self) -> np.ndarray:
         return non_dominated(self.returns)
 
+    def ends(self) -> tuple[float, float]:
+        """Issue 3's targets for a preference policy: the data share at w = (1, 0), the battery units at w = (0, 1)."""
+        if self.weights is None:
+            raise ValueError(f"{self.name}: a rule family has no preferences, so no ends of the simplex")
+        return (float(self.returns[np.argmax(self.weights[:, 0]), 0]),
+                float(self.battery[np.argmax(self.weights[:, 1])]))
+
 
 def indicators(returns: np.ndarray, weights: np.ndarray | None) -> dict[str, float]:
     front = non_dominated(returns)

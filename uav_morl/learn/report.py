@@ -31,7 +31,8 @@ def metric_table(reports: list[FrontReport], title: str) -> Table:
     for r in reports:
         eum = f"{r.metrics['eum']:.4f}" if "eum" in r.metrics else "—"
         if r.weights is not None:
-            data_w10, battery_w01 = f"{r.returns[-1, 0]:.1%}", f"{r.battery[0]:.1f}"
+            data_end, battery_end = r.ends()
+            data_w10, battery_w01 = f"{data_end:.1%}", f"{battery_end:.1f}"
         else:
             data_w10, battery_w01 = f"{r.returns[:, 0].max():.1%} (N=K)", f"{r.battery[0]:.1f} (N=0)"
         table.add_row(r.name, f"{r.metrics['hypervolume']:.4f}", eum, f"{r.metrics['eu_max']:.4f}",

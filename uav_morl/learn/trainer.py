@@ -165,10 +165,7 @@ class Trainer:
             self.last_reports[mode] = report
             for key in ("hypervolume", "eum", "eu_max", "sparsity"):
                 row[f"{mode}_{key}"] = report.metrics[key]
-            # the shipped policy's targets (issue 3): data share at w = (1, 0), battery units at w = (0, 1)
-            data_end, energy_end = int(np.argmax(report.weights[:, 0])), int(np.argmax(report.weights[:, 1]))
-            row[f"{mode}_data_at_data_end"] = float(report.returns[data_end, 0])
-            row[f"{mode}_battery_at_energy_end"] = float(report.battery[energy_end])
+            row[f"{mode}_data_at_data_end"], row[f"{mode}_battery_at_energy_end"] = report.ends()
         return row
 
     # --- persistence --------------------------------------------------------------------------------------

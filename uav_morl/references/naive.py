@@ -59,11 +59,11 @@ class NaivePolicy:
         """The per-episode memory, for checkpoints."""
         return {"num_targets": self.num_targets, "done": list(self.done),
                 "target": -1 if self.target is None else int(self.target), "waited": self.waited,
-                "ordered": self.order is not None, "order": list(self.order or [])}
+                "order": None if self.order is None else list(self.order)}
 
     def load_state(self, state: dict) -> None:
         self.num_targets = int(state["num_targets"])
-        self.order = [int(k) for k in state["order"]] if state.get("ordered", False) else None
+        self.order = None if state.get("order") is None else [int(k) for k in state["order"]]
         self.done = [int(k) for k in state["done"]]
         self.target = None if state["target"] < 0 else int(state["target"])
         self.waited = int(state["waited"])
