@@ -39,6 +39,7 @@ class GraphUnderTest:
         os.environ["ROS_DOMAIN_ID"] = str(domain)
         self.dds = DdsParticipant()
         self.readers = {t: self.dds.reader(t) for t in (tp.TRANSITION, tp.STATUS, tp.UAV_CMD)}
+        self.dds.writer(tp.PREFERENCE)          # made now, so it is matched while the graph starts (see publish)
         self.messages = {t: [] for t in self.readers}
         listener = Listener()
         listener.start(self.dds)
@@ -52,6 +53,13 @@ class GraphUnderTest:
     @property
     def transitions(self):
         return [parse_transition(m) for m in self.messages[tp.TRANSITION]]
+
+    def publish_preference(self, msg):
+        """/preference is volatile: a sample written before the policy node's reader is matched is dropped, and
+        a writer made at the moment of writing may not be matched yet on a loaded machine (a flake seen once)."""
+        assert wait_until(lambda: self.dds.matched(tp.PREFERENCE) >= 1, 10, self.poll), \
+            "the policy node's /preference reader was not matched within 10 s:\n" + self.output()
+        self.dds.publish(tp.PREFERENCE, msg)
 
     def status(self, node):
         found = [status_dict(m)[f"uav_morl/{node}"] for m in self.messages[tp.STATUS]
@@ -94,7 +102,7 @@ def test_b_a_preference_published_mid_mission_reshapes_the_rest_exactly():
     with GraphUnderTest(unique_domain(), sim={"seed": seed, "pace_hz": 40.0},
                         policy={"preference": [0.0, 1.0]}) as g:
         assert wait_until(lambda: len(g.transitions) >= 8, 60, g.poll), g.output()
-        g.dds.publish(tp.PREFERENCE, cv.preference_message([3.0, 1.0]))
+        g.publish_preference(cv.preference_message([3.0, 1.0]))
         g.finish()
     transitions = g.transitions
     switched = next(tr["step"] for tr in transitions if tr["preference"] != [0.0, 1.0])
@@ -110,7 +118,7 @@ def test_c_malformed_preferences_are_refused_logged_counted_and_the_mission_goes
                         policy={"preference": [0.5, 0.5]}) as g:
         assert wait_until(lambda: len(g.transitions) >= 5, 60, g.poll), g.output()
         for data in bad:
-            g.dds.publish(tp.PREFERENCE, Float32MultiArray(MultiArrayLayout(), data))
+            g.publish_preference(Float32MultiArray(MultiArrayLayout(), data))
         assert wait_until(lambda: g.status("policy_node").get("preferences_refused") == "4", 10, g.poll), \
             g.output()
         g.finish()

@@ -37,6 +37,8 @@ def fly_missions(out: Path, policy: str, seed: int, switch_slot: int, domain: in
     from uav_morl.runtime.dds import DdsParticipant
     dds = DdsParticipant()
     transitions = dds.reader(tp.TRANSITION)
+    dds.writer(tp.PREFERENCE)     # made before the graph starts: /preference is volatile, and a writer made at the
+    #                               moment of the switch might not be matched to the policy node yet (sample lost)
     watcher = _Watcher()
     watcher.start(dds)
     watcher.bus.log = lambda level, text: None
