@@ -48,6 +48,17 @@ def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imit
     assert (tmp_path / "split" / "metrics.csv").read_text().count("\n") == 2   # header + one evaluation
 
 
+def test_behaviour_preferences_crowd_the_corners_below_concentration_one(scenario, world):
+    """Dirichlet(1) is uniform on the simplex: P(max weight > 0.9) = 0.2; Dirichlet(0.3) puts ≈ 0.55 there."""
+    def corner_share(concentration):
+        trainer = Trainer(TrainConfig(**TINY, behaviour_concentration=concentration), scenario, "unused", world=world)
+        w = trainer._draw_preferences(20_000)
+        assert np.allclose(w.sum(axis=1), 1) and (w >= 0).all() and w.dtype == np.float32
+        return (w.max(axis=1) > 0.9).mean()
+    assert abs(corner_share(1.0) - 0.2) < 0.02
+    assert 0.5 < corner_share(0.3) < 0.6
+
+
 def test_resume_with_another_config_is_refused(tmp_path, scenario, world):
     cfg = TrainConfig(**TINY)
     Trainer(cfg, scenario, tmp_path / "run", world=world).run(show_progress=False, stop_after=100)
@@ -97,6 +108,8 @@ def test_unsafe_or_corrupt_checkpoints_are_refused(tmp_path):
     ("critic_lr", -1.0, "'critic_lr' must be a positive number, got -1.0"),
     ("device_order", "sorted", "'device_order' must be one of fixed, nearest, got 'sorted'"),
     ("guided_random_order", 1.5, "'guided_random_order' must lie in [0, 1], got 1.5"),
+    ("behaviour_concentration", 0.0, "'behaviour_concentration' must be a positive number, got 0.0"),
+    ("behaviour_concentration", float("inf"), "'behaviour_concentration' must be a positive number, got inf"),
     ("self_imitation", -0.5, "'self_imitation' must be a non-negative number, got -0.5"),
     ("self_imitation_critic", float("nan"), "'self_imitation_critic' must be a non-negative number, got nan"),
 ])

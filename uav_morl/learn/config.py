@@ -54,6 +54,10 @@ class TrainConfig(MosacHyperparameters):
     order, instead of Naive's nearest first: tours that start with a far device, which a nearest-first rule never
     flies. Tried in session 5 for the data end, which misses far devices, and not kept: it lowered the held-out
     hypervolume (README, "Tried and not kept")."""
+    behaviour_concentration: float = 1.0
+    """Dirichlet concentration of the preference each training mission is flown at (Alg. 1 step 5): 1 is D_W, uniform
+    on the simplex (the paper); below 1 the draws crowd the simplex's corners, so more of the replay comes from
+    missions flown for the fronts' ends (w = (1, 0) and (0, 1)). The updates' J preferences stay uniform."""
     n_step: int = 1
     """Rewards summed per critic target (1: the paper's eq. (20); n > 1: the n-step target, see
     :mod:`uav_morl.learn.replay`). Online training only."""
@@ -121,6 +125,10 @@ class TrainConfig(MosacHyperparameters):
         if not 0 <= self.guided_random_order <= 1:
             raise ConfigError(f"training parameter 'guided_random_order' must lie in [0, 1], got "
                               f"{self.guided_random_order!r}")
+        c = self.behaviour_concentration
+        if isinstance(c, bool) or not isinstance(c, (int, float)) or not (math.isfinite(c) and c > 0):
+            raise ConfigError(f"training parameter 'behaviour_concentration' must be a positive number, got "
+                              f"{self.behaviour_concentration!r}")
         if not 0 <= self.warmup_random <= 1:
             raise ConfigError(f"training parameter 'warmup_random' must lie in [0, 1], got {self.warmup_random!r}")
         if not 0 <= self.gamma <= 1:   # 1 is sound here: every mission ends within max_steps slots

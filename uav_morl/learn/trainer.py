@@ -84,7 +84,10 @@ class Trainer:
 
     # --- Alg. 1 -------------------------------------------------------------------------------------------
     def _draw_preferences(self, n: int) -> np.ndarray:
-        e = self.rng.exponential(size=(n, 2))
+        """Behaviour preferences, Dirichlet(``behaviour_concentration``): normalised Gamma draws (exponential at 1,
+        the uniform D_W; that stream is kept so earlier runs resume exactly)."""
+        c = self.cfg.behaviour_concentration
+        e = self.rng.exponential(size=(n, 2)) if c == 1 else self.rng.gamma(c, size=(n, 2))
         return (e / e.sum(axis=1, keepdims=True)).astype(np.float32)
 
     def _new_rule(self) -> NaivePolicy:
