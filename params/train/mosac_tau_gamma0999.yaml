@@ -4,6 +4,9 @@
 # discounted to almost the value of one that collects all six (≈ 0.70 vs 0.76 of the data in a worked example:
 # the far device first delays the others), so small critic errors pick the wrong one; at 0.999 the gap is 0.80 vs
 # 0.94. Episodes end within 200 slots and the normalised returns lie in [−1, 1], so the critics stay bounded.
+# Result (session 6): not kept. Seed 0 stopped at 380K (the energy end came undone: battery 99.8 at w = (0, 1) at
+# 340K); best checkpoint on the 20 held-out placements HV 0.435, 85.4 % data at w = (1, 0), 36.6 battery at
+# w = (0, 1) — the shipped config: 0.518, 91.1 %, 32.0 (README, "Tried and not kept").
 mosac_trainer:
   ros__parameters:
     name: MOSAC-tau-gamma0999
