@@ -4,6 +4,8 @@
 # missions are flown at w_data > 0.9, so few tours that reach the far devices enter the replay; at 0.5, 20 % are
 # (and 20 % at w_energy > 0.9), while 59 % still lie in the middle (0.1 < w_data < 0.9; uniform: 80 %). The J = 3
 # preferences of every update stay uniform (D_W, eq. (19)–(24)), so the critics are still fitted for every w.
+# Result (session 6): not kept. Best checkpoint (440K) on the 20 held-out placements: HV 0.489, 90.5 % data at
+# w = (1, 0), 32.0 battery at w = (0, 1) — inside the spread of the shipped config's two seeds (README).
 mosac_trainer:
   ros__parameters:
     name: MOSAC-tau-corners
