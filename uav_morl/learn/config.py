@@ -57,7 +57,8 @@ class TrainConfig(MosacHyperparameters):
     behaviour_concentration: float = 1.0
     """Dirichlet concentration of the preference each training mission is flown at (Alg. 1 step 5): 1 is D_W, uniform
     on the simplex (the paper); below 1 the draws crowd the simplex's corners, so more of the replay comes from
-    missions flown for the fronts' ends (w = (1, 0) and (0, 1)). The updates' J preferences stay uniform."""
+    missions flown for the fronts' ends (w = (1, 0) and (0, 1)). The updates' J preferences stay uniform. Tried in
+    session 6 at 0.5 for the data end and not kept: inside the seed spread of the shipped config (README)."""
     n_step: int = 1
     """Rewards summed per critic target (1: the paper's eq. (20); n > 1: the n-step target, see
     :mod:`uav_morl.learn.replay`). Online training only."""
