@@ -54,8 +54,6 @@ def test_a_tour_visits_its_order_first(world, scenario):
     restored = NaivePolicy.for_scenario(scenario, 0)
     restored.load_state(state)
     assert restored.order == [farthest, others[0]] and restored.num_targets == 2
-    restored.load_state({"num_targets": 3, "done": [], "target": -1, "waited": 0, "ordered": False, "order": []})
-    assert restored.order is None and restored.num_targets == 3       # a Naive rule saved in the earlier format
 
 
 def test_naive_front_report(world):

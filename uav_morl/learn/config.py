@@ -100,9 +100,9 @@ class TrainConfig(MosacHyperparameters):
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                 raise ConfigError(f"training parameter {key!r} must be a non-negative integer, got {value!r}")
         for key in ("critic_lr", "actor_lr", "alpha_lr", "polyak", "initial_alpha", "updates_per_step",
-                    "temperature_start", "temperature_end"):
+                    "temperature_start", "temperature_end", "behaviour_concentration"):
             value = getattr(self, key)
-            if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
                 raise ConfigError(f"training parameter {key!r} must be a positive number, got {value!r}")
         for key in ("self_imitation", "self_imitation_critic"):
             value = getattr(self, key)
@@ -126,10 +126,6 @@ class TrainConfig(MosacHyperparameters):
         if not 0 <= self.guided_random_order <= 1:
             raise ConfigError(f"training parameter 'guided_random_order' must lie in [0, 1], got "
                               f"{self.guided_random_order!r}")
-        c = self.behaviour_concentration
-        if isinstance(c, bool) or not isinstance(c, (int, float)) or not (math.isfinite(c) and c > 0):
-            raise ConfigError(f"training parameter 'behaviour_concentration' must be a positive number, got "
-                              f"{self.behaviour_concentration!r}")
         if not 0 <= self.warmup_random <= 1:
             raise ConfigError(f"training parameter 'warmup_random' must lie in [0, 1], got {self.warmup_random!r}")
         if not 0 <= self.gamma <= 1:   # 1 is sound here: every mission ends within max_steps slots

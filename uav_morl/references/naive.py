@@ -63,10 +63,7 @@ class NaivePolicy:
 
     def load_state(self, state: dict) -> None:
         self.num_targets = int(state["num_targets"])
-        order = state.get("order")
-        if not state.get("ordered", True):       # states saved during session 5 flag a Naive rule as order []
-            order = None
-        self.order = None if order is None else [int(k) for k in order]
+        self.order = None if state.get("order") is None else [int(k) for k in state["order"]]
         self.done = [int(k) for k in state["done"]]
         self.target = None if state["target"] < 0 else int(state["target"])
         self.waited = int(state["waited"])
