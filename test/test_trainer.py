@@ -17,9 +17,12 @@ TINY = dict(name="tiny", total_steps=400, num_envs=2, warmup_steps=100, updates_
             entropy_end=0.3, entropy_decay_steps=300)
 
 
-@pytest.mark.parametrize("n_step, imitation, tours", [(1, 0.0, 0.0), (3, 0.0, 0.0), (1, 1.0, 0.0), (1, 0.0, 0.5)])
-def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imitation, tours):
-    guidance = dict(guided_missions=0.5, guided_random_order=tours, warmup_policy="naive") if tours else {}
+@pytest.mark.parametrize("n_step, imitation, tours, planned",
+                         [(1, 0.0, 0.0, 0.0), (3, 0.0, 0.0, 0.0), (1, 1.0, 0.0, 0.0), (1, 0.0, 0.5, 0.0),
+                          (1, 0.0, 0.0, 0.5)])
+def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imitation, tours, planned):
+    guidance = dict(guided_missions=0.5, guided_random_order=tours, guided_planned=planned,
+                    warmup_policy="naive") if tours or planned else {}
     cfg = TrainConfig(**TINY, n_step=n_step, self_imitation=imitation, self_imitation_critic=imitation / 10,
                       **guidance)
     straight = Trainer(cfg, scenario, tmp_path / "straight", world=world)
@@ -39,6 +42,7 @@ def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imit
         assert torch.equal(straight.buffer.ret, second.buffer.ret) and straight.buffer.ret_valid.any()
         assert "sil_active" in straight.last_losses
     assert np.array_equal(straight.obs, second.obs)
+    assert straight.progress.planned == second.progress.planned and (straight.progress.planned > 0) == (planned > 0)
     rows_a = [json.loads(line) for line in (tmp_path / "straight" / "metrics.jsonl").read_text().splitlines()]
     rows_b = [json.loads(line) for line in (tmp_path / "split" / "metrics.jsonl").read_text().splitlines()]
     assert 0 <= rows_a[-1]["greedy_data_at_data_end"] <= 1
@@ -108,6 +112,7 @@ def test_unsafe_or_corrupt_checkpoints_are_refused(tmp_path):
     ("critic_lr", -1.0, "'critic_lr' must be a positive number, got -1.0"),
     ("device_order", "sorted", "'device_order' must be one of fixed, nearest, got 'sorted'"),
     ("guided_random_order", 1.5, "'guided_random_order' must lie in [0, 1], got 1.5"),
+    ("guided_planned", -0.1, "'guided_planned' must lie in [0, 1], got -0.1"),
     ("behaviour_concentration", 0.0, "'behaviour_concentration' must be a positive number, got 0.0"),
     ("behaviour_concentration", float("inf"), "'behaviour_concentration' must be a positive number, got inf"),
     ("self_imitation", -0.5, "'self_imitation' must be a non-negative number, got -0.5"),

@@ -54,6 +54,12 @@ class TrainConfig(MosacHyperparameters):
     order, instead of Naive's nearest first: tours that start with a far device, which a nearest-first rule never
     flies. Tried in session 5 for the data end, which misses far devices, and not kept: it lowered the held-out
     hypervolume (README, "Tried and not kept")."""
+    guided_planned: float = 0.0
+    """Share of the guided missions (and of a ``naive`` warm-up's) flown by the full-knowledge planner's tour for the
+    mission's own preference (:func:`uav_morl.references.tour.best_tour`: the devices' positions and the episode's
+    channel known, ≈ 0.1 s of planning per mission) instead of the Naive family: demonstrations of tours through
+    far devices in a good order, which neither a nearest-first rule nor a heated-up policy flies. Checked first,
+    so ``guided_random_order`` applies to the rest."""
     behaviour_concentration: float = 1.0
     """Dirichlet concentration of the preference each training mission is flown at (Alg. 1 step 5): 1 is D_W, uniform
     on the simplex (the paper); below 1 the draws crowd the simplex's corners, so more of the replay comes from
@@ -123,6 +129,8 @@ class TrainConfig(MosacHyperparameters):
         if not 0 <= self.guided_missions <= 1:
             raise ConfigError(f"training parameter 'guided_missions' must lie in [0, 1], got "
                               f"{self.guided_missions!r}")
+        if not 0 <= self.guided_planned <= 1:
+            raise ConfigError(f"training parameter 'guided_planned' must lie in [0, 1], got {self.guided_planned!r}")
         if not 0 <= self.guided_random_order <= 1:
             raise ConfigError(f"training parameter 'guided_random_order' must lie in [0, 1], got "
                               f"{self.guided_random_order!r}")

@@ -26,6 +26,8 @@ from uav_morl.learn.figures import curves_figure
 from uav_morl.learn.mosac import Mosac
 from uav_morl.learn.replay import ReplayBuffer
 from uav_morl.references.naive import NaivePolicy
+from uav_morl.references.planner import serving_cells
+from uav_morl.references.tour import TourPolicy, best_tour
 from uav_morl.scenario import Scenario
 from uav_morl.sim.batch import HarvestBatch
 from uav_morl.sim.observation import observation_size
@@ -46,6 +48,7 @@ class Progress:
     wall_s: float = 0.0
     eval_s: float = 0.0          # of wall_s, the time spent evaluating (training time = wall_s − eval_s)
     best_hv: float = -1.0
+    planned: int = 0             # missions whose tour the planner chose (guided_planned)
 
 
 def agent_policy(agent: Mosac, greedy: bool, generator: torch.Generator | None = None):
@@ -90,8 +93,10 @@ class Trainer:
         e = self.rng.exponential(size=(n, 2)) if c == 1 else self.rng.gamma(c, size=(n, 2))
         return (e / e.sum(axis=1, keepdims=True)).astype(np.float32)
 
-    def _new_rule(self) -> NaivePolicy:
+    def _new_rule(self) -> NaivePolicy | TourPolicy:
         k = self.scenario.num_devices
+        if self.cfg.guided_planned > 0 and self.rng.random() < self.cfg.guided_planned:
+            return TourPolicy(self.scenario)              # planned at the mission's first ruled slot (_ruled)
         if self.cfg.guided_random_order > 0 and self.rng.random() < self.cfg.guided_random_order:
             tour = self.rng.permutation(k)[:int(self.rng.integers(k + 1))]     # N random devices, random order
             return NaivePolicy.for_scenario(self.scenario, len(tour), order=[int(d) for d in tour])
@@ -113,11 +118,17 @@ class Trainer:
         return actions
 
     def _ruled(self, uniform: np.ndarray, which: np.ndarray) -> np.ndarray:
-        """The Naive family's actions (N drawn per mission; with ``guided_random_order``, some of them random tours)
-        where ``which``, each replaced by a uniformly random valid one with probability ``warmup_random``: missions
+        """The Naive family's actions (N drawn per mission; with ``guided_random_order``, some of them random tours;
+        with ``guided_planned``, some the planner's tour for the mission's preference) where ``which``, each replaced by a uniformly random valid one with probability ``warmup_random``: missions
         that arrive early, at every trade-off."""
         ruled = uniform.copy()
         for e in np.flatnonzero(which):
+            rule = self.warmup_rules[e]
+            if isinstance(rule, TourPolicy) and rule.pending:       # the planner's tour for this mission's w
+                row = {name: getattr(self.batch.state, name)[e] for name in HarvestBatch.STATE_FIELDS}
+                points = serving_cells(self.world, row["device_cell"])
+                rule.plan(best_tour(self.world, row, self.preference[e], points), points)
+                self.progress.planned += 1
             ruled[e] = self.warmup_rules[e].act(self.obs[e], self.mask[e])
         explore = self.rng.random(len(ruled)) < self.cfg.warmup_random
         return np.where(explore, uniform, ruled)
@@ -218,8 +229,12 @@ class Trainer:
         self.train_episodes = [tuple(e) for e in state["train_episodes"]]
         if "guided" in state:
             self.guided = state["guided"].numpy().copy()
-        for rule, saved in zip(self.warmup_rules, state.get("warmup_rules", [])):
-            rule.load_state(saved)
+        for e, saved in enumerate(state.get("warmup_rules", [])):
+            if saved.get("kind") == "tour":
+                self.warmup_rules[e] = TourPolicy.from_state(self.scenario, saved)
+            else:
+                self.warmup_rules[e] = NaivePolicy.for_scenario(self.scenario, 0)
+                self.warmup_rules[e].load_state(saved)
 
     def save(self) -> None:
         checkpoint.save(self.out / "policy.pt", self.policy_payload())

@@ -110,16 +110,16 @@ class HarvestBatch:
         st.remaining[e] = np.where(drained, s.initial_data * rng.random(s.num_devices), s.initial_data)
         self.exploring[e] = True
 
-    _STATE = ("position", "battery", "remaining", "step", "device_cell", "device_xy", "shadowing", "snr_db", "los")
+    STATE_FIELDS = ("position", "battery", "remaining", "step", "device_cell", "device_xy", "shadowing", "snr_db", "los")
 
     def state_dict(self) -> dict[str, Any]:
         """Everything in flight (arrays, generators, running totals), for a checkpoint that resumes exactly."""
-        return {"arrays": {name: getattr(self.state, name).copy() for name in self._STATE},
+        return {"arrays": {name: getattr(self.state, name).copy() for name in self.STATE_FIELDS},
                 "rngs": [g.bit_generator.state for g in self._rngs], "episode": self._episode.copy(),
                 "obs": self.obs.copy(), "mask": self.mask.copy(), "exploring": self.exploring.copy()}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        for name in self._STATE:
+        for name in self.STATE_FIELDS:
             getattr(self.state, name)[...] = np.asarray(state["arrays"][name])
         self._rngs = [seeding.np_random(0)[0] for _ in state["rngs"]]
         for g, s in zip(self._rngs, state["rngs"]):
