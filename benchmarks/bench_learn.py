@@ -1,6 +1,6 @@
 """Learner throughput on CPU: MOSAC updates/s and env-steps/s, against baselines measured in the same process.
 
-    python benchmarks/bench_learn.py [--seconds 8] [--batch 256] [--envelope] [--compile]
+    python benchmarks/bench_learn.py [--seconds 6] [--batch 256] [--envelope] [--ceiling]
 
 What is measured (one process, the same replay data collected from Harvest-v0 with random valid actions):
 
@@ -8,19 +8,24 @@ What is measured (one process, the same replay data collected from Harvest-v0 wi
   as separate modules, default (per-tensor) Adam, the actor's loss recomputing both critics after their step.
 * ``uav_morl``: the project's :class:`~uav_morl.learn.mosac.Mosac` — the twin critics as one stacked module
   (``baddbmm``), fused Adam, one Polyak ``lerp`` over three tensors, the critics' forward pass shared by the
-  critic and actor losses; with 1 and 2 threads; optionally under ``torch.compile``.
-* optionally under bf16 autocast (``--bf16``; pays only where the CPU has AMX or AVX-512 BF16);
-* ``paper protocol`` loop: act with π^τ on one scenario, step it, store, one update — env-steps/s = updates/s.
-* ``shipped config`` loop: params/train/mosac_tau.yaml (8 scenarios, batch 128, one update per env step).
-* ``Envelope`` (``--envelope``, needs morl-baselines, e.g. ``.venv-baselines``): morl-baselines 1.3.0's
+  critic and actor losses, one backward pass of the three losses' sum; with 1 and 2 threads.
+* ``bf16 products``: the same with ``precision: bfloat16`` (the networks' matrix products under bf16 autocast;
+  pays only where the CPU has AMX or AVX-512 BF16 — the first line says whether it has); and each of float32 and
+  bf16 with ``compile_losses`` (the forward passes and losses as one ``torch.compile`` graph);
+* ``paper protocol`` loop: act with π^τ on one scenario, step it, store, one update — env-steps/s = updates/s,
+  in float32, with bf16 products, and with bf16 products and compiled losses.
+* ``shipped config`` loop: params/train/mosac_tau.yaml (16 scenarios, batch 128, 0.5 update per env step).
+* ``Envelope`` (``--envelope``, needs morl-baselines: ``scripts/bootstrap.sh baselines``): morl-baselines 1.3.0's
   Envelope at its defaults (4 × 256 MLP, batch 256, 4 sampled weights, prioritised replay) on the same env,
-  ``update()`` timed after filling its buffer with the same transitions.
+  ``update()`` timed after filling its buffer with the same transitions, first and last in the run; the faster
+  of the two is the baseline.
 
 Each figure is the median of three timed windows. Ratios are against ``naive torch`` (and against Envelope).
 """
 
 import argparse
 import copy
+import dataclasses
 import os
 import statistics
 import sys
@@ -174,13 +179,39 @@ def bench_envelope(world, data, seconds: float) -> float | None:
     return timed(agent.update, seconds)
 
 
+def update_flops(agent: Mosac, buffer: ReplayBuffer, batch: int) -> float:
+    """Floating-point operations of one update's matrix products (forward and backward), counted by torch."""
+    from torch.utils.flop_counter import FlopCounterMode
+
+    counter = FlopCounterMode(display=False)
+    with counter:
+        agent.update(*buffer.sample(batch), entropy_fraction=0.5)
+    return float(counter.get_total_flops())
+
+
+def sgemm_rate(rows: int, width: int, seconds: float, dtype: torch.dtype = torch.float32) -> float:
+    """FLOP/s of torch's matrix product at the update's dominant shape: (rows × width) @ (width × width) for both
+    critics at once (``baddbmm``, as :class:`~uav_morl.learn.networks.TwinCritic` runs it), in ``dtype``."""
+    a, b, c = (torch.randn(2, n, width, dtype=dtype) for n in (rows, width, 1))
+    calls = timed(lambda: torch.baddbmm(c, a, b), seconds)
+    return calls * 2 * 2 * rows * width * width
+
+
+def cpu_line() -> str:
+    """The CPU's vector capability as torch sees it, and whether it has AMX tiles / AVX-512 BF16 for bf16."""
+    features = [name for name, probe in (("AMX", "_is_amx_tile_supported"), ("AVX-512 BF16", "_is_avx512_bf16_supported"))
+                if getattr(torch.cpu, probe, lambda: False)()]
+    return f"{torch.backends.cpu.get_cpu_capability()}" + (f" + {', '.join(features)}" if features else ", no bf16 units")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seconds", type=float, default=6.0, help="timing per contender")
     parser.add_argument("--batch", type=int, default=256, help="transitions per update (paper protocol)")
     parser.add_argument("--envelope", action="store_true", help="also time morl-baselines' Envelope")
-    parser.add_argument("--compile", action="store_true", help="also time the update under torch.compile")
-    parser.add_argument("--bf16", action="store_true", help="also time the update under bf16 autocast")
+    parser.add_argument("--ceiling", action="store_true",
+                        help="also count the update's matrix-product FLOPs and time sgemm at its shape: the "
+                             "updates/s these cores could reach if the update were nothing but matrix products")
     args = parser.parse_args()
     scenario = Scenario.load()
     world = world_for(scenario)
@@ -190,52 +221,61 @@ def main() -> None:
     for t in data:
         buffer.add(*t)
     hp = MosacHyperparameters()
+    variants = {"float32": hp, "bf16 products": dataclasses.replace(hp, precision="bfloat16"),
+                "float32, compiled losses": dataclasses.replace(hp, compile_losses=True),
+                "bf16 products, compiled losses": dataclasses.replace(hp, precision="bfloat16", compile_losses=True)}
     print(f"replay: {len(buffer)} real transitions; update = batch {args.batch} × J = {hp.num_preferences} "
-          f"preferences; 2 × 256 MLPs; torch {torch.__version__}, {os.cpu_count()} CPUs")
-    rows = []
+          f"preferences; 2 × 256 MLPs; torch {torch.__version__}, {os.cpu_count()} CPUs, {cpu_line()}")
+    rows, updates = [], {}
     torch.set_num_threads(2)
+    envelope_first = bench_envelope(world, data, args.seconds) if args.envelope else None
     naive = bench_updates(NaiveMosac(obs_dim, 5, hp), buffer, args.batch, args.seconds)
     rows.append(("naive torch, 2 threads", naive))
-    for threads in (1, 2):
-        torch.set_num_threads(threads)
-        rows.append((f"uav_morl Mosac, {threads} thread{'s' * (threads > 1)}",
-                     bench_updates(Mosac(obs_dim, 5, 2, hp), buffer, args.batch, args.seconds)))
+    for label, params in variants.items():
+        for threads in (1, 2):
+            torch.set_num_threads(threads)
+            agent = Mosac(obs_dim, 5, 2, params)
+            t0 = time.perf_counter()
+            agent.update(*buffer.sample(args.batch), entropy_fraction=0.5)
+            if params.compile_losses and threads == 1:
+                print(f"  compile_losses ({label}): first update took {time.perf_counter() - t0:.1f} s")
+            updates[label, threads] = bench_updates(agent, buffer, args.batch, args.seconds)
+            rows.append((f"uav_morl Mosac, {label}, {threads} thread{'s' * (threads > 1)}", updates[label, threads]))
     torch.set_num_threads(2)
-    if args.compile:
-        agent = Mosac(obs_dim, 5, 2, hp)
-        agent.actor = torch.compile(agent.actor)
-        agent.critic = torch.compile(agent.critic)
-        agent.target_critic = torch.compile(agent.target_critic)
-        t0 = time.perf_counter()
-        agent.update(*buffer.sample(args.batch), entropy_fraction=0.5)
-        print(f"  torch.compile: first update took {time.perf_counter() - t0:.1f} s")
-        rows.append(("uav_morl Mosac + torch.compile, 2 threads", bench_updates(agent, buffer, args.batch,
-                                                                                args.seconds)))
-    if args.bf16:
-        agent = Mosac(obs_dim, 5, 2, hp)
-
-        def bf16_update():
-            with torch.autocast("cpu", dtype=torch.bfloat16):
-                agent.update(*buffer.sample(args.batch), entropy_fraction=0.5)
-        rows.append(("uav_morl Mosac + bf16 autocast, 2 threads", timed(bf16_update, args.seconds)))
-    paper = bench_paper_loop(world, Mosac(obs_dim, 5, 2, hp), buffer, args.batch, args.seconds)
-    rows.append(("paper protocol loop (act+step+update), 2 threads", paper))
+    paper = {}
+    for label in ("float32", "bf16 products", "bf16 products, compiled losses"):
+        paper[label] = bench_paper_loop(world, Mosac(obs_dim, 5, 2, variants[label]), buffer, args.batch, args.seconds)
+        rows.append((f"paper protocol loop (act+step+update), {label}, 2 threads", paper[label]))
     shipped_steps, shipped_updates, cfg = bench_shipped(scenario, world, args.seconds)
-    envelope = bench_envelope(world, data, args.seconds) if args.envelope else None
+    envelope = None
+    if envelope_first:   # timed first and last, the faster kept: the ratios are the least favourable to MOSAC
+        envelope_last = bench_envelope(world, data, args.seconds)
+        envelope = max(envelope_first, envelope_last)
+        print(f"  Envelope timed first and last: {envelope_first:.1f} and {envelope_last:.1f} updates/s; "
+              f"the faster is the baseline")
 
-    print(f"\n{'contender':52s} {'updates/s':>10s} {'× naive':>8s}" + (f" {'× Envelope':>11s}" if envelope else ""))
+    print(f"\n{'contender':80s} {'updates/s':>10s} {'× naive':>8s}" + (f" {'× Envelope':>11s}" if envelope else ""))
     for name, rate in rows:
-        line = f"{name:52s} {rate:10.1f} {rate / naive:8.2f}"
+        line = f"{name:80s} {rate:10.1f} {rate / naive:8.2f}"
         if envelope:
             line += f" {rate / envelope:11.2f}"
         print(line)
     if envelope:
-        print(f"{'morl-baselines Envelope (defaults), 2 threads':52s} {envelope:10.1f} {envelope / naive:8.2f} "
+        print(f"{'morl-baselines Envelope (defaults), 2 threads':80s} {envelope:10.1f} {envelope / naive:8.2f} "
               f"{1.0:11.2f}")
     print(f"\nshipped config ({cfg.num_envs} scenarios, batch {cfg.batch_size}, {cfg.updates_per_step:g} update/"
-          f"env step): {shipped_steps:.0f} env-steps/s, {shipped_updates:.0f} updates/s")
-    print(f"paper protocol: {paper:.0f} env-steps/s = {paper:.0f} updates/s")
+          f"env step, {cfg.precision}): {shipped_steps:.0f} env-steps/s, {shipped_updates:.0f} updates/s")
+    print("paper protocol: " + ", ".join(f"{rate:.0f} env-steps/s = updates/s ({label})" for label, rate in paper.items()))
+    if args.ceiling:
+        flops = update_flops(Mosac(obs_dim, 5, 2, hp), buffer, args.batch)
+        print(f"\nceiling: one update at batch {args.batch} × {hp.num_preferences} = {flops / 1e9:.2f} GFLOP of matrix "
+              f"products; at that shape, 2 threads:")
+        for dtype, label in ((torch.float32, "float32"), (torch.bfloat16, "bf16 products")):
+            rate = sgemm_rate(args.batch * hp.num_preferences, hp.hidden[0], args.seconds, dtype)
+            ours = updates[label, 2]
+            print(f"  {label:14s} {rate / 1e9:7.1f} GFLOP/s -> at most {rate / flops:6.1f} updates/s if nothing else "
+                  f"took time (measured {ours:.1f}, {ours * flops / rate:.0%} of that ceiling)")
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    main()

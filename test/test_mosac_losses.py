@@ -191,3 +191,87 @@ def test_nearest_first_makes_the_networks_blind_to_the_devices_numbering():
     assert torch.equal(nearest_first(obs)[:, :4], obs[:, :4])
     with pytest.raises(ValueError, match="device_order"):
         Actor(obs.shape[1], 2, 5, [16], "random")
+
+
+def test_bf16_precision_runs_the_products_in_bf16_and_keeps_the_learner_float32():
+    torch.manual_seed(0)
+    b = 32
+    batch = (torch.randn(b, 10), torch.randint(0, 5, (b,)), torch.rand(b, 2), torch.randn(b, 10), torch.ones(b),
+             torch.ones(b, 5, dtype=torch.bool), torch.ones(b, 5, dtype=torch.bool))
+    agents = {p: Mosac(10, 5, 2, MosacHyperparameters(hidden=[32, 32], precision=p), seed=3)
+              for p in ("float32", "bfloat16")}
+    obs, w = batch[0], torch.full((b, 2), 0.5)
+    with agents["bfloat16"].autocast():
+        q, logits = agents["bfloat16"].critic(obs, w), agents["bfloat16"].actor(obs, w)
+        inner = agents["bfloat16"].actor.net[0](torch.cat([obs, w], dim=-1))
+    assert inner.dtype == torch.bfloat16                              # the products ran in bf16
+    assert q.dtype == logits.dtype == torch.float32                   # what the losses see is float32
+    q32 = agents["float32"].critic(obs, w)
+    assert torch.allclose(q, q32, atol=0.05) and not torch.equal(q, q32)   # same networks, bf16 rounding
+    outs = {p: a.update(*batch, 0.3) for p, a in agents.items()}
+    assert abs(float(outs["bfloat16"]["loss_q"]) - float(outs["float32"]["loss_q"])) < 0.02 * float(
+        outs["float32"]["loss_q"])
+    for param in agents["bfloat16"].parameters():                    # weights and their Adam state stay float32
+        assert param.dtype == torch.float32
+    assert all(s["exp_avg"].dtype == torch.float32 for s in agents["bfloat16"].critic_opt.state.values())
+    with pytest.raises(ValueError, match="precision must be one of .*'fp8'"):
+        Mosac(10, 5, 2, MosacHyperparameters(precision="fp8"))
+
+
+def _three_pass_update(agent: Mosac, obs, action, reward, next_obs, not_done, mask, next_mask, fraction):
+    """Alg. 1 steps 13–18 as three separate backward passes and steps (critic, actor, α), the textbook order."""
+    from uav_morl.learn.mosac import sample_preferences, soft_target, masked_policy, target_entropy
+    j = agent.hp.num_preferences
+    w = sample_preferences(obs.shape[0] * j, 2, agent.generator)
+    obs, action, reward, next_obs, not_done, mask, next_mask = (
+        t.repeat_interleave(j, dim=0) for t in (obs, action, reward, next_obs, not_done, mask, next_mask))
+    alpha = agent.log_alpha.exp().detach()
+    with torch.no_grad():
+        next_pi, next_log_pi = masked_policy(agent.actor(next_obs, w), next_mask)
+        y = soft_target(reward, not_done, next_pi, next_log_pi, agent.target_critic(next_obs, w), w, alpha,
+                        agent.hp.gamma)
+    q = agent.critic(obs, w)
+    pi, log_pi = masked_policy(agent.actor(obs, w), mask)
+    agent.critic_opt.zero_grad()
+    critic_loss(q, action, y).backward()
+    agent.critic_opt.step()
+    agent.actor_opt.zero_grad()
+    actor_loss(pi, log_pi, q.detach(), w, alpha).backward()
+    agent.actor_opt.step()
+    agent.alpha_opt.zero_grad()
+    alpha_loss(pi.detach(), log_pi.detach(), agent.log_alpha, target_entropy(mask, fraction)).backward()
+    agent.alpha_opt.step()
+    with torch.no_grad():
+        for target, online in zip(agent.target_critic.parameters(), agent.critic.parameters()):
+            target.lerp_(online, agent.hp.polyak)
+
+
+def test_one_backward_of_the_summed_losses_is_the_three_pass_update():
+    import copy
+    torch.manual_seed(1)
+    b = 16
+    agent = Mosac(10, 5, 2, MosacHyperparameters(hidden=[32, 32], initial_alpha=0.3), seed=4)
+    reference = copy.deepcopy(agent)
+    for _ in range(3):
+        mask = torch.rand(b, 5) < 0.7
+        mask[:, 0] = True
+        batch = (torch.randn(b, 10), torch.zeros(b, dtype=torch.int64), torch.rand(b, 2), torch.randn(b, 10),
+                 (torch.rand(b) < 0.9).float(), mask, torch.ones(b, 5, dtype=torch.bool))
+        agent.update(*batch, 0.4)
+        _three_pass_update(reference, *batch, 0.4)
+    for (name, p), q in zip(agent.state_dict().items(), reference.state_dict().values()):
+        assert torch.allclose(p, q, rtol=1e-6, atol=1e-7), name
+    assert not torch.allclose(agent.log_alpha, torch.tensor(math.log(0.3)))   # α did move
+
+
+def test_compiled_losses_give_the_update_of_the_eager_ones():
+    torch.manual_seed(2)
+    b = 16
+    batch = (torch.randn(b, 10), torch.randint(0, 5, (b,)), torch.rand(b, 2), torch.randn(b, 10), torch.ones(b),
+             torch.ones(b, 5, dtype=torch.bool), torch.ones(b, 5, dtype=torch.bool))
+    agents = [Mosac(10, 5, 2, MosacHyperparameters(hidden=[32, 32], compile_losses=c), seed=5) for c in (False, True)]
+    outs = [a.update(*batch, 0.3) for a in agents]
+    assert outs[0].keys() == outs[1].keys()
+    assert math.isclose(float(outs[0]["loss_q"]), float(outs[1]["loss_q"]), rel_tol=1e-5)
+    for p, q in zip(agents[0].parameters(), agents[1].parameters()):
+        assert torch.allclose(p, q, rtol=1e-5, atol=1e-6)

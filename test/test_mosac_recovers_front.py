@@ -4,10 +4,12 @@ The corridor: cells 0..5; in cell i the agent either *stops* (terminal reward (t
 treasure t_i = sqrt(i / 5)) or *walks on* (reward (0, −0.1)). Stopping in cell i returns (t_i, −0.1·i); every
 cell is Pareto optimal and, t being concave, each is the best stop for some linear preference, so one
 preference-conditioned agent must learn all six behaviours. γ = 1 would make the discounted and undiscounted
-fronts equal; γ = 0.99 is close enough for the 5 % margin.
+fronts equal; γ = 0.99 is close enough for the 5 % margin. It is run in float32, with bf16 matrix products
+(``precision: bfloat16``) and with those and the losses compiled (``compile_losses``): each must learn the front.
 """
 
 import numpy as np
+import pytest
 import torch
 
 from uav_morl.learn.metrics import hypervolume, preference_grid
@@ -49,11 +51,13 @@ def rollout(agent: Mosac, w: np.ndarray) -> np.ndarray:
     return total
 
 
-def test_mosac_recovers_the_corridor_front():
+@pytest.mark.parametrize("precision, compiled", [("float32", False), ("bfloat16", False), ("bfloat16", True)])
+def test_mosac_recovers_the_corridor_front(precision, compiled):
     torch.set_num_threads(1)
     rng = np.random.default_rng(0)
     agent = Mosac(CELLS, 2, 2, MosacHyperparameters(hidden=[64, 64], gamma=0.99, critic_lr=1e-3, actor_lr=1e-3,
-                                                     alpha_lr=1e-3, polyak=0.02, initial_alpha=0.05), seed=0)
+                                                     alpha_lr=1e-3, polyak=0.02, initial_alpha=0.05,
+                                                     precision=precision, compile_losses=compiled), seed=0)
     buffer = ReplayBuffer(20_000, CELLS, 2, 2, seed=0)
     # exploration: every stop cell is tried, uniformly at random
     for _ in range(2_000):

@@ -111,6 +111,7 @@ def test_unsafe_or_corrupt_checkpoints_are_refused(tmp_path):
     ("hidden", [], "'hidden' must be a list of positive widths"),
     ("critic_lr", -1.0, "'critic_lr' must be a positive number, got -1.0"),
     ("device_order", "sorted", "'device_order' must be one of fixed, nearest, got 'sorted'"),
+    ("precision", "float16", "'precision' must be one of float32, bfloat16, got 'float16'"),
     ("guided_random_order", 1.5, "'guided_random_order' must lie in [0, 1], got 1.5"),
     ("guided_planned", -0.1, "'guided_planned' must lie in [0, 1], got -0.1"),
     ("behaviour_concentration", 0.0, "'behaviour_concentration' must be a positive number, got 0.0"),
@@ -150,4 +151,5 @@ def test_shipped_configs_follow_the_paper():
             # one change (self-imitation's two weights count as one), on the config as it was when the experiment
             # ran: before the shipped config read the devices nearest first
             differ -= {"device_order"} if cfg.device_order == "fixed" else set()
+            differ -= {"threads"}              # how many cores a run takes is not part of the experiment
             assert len(differ) == 1 or differ == {"self_imitation", "self_imitation_critic"}, (stem, differ)

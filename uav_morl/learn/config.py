@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from uav_morl.learn.mosac import MosacHyperparameters
+from uav_morl.learn.mosac import PRECISIONS, MosacHyperparameters
 from uav_morl.learn.networks import DEVICE_ORDERS
 from uav_morl.ros_params import node_parameters
 
@@ -114,12 +114,15 @@ class TrainConfig(MosacHyperparameters):
             value = getattr(self, key)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
                 raise ConfigError(f"training parameter {key!r} must be a non-negative number, got {value!r}")
-        if not isinstance(self.critic_layer_norm, bool):
-            raise ConfigError(f"training parameter 'critic_layer_norm' must be true or false, got "
-                              f"{self.critic_layer_norm!r}")
+        for key in ("critic_layer_norm", "compile_losses"):
+            if not isinstance(getattr(self, key), bool):
+                raise ConfigError(f"training parameter {key!r} must be true or false, got {getattr(self, key)!r}")
         if self.device_order not in DEVICE_ORDERS:
             raise ConfigError(f"training parameter 'device_order' must be one of {', '.join(DEVICE_ORDERS)}, got "
                               f"{self.device_order!r}")
+        if self.precision not in PRECISIONS:
+            raise ConfigError(f"training parameter 'precision' must be one of {', '.join(PRECISIONS)}, got "
+                              f"{self.precision!r}")
         if self.warmup_policy not in ("uniform", "naive"):
             raise ConfigError(f"training parameter 'warmup_policy' must be 'uniform' or 'naive', got "
                               f"{self.warmup_policy!r}")

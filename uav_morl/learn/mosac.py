@@ -28,11 +28,17 @@ Choices the paper leaves open, and why:
   update (detached), as in the simultaneous-update form of SAC: two critic forward passes saved per update.
 * The Polyak rate (``polyak``) and the softmax temperature (``temperature``) are separate names; the paper
   calls both τ.
+* **bf16 matrix products** (``precision: bfloat16``, off by default): the networks' forward passes run under
+  CPU autocast, so their matrix products and those products' gradients are bf16 (AMX / AVX-512 BF16 where the CPU
+  has them), while the weights, the Adam state, the networks' outputs and every loss above stay float32.
+* **One backward pass.** The three losses share no parameters, so :meth:`Mosac.update` back-propagates their sum
+  once; optionally (``compile_losses``) the forward passes and losses are one ``torch.compile`` graph.
 * **Devices read nearest first** (``device_order: nearest``, the shipped config): the networks sort the device
   blocks before their first layer (:func:`uav_morl.learn.networks.nearest_first`), so they are exactly invariant
   to the devices' numbering, as the MDP is; the observation keeps its fixed order.
 """
 
+import contextlib
 import math
 from dataclasses import dataclass, field
 
@@ -42,6 +48,7 @@ from torch import nn
 from uav_morl.learn.networks import Actor, TwinCritic
 
 MASKED_LOGIT = -1e9
+PRECISIONS = ("float32", "bfloat16")
 
 
 @dataclass(frozen=True)
@@ -66,6 +73,12 @@ class MosacHyperparameters:
     device_order: str = "fixed"
     """How the networks see the devices: ``fixed`` (the observation's order, the paper) or ``nearest``
     (:func:`uav_morl.learn.networks.nearest_first`: exactly invariant to the devices' numbering)."""
+    precision: str = "float32"
+    """The networks' matrix products: ``float32``, or ``bfloat16`` under CPU autocast (weights, optimizer state,
+    outputs and losses stay float32; see the module docstring)."""
+    compile_losses: bool = False
+    """Run :meth:`Mosac._losses` (the forward passes and eqs. 19–24) through ``torch.compile``: one fused graph
+    forward and backward instead of some 300 small operations (the first update pays ≈ 10 s of compilation)."""
     self_imitation: float = 0.0
     """β_π, weight of the self-imitation actor term (0: the paper's MOSAC; see :func:`self_imitation_losses`)."""
     self_imitation_critic: float = 0.0
@@ -167,6 +180,8 @@ class Mosac(nn.Module):
                  hp: MosacHyperparameters | None = None, seed: int = 0):
         super().__init__()
         self.hp = hp or MosacHyperparameters()
+        if self.hp.precision not in PRECISIONS:
+            raise ValueError(f"precision must be one of {PRECISIONS}, got {self.hp.precision!r}")
         self.obs_dim, self.num_actions, self.num_objectives = obs_dim, num_actions, num_objectives
         torch.manual_seed(seed)
         self.actor = Actor(obs_dim, num_objectives, num_actions, self.hp.hidden, self.hp.device_order)
@@ -184,6 +199,14 @@ class Mosac(nn.Module):
         self.generator = torch.Generator().manual_seed(seed)
         self._online = list(self.critic.parameters())
         self._target = list(self.target_critic.parameters())
+        if self.hp.compile_losses:
+            self._losses = torch.compile(self._losses, dynamic=False)
+
+    def autocast(self):
+        """The context the networks' forward passes run in: bf16 autocast, or nothing (``precision``)."""
+        if self.hp.precision == "bfloat16":
+            return torch.autocast("cpu", dtype=torch.bfloat16)
+        return contextlib.nullcontext()
 
     @property
     def alpha(self) -> float:
@@ -205,39 +228,47 @@ class Mosac(nn.Module):
             t.repeat_interleave(j, dim=0) for t in (obs, action, reward, next_obs, not_done, mask, next_mask))
         if imitate:
             ret, ret_valid = ret.repeat_interleave(j, dim=0), ret_valid.repeat_interleave(j, dim=0)
-        alpha = self.log_alpha.exp().detach()
-        with torch.no_grad():
-            next_pi, next_log_pi = masked_policy(self.actor(next_obs, w), next_mask)
-            y = soft_target(reward, not_done, next_pi, next_log_pi, self.target_critic(next_obs, w), w, alpha,
-                            self.hp.gamma)
-        q = self.critic(obs, w)
-        loss_q = critic_loss(q, action, y)
-        pi, log_pi = masked_policy(self.actor(obs, w), mask)
-        extra = {}
-        if imitate:
-            sil_pi, sil_q, active = self_imitation_losses(q, pi, log_pi, action, ret, ret_valid, w, alpha)
-            extra = {"sil_actor": sil_pi.detach(), "sil_critic": sil_q.detach(), "sil_active": active}
-        total_q = loss_q + self.hp.self_imitation_critic * sil_q if imitate else loss_q
-        self.critic_opt.zero_grad(set_to_none=True)
-        total_q.backward()
-        self.critic_opt.step()
-
-        loss_pi = actor_loss(pi, log_pi, q.detach(), w, alpha)
-        if imitate:
-            loss_pi = loss_pi + self.hp.self_imitation * sil_pi
-        self.actor_opt.zero_grad(set_to_none=True)
-        loss_pi.backward()
-        self.actor_opt.step()
-
-        loss_alpha = alpha_loss(pi.detach(), log_pi.detach(), self.log_alpha, target_entropy(mask, entropy_fraction))
-        self.alpha_opt.zero_grad(set_to_none=True)
-        loss_alpha.backward()
-        self.alpha_opt.step()
-
+        else:
+            ret = ret_valid = None
+        total, report = self._losses(obs, action, reward, next_obs, not_done, mask, next_mask, w,
+                                     torch.as_tensor(float(entropy_fraction)), ret, ret_valid)
+        # The three losses share no parameters (the actor's sees the critics detached, α's sees π detached, the
+        # target is computed without gradients), so one backward pass of their sum gives each network exactly its
+        # own loss's gradient; every loss was computed before any step, as in the three-pass form.
+        for optimizer in (self.critic_opt, self.actor_opt, self.alpha_opt):
+            optimizer.zero_grad(set_to_none=True)
+        total.backward()
+        for optimizer in (self.critic_opt, self.actor_opt, self.alpha_opt):
+            optimizer.step()
         with torch.no_grad():
             torch._foreach_lerp_(self._target, self._online, self.hp.polyak)      # Alg. 1 step 18
-        return {"loss_q": loss_q.detach(), "loss_pi": loss_pi.detach(), "alpha": alpha,
-                "entropy": -(pi.detach() * log_pi.detach()).sum(-1).mean(), **extra}
+        return report
+
+    def _losses(self, obs, action, reward, next_obs, not_done, mask, next_mask, w, entropy_fraction, ret, ret_valid):
+        """Eqs. (20), (19), (22), (24) on a batch already paired with its preferences: (their sum, a report).
+
+        With ``compile_losses`` this is the function torch.compile turns into one graph (forward and backward)."""
+        alpha = self.log_alpha.exp().detach()
+        with torch.no_grad():
+            with self.autocast():
+                next_logits, target_q = self.actor(next_obs, w), self.target_critic(next_obs, w)
+            next_pi, next_log_pi = masked_policy(next_logits, next_mask)
+            y = soft_target(reward, not_done, next_pi, next_log_pi, target_q, w, alpha, self.hp.gamma)
+        with self.autocast():
+            q, logits = self.critic(obs, w), self.actor(obs, w)
+        loss_q = critic_loss(q, action, y)
+        pi, log_pi = masked_policy(logits, mask)
+        loss_pi = actor_loss(pi, log_pi, q.detach(), w, alpha)
+        loss_alpha = alpha_loss(pi.detach(), log_pi.detach(), self.log_alpha,
+                                target_entropy(mask, 1.0) * entropy_fraction)
+        report = {"loss_q": loss_q.detach(), "alpha": alpha, "entropy": -(pi.detach() * log_pi.detach()).sum(-1).mean()}
+        if ret is not None:
+            sil_pi, sil_q, active = self_imitation_losses(q, pi, log_pi, action, ret, ret_valid, w, alpha)
+            report.update(sil_actor=sil_pi.detach(), sil_critic=sil_q.detach(), sil_active=active)
+            loss_q = loss_q + self.hp.self_imitation_critic * sil_q
+            loss_pi = loss_pi + self.hp.self_imitation * sil_pi
+        report["loss_pi"] = loss_pi.detach()
+        return loss_q + loss_pi + loss_alpha, report
 
     @torch.no_grad()
     def act(self, obs: torch.Tensor, preference: torch.Tensor, mask: torch.Tensor, temperature: float = 1.0,

@@ -72,7 +72,7 @@ class Actor(nn.Module):
     def forward(self, obs: torch.Tensor, preference: torch.Tensor) -> torch.Tensor:
         if self.device_order == "nearest":
             obs = nearest_first(obs)
-        return self.net(torch.cat([obs, preference], dim=-1))
+        return self.net(torch.cat([obs, preference], dim=-1)).float()   # float32 under bf16 autocast too
 
 
 class EnsembleLayerNorm(nn.Module):
@@ -115,5 +115,5 @@ class TwinCritic(nn.Module):
             if self.norms is not None:
                 x = self.norms[i](x)
             x = torch.relu(x)
-        q = self.out(x)
+        q = self.out(x).float()                                               # float32 under bf16 autocast too
         return q.view(2, q.shape[1], self.num_objectives, self.num_actions)
