@@ -152,4 +152,6 @@ def test_shipped_configs_follow_the_paper():
             # ran: before the shipped config read the devices nearest first
             differ -= {"device_order"} if cfg.device_order == "fixed" else set()
             differ -= {"threads"}              # how many cores a run takes is not part of the experiment
-            assert len(differ) == 1 or differ == {"self_imitation", "self_imitation_critic"}, (stem, differ)
+            # (self-imitation's two weights count as one change, and so do the learner's two speed settings)
+            assert len(differ) == 1 or differ in ({"self_imitation", "self_imitation_critic"},
+                                                  {"precision", "compile_losses"}), (stem, differ)

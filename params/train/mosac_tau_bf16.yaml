@@ -1,0 +1,41 @@
+# Experiment (session 8): the shipped MOSAC-τ config with the learner's fast path on — bf16 matrix products
+# (precision: bfloat16; weights, Adam state, outputs and losses stay float32) and compiled losses
+# (compile_losses: true) — to measure whether training quality survives them: on this AMX Xeon they make the
+# paper-protocol update 1.8× faster (README "Learner speed"). Compared with the shipped runs at equal steps.
+# threads: 1, so that it runs beside another single-thread run on the 2 cores.
+mosac_trainer:
+  ros__parameters:
+    name: MOSAC-tau-bf16
+    scenario: ../scenario.yaml
+    seed: 0
+    total_steps: 500000
+    num_envs: 16
+    warmup_steps: 10000
+    exploring_starts: 0.5
+    guided_missions: 0.25
+    warmup_random: 0.2
+    updates_per_step: 0.5
+    batch_size: 128
+    buffer_size: 500000
+    hidden: [256, 256]
+    critic_layer_norm: true
+    device_order: nearest
+    gamma: 0.995
+    critic_lr: 0.0003
+    actor_lr: 0.0003
+    alpha_lr: 0.0003
+    polyak: 0.005
+    num_preferences: 3
+    initial_alpha: 0.01
+    entropy_start: 0.6
+    entropy_end: 0.3
+    entropy_decay_steps: 250000
+    temperature_start: 5.0
+    temperature_end: 1.5
+    temperature_decay_steps: 100000
+    eval_every: 20000
+    eval_placements: 5
+    checkpoint_every: 20000
+    threads: 1
+    precision: bfloat16
+    compile_losses: true
