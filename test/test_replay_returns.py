@@ -72,3 +72,22 @@ def test_returns_need_one_row_per_stream():
     buffer = ReplayBuffer(50, 1, 5, 2, streams=2, returns=True)
     with pytest.raises(ValueError, match="one row per stream"):
         _add(buffer, [[1, 0]], [False], [False])
+
+
+def test_a_mission_with_a_row_added_as_not_eligible_gets_no_returns_and_eligibility_survives_a_save():
+    buffer = ReplayBuffer(20, 1, 5, 2, streams=2, gamma=1.0, returns=True)
+    z, mask = np.zeros((2, 1), np.float32), np.ones((2, 5), bool)
+
+    def add(buf, term, eligible):
+        buf.add(z, np.zeros(2, np.int64), np.ones((2, 2), np.float32), z, np.array(term), mask, mask,
+                eligible=np.array(eligible))
+    add(buffer, [False, False], [True, True])
+    add(buffer, [False, False], [True, False])           # stream 1's mission has a row that is not eligible
+    saved = ReplayBuffer(20, 1, 5, 2, streams=2, gamma=1.0, returns=True)
+    saved.load_state_dict(buffer.state_dict())
+    for buf in (buffer, saved):
+        add(buf, [True, True], [True, True])                 # both arrive
+        assert buf.ret_valid[:6].tolist() == [True, False, True, False, True, False]
+        assert buf.ret[[0, 2, 4], 0].tolist() == [3.0, 2.0, 1.0]
+        add(buf, [True, True], [True, True])                 # a new mission of stream 1 is eligible again
+        assert buf.ret_valid[6:8].tolist() == [True, True]

@@ -17,14 +17,14 @@ TINY = dict(name="tiny", total_steps=400, num_envs=2, warmup_steps=100, updates_
             entropy_end=0.3, entropy_decay_steps=300)
 
 
-@pytest.mark.parametrize("n_step, imitation, tours, planned",
-                         [(1, 0.0, 0.0, 0.0), (3, 0.0, 0.0, 0.0), (1, 1.0, 0.0, 0.0), (1, 0.0, 0.5, 0.0),
-                          (1, 0.0, 0.0, 0.5)])
-def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imitation, tours, planned):
+@pytest.mark.parametrize("n_step, imitation, tours, planned, source",
+                         [(1, 0.0, 0.0, 0.0, "all"), (3, 0.0, 0.0, 0.0, "all"), (1, 1.0, 0.0, 0.0, "all"),
+                          (1, 0.0, 0.5, 0.0, "all"), (1, 0.0, 0.0, 0.5, "all"), (1, 1.0, 0.0, 1.0, "planned")])
+def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imitation, tours, planned, source):
     guidance = dict(guided_missions=0.5, guided_random_order=tours, guided_planned=planned,
                     warmup_policy="naive") if tours or planned else {}
     cfg = TrainConfig(**TINY, n_step=n_step, self_imitation=imitation, self_imitation_critic=imitation / 10,
-                      **guidance)
+                      self_imitation_source=source, **guidance)
     straight = Trainer(cfg, scenario, tmp_path / "straight", world=world)
     straight.run(show_progress=False)
 
@@ -114,6 +114,7 @@ def test_unsafe_or_corrupt_checkpoints_are_refused(tmp_path):
     ("precision", "float16", "'precision' must be one of float32, bfloat16, got 'float16'"),
     ("guided_random_order", 1.5, "'guided_random_order' must lie in [0, 1], got 1.5"),
     ("guided_planned", -0.1, "'guided_planned' must lie in [0, 1], got -0.1"),
+    ("self_imitation_source", "best", "'self_imitation_source' must be 'all' or 'planned', got 'best'"),
     ("behaviour_concentration", 0.0, "'behaviour_concentration' must be a positive number, got 0.0"),
     ("behaviour_concentration", float("inf"), "'behaviour_concentration' must be a positive number, got inf"),
     ("self_imitation", -0.5, "'self_imitation' must be a non-negative number, got -0.5"),
@@ -145,13 +146,39 @@ def test_shipped_configs_follow_the_paper():
         # the variants differ from MOSAC-τ in H, τ and the label only
         differ = {k for k, v in cfg.parameters().items() if tau.parameters()[k] != v}
         assert differ <= {"name", "entropy_start", "entropy_end", "temperature_start", "temperature_end"}
-    for stem, cfg in configs.items():          # experiments beside them: MOSAC-τ with one documented change
+    speed, imitation = {"precision", "compile_losses"}, {"self_imitation", "self_imitation_critic",
+                                                           "self_imitation_source"}
+    for stem, cfg in configs.items():          # experiments beside them: one documented change
         if stem.startswith("mosac_tau_"):
-            differ = {k for k, v in cfg.parameters().items() if tau.parameters()[k] != v} - {"name"}
-            # one change (self-imitation's two weights count as one), on the config as it was when the experiment
-            # ran: before the shipped config read the devices nearest first
+            # on MOSAC-τ, or on the planned-guidance experiment for the configs named after it
+            base = configs["mosac_tau_planned"] if stem.startswith("mosac_tau_planned_") else tau
+            differ = {k for k, v in cfg.parameters().items() if base.parameters()[k] != v} - {"name"}
+            # on the config as it was when the experiment ran: before the shipped config read the devices nearest
+            # first
             differ -= {"device_order"} if cfg.device_order == "fixed" else set()
             differ -= {"threads"}              # how many cores a run takes is not part of the experiment
-            # (self-imitation's two weights count as one change, and so do the learner's two speed settings)
-            assert len(differ) == 1 or differ in ({"self_imitation", "self_imitation_critic"},
-                                                  {"precision", "compile_losses"}), (stem, differ)
+            # self-imitation's weights and source count as one change; the learner's speed settings come along
+            # with an experiment, or are the experiment
+            changes = [c for c in [differ & imitation, *({k} for k in differ - imitation - speed)] if c]
+            assert len(changes) == 1 or (not changes and differ == speed), (stem, differ)
+
+
+def test_self_imitation_from_planned_missions_only(scenario, world):
+    """``self_imitation_source: planned``: the returns-to-go are those of missions the planner's tour flew, only."""
+    with pytest.raises(ConfigError, match="'self_imitation_source' = 'planned' needs planned missions"):
+        TrainConfig(**TINY, self_imitation=0.5, self_imitation_source="planned", guided_missions=0.5)
+    base = dict(TINY, total_steps=600, self_imitation=0.5, guided_missions=0.5, guided_planned=0.5,
+                warmup_policy="naive")
+    valid = {}
+    for source in ("all", "planned"):
+        trainer = Trainer(TrainConfig(**base, self_imitation_source=source), scenario, "unused", world=world)
+        toured = []
+        while trainer.progress.step < 600:
+            trainer.collect_and_update()
+            toured.append(trainer.toured.copy())
+        assert trainer.buffer.size == 600                               # nothing overwritten yet
+        toured = np.concatenate(toured)                                 # row i = step i // 2 of stream i % 2
+        valid[source] = trainer.buffer.ret_valid[:trainer.buffer.size].numpy()
+        if source == "planned":
+            assert valid[source].any() and toured[valid[source]].all()     # every valid row was flown by a tour
+    assert valid["all"].sum() > valid["planned"].sum()               # Naive's arrived missions count under "all"

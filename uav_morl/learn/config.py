@@ -60,6 +60,11 @@ class TrainConfig(MosacHyperparameters):
     channel known, ≈ 0.1 s of planning per mission) instead of the Naive family: demonstrations of tours through
     far devices in a good order, which neither a nearest-first rule nor a heated-up policy flies. Checked first,
     so ``guided_random_order`` applies to the rest."""
+    self_imitation_source: str = "all"
+    """Which missions self-imitation learns from (with ``self_imitation`` or ``self_imitation_critic`` > 0):
+    ``all`` arrived missions (Oh et al. 2018), or only the ``planned`` ones — the guided missions flown by the
+    planner's tour (``guided_planned``), so that the actor imitates, and the critics are bounded below by, the
+    planner's demonstrations where they beat the critics' value, and nothing of the heated-up behaviour."""
     behaviour_concentration: float = 1.0
     """Dirichlet concentration of the preference each training mission is flown at (Alg. 1 step 5): 1 is D_W, uniform
     on the simplex (the paper); below 1 the draws crowd the simplex's corners, so more of the replay comes from
@@ -120,6 +125,14 @@ class TrainConfig(MosacHyperparameters):
         if self.device_order not in DEVICE_ORDERS:
             raise ConfigError(f"training parameter 'device_order' must be one of {', '.join(DEVICE_ORDERS)}, got "
                               f"{self.device_order!r}")
+        if self.self_imitation_source not in ("all", "planned"):
+            raise ConfigError(f"training parameter 'self_imitation_source' must be 'all' or 'planned', got "
+                              f"{self.self_imitation_source!r}")
+        if self.self_imitation_source == "planned" and self.imitates and not (
+                self.guided_planned > 0 and self.guided_missions > 0):
+            raise ConfigError("training parameter 'self_imitation_source' = 'planned' needs planned missions: "
+                              f"guided_missions = {self.guided_missions!r} and guided_planned = "
+                              f"{self.guided_planned!r} must both be positive")
         if self.precision not in PRECISIONS:
             raise ConfigError(f"training parameter 'precision' must be one of {', '.join(PRECISIONS)}, got "
                               f"{self.precision!r}")

@@ -16,7 +16,9 @@ until their successors exist. With n = 1 (the default) this is the paper's one-s
 **Returns-to-go** (``returns=True``, for self-imitation; not in the paper): when a stream's mission arrives, every
 row of it gets its discounted vector return-to-go G_t = Σ_k γ^k r_{t+k} and is marked valid; ``sample`` then also
 returns ``ret`` and ``ret_valid``. Rows of a mission still in flight, or cut by the step cap (its tail unknown),
-stay invalid. Like n-step returns this relies on one row per stream per ``add``.
+stay invalid. Like n-step returns this relies on one row per stream per ``add``. ``add``'s ``eligible`` (per row)
+restricts the returns to chosen missions: a mission any of whose rows was added as not eligible stays invalid
+(the trainer's ``self_imitation_source: planned``).
 """
 
 import numpy as np
@@ -43,6 +45,7 @@ class ReplayBuffer:
             self.mission_start = np.zeros(self.streams, np.int64)     # first row of each stream's mission in flight
             self.mission_length = np.zeros(self.streams, np.int64)    # its rows so far; −1: began before a resume
                                                                       # that knew nothing of it (never valid)
+            self.mission_eligible = np.ones(self.streams, np.bool_)   # every row of it added as eligible
         self.ends = torch.zeros(capacity, dtype=torch.bool)     # the mission ends with this row (arrival or cap)
         self.obs = torch.zeros(capacity, obs_dim)
         self.next_obs = torch.zeros(capacity, obs_dim)
@@ -58,11 +61,12 @@ class ReplayBuffer:
     def __len__(self) -> int:
         return self.size
 
-    def add(self, obs, action, reward, next_obs, terminated, mask, next_mask, ends=None) -> None:
+    def add(self, obs, action, reward, next_obs, terminated, mask, next_mask, ends=None, eligible=None) -> None:
         """Append a batch of transitions (numpy arrays or tensors with a leading batch axis).
 
         ``ends`` marks rows after which their mission does not go on (terminated or truncated); it defaults to
-        ``terminated``. With n-step returns every call must add one row per stream, in the same stream order.
+        ``terminated``. ``eligible`` (returns-to-go only; default all True) marks rows whose mission may get its
+        returns. With n-step returns every call must add one row per stream, in the same stream order.
         """
         n = len(action)
         if (self.n_step > 1 or self.returns) and n != self.streams:
@@ -81,16 +85,20 @@ class ReplayBuffer:
         self.size = min(self.size + n, self.capacity)
         if self.returns:
             self._track_returns(idx.numpy(), np.asarray(terminated, bool),
-                                np.asarray(terminated if ends is None else ends, bool))
+                                np.asarray(terminated if ends is None else ends, bool),
+                                np.ones(n, bool) if eligible is None else np.asarray(eligible, bool))
 
-    def _track_returns(self, rows: np.ndarray, terminated: np.ndarray, ends: np.ndarray) -> None:
+    def _track_returns(self, rows: np.ndarray, terminated: np.ndarray, ends: np.ndarray,
+                       eligible: np.ndarray) -> None:
         self.ret_valid[torch.from_numpy(rows)] = False                     # overwritten rows lose their old return
         fresh = self.mission_length == 0
         self.mission_start[fresh] = rows[fresh]
+        self.mission_eligible[fresh] = True
+        self.mission_eligible &= eligible
         self.mission_length[self.mission_length >= 0] += 1
         for e in np.flatnonzero(ends):
             length = int(self.mission_length[e])
-            if terminated[e] and 0 < length and length * self.streams <= self.capacity:
+            if terminated[e] and self.mission_eligible[e] and 0 < length and length * self.streams <= self.capacity:
                 mission = torch.from_numpy((self.mission_start[e] + self.streams * np.arange(length)) % self.capacity)
                 rewards = self.reward[mission].double().numpy()
                 ret = np.empty_like(rewards)
@@ -140,7 +148,8 @@ class ReplayBuffer:
         state = {"data": data, "size": n, "cursor": self.cursor, "capacity": self.capacity,
                  "generator": self.generator.get_state()}
         if self.returns:
-            state["missions"] = torch.from_numpy(np.stack([self.mission_start, self.mission_length]))
+            state["missions"] = torch.from_numpy(np.stack([self.mission_start, self.mission_length,
+                                                           self.mission_eligible.astype(np.int64)]))
         return state
 
     def _return_fields(self) -> tuple[str, ...]:
@@ -156,7 +165,10 @@ class ReplayBuffer:
         self.size, self.cursor = n, state["cursor"]
         if self.returns:
             if "missions" in state:
-                self.mission_start, self.mission_length = (a.copy() for a in state["missions"].numpy())
+                missions = state["missions"].numpy()
+                self.mission_start, self.mission_length = missions[0].copy(), missions[1].copy()
+                if len(missions) > 2:                   # saved before eligible missions: all of them were
+                    self.mission_eligible = missions[2].astype(np.bool_)
             else:                                   # saved without returns: the missions in flight stay unknown
                 self.mission_length[:] = -1
         self.generator.set_state(state["generator"])

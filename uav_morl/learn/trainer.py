@@ -104,6 +104,7 @@ class Trainer:
 
     def _behaviour(self) -> np.ndarray:
         p = self.progress
+        self.toured = np.zeros(self.cfg.num_envs, np.bool_)      # rows whose action the planner's tour chose
         scores = self.rng.random(self.mask.shape) * self.mask
         uniform = scores.argmax(axis=1)
         if p.step < self.cfg.warmup_steps:
@@ -119,8 +120,9 @@ class Trainer:
 
     def _ruled(self, uniform: np.ndarray, which: np.ndarray) -> np.ndarray:
         """The Naive family's actions (N drawn per mission; with ``guided_random_order``, some of them random tours;
-        with ``guided_planned``, some the planner's tour for the mission's preference) where ``which``, each replaced by a uniformly random valid one with probability ``warmup_random``: missions
-        that arrive early, at every trade-off."""
+        with ``guided_planned``, some the planner's tour for the mission's preference) where ``which``, each
+        replaced by a uniformly random valid one with probability ``warmup_random``: missions that arrive early, at
+        every trade-off."""
         ruled = uniform.copy()
         for e in np.flatnonzero(which):
             rule = self.warmup_rules[e]
@@ -130,6 +132,7 @@ class Trainer:
                 rule.plan(best_tour(self.world, row, self.preference[e], points), points)
                 self.progress.planned += 1
             ruled[e] = self.warmup_rules[e].act(self.obs[e], self.mask[e])
+            self.toured[e] = isinstance(rule, TourPolicy)
         explore = self.rng.random(len(ruled)) < self.cfg.warmup_random
         return np.where(explore, uniform, ruled)
 
@@ -139,8 +142,10 @@ class Trainer:
         actions = self._behaviour()
         guided_before = self.guided.copy()
         obs, reward, terminated, truncated, info = self.batch.step(actions)
+        # self_imitation_source: planned — only missions every action of which came from the planner's tour
+        eligible = self.toured if cfg.self_imitation_source == "planned" else None
         self.buffer.add(self.obs, actions, reward, info["final_obs"], terminated, self.mask, info["final_mask"],
-                        ends=terminated | truncated)
+                        ends=terminated | truncated, eligible=eligible)
         self.obs, self.mask = obs, info["action_mask"]
         if "episode_done" in info:
             done = info["episode_done"]
