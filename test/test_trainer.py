@@ -135,7 +135,9 @@ def test_shipped_configs_follow_the_paper():
     assert {"mosac_tau", "mosac_h01", "mosac_h03", "mosac_h05", "mosac_h07"} <= set(configs)
     for cfg in configs.values():
         assert (folder / cfg.scenario).resolve().exists()
-        assert cfg.hidden == [256, 256] and cfg.num_preferences == 3 and 0 < cfg.updates_per_step <= 1.0
+        # the paper's 2 × 256 networks, but in the one experiment that asks whether width is what the data end lacks
+        assert cfg.hidden == ([512, 512] if cfg.name.endswith("-wide") else [256, 256])
+        assert cfg.num_preferences == 3 and 0 < cfg.updates_per_step <= 1.0
     tau = configs["mosac_tau"]
     assert (tau.entropy_start, tau.entropy_end, tau.temperature_start, tau.temperature_end) == (0.6, 0.3, 5.0, 1.5)
     assert tau.device_order == "nearest"

@@ -1,0 +1,40 @@
+# Experiment (session 8): the shipped MOSAC-τ config with 2 × 512 networks (actor and critics) instead of the
+# paper's 2 × 256, with the learner's fast path (bf16 products, compiled losses). Why: the policy is a reactive
+# MLP that must pick, from the current observation alone, a tour through up to six devices under a battery limit;
+# if the data end's shortfall is capacity, a wider network shows it. Not the paper's architecture.
+mosac_trainer:
+  ros__parameters:
+    name: MOSAC-tau-wide
+    scenario: ../scenario.yaml
+    seed: 0
+    total_steps: 500000
+    num_envs: 16
+    warmup_steps: 10000
+    exploring_starts: 0.5
+    guided_missions: 0.25
+    warmup_random: 0.2
+    updates_per_step: 0.5
+    batch_size: 128
+    buffer_size: 500000
+    hidden: [512, 512]
+    critic_layer_norm: true
+    device_order: nearest
+    gamma: 0.995
+    critic_lr: 0.0003
+    actor_lr: 0.0003
+    alpha_lr: 0.0003
+    polyak: 0.005
+    num_preferences: 3
+    initial_alpha: 0.01
+    entropy_start: 0.6
+    entropy_end: 0.3
+    entropy_decay_steps: 250000
+    temperature_start: 5.0
+    temperature_end: 1.5
+    temperature_decay_steps: 100000
+    eval_every: 20000
+    eval_placements: 5
+    checkpoint_every: 20000
+    threads: 1
+    precision: bfloat16
+    compile_losses: true
