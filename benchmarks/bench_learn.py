@@ -199,9 +199,10 @@ def sgemm_rate(rows: int, width: int, seconds: float, dtype: torch.dtype = torch
 
 def cpu_line() -> str:
     """The CPU's vector capability as torch sees it, and whether it has AMX tiles / AVX-512 BF16 for bf16."""
-    features = [name for name, probe in (("AMX", "_is_amx_tile_supported"), ("AVX-512 BF16", "_is_avx512_bf16_supported"))
-                if getattr(torch.cpu, probe, lambda: False)()]
-    return f"{torch.backends.cpu.get_cpu_capability()}" + (f" + {', '.join(features)}" if features else ", no bf16 units")
+    probes = (("AMX", "_is_amx_tile_supported"), ("AVX-512 BF16", "_is_avx512_bf16_supported"))
+    features = [name for name, probe in probes if getattr(torch.cpu, probe, lambda: False)()]
+    units = f" + {', '.join(features)}" if features else ", no bf16 units"
+    return f"{torch.backends.cpu.get_cpu_capability()}{units}"
 
 
 def main() -> None:
@@ -265,11 +266,12 @@ def main() -> None:
               f"{1.0:11.2f}")
     print(f"\nshipped config ({cfg.num_envs} scenarios, batch {cfg.batch_size}, {cfg.updates_per_step:g} update/"
           f"env step, {cfg.precision}): {shipped_steps:.0f} env-steps/s, {shipped_updates:.0f} updates/s")
-    print("paper protocol: " + ", ".join(f"{rate:.0f} env-steps/s = updates/s ({label})" for label, rate in paper.items()))
+    print("paper protocol: " + ", ".join(f"{rate:.0f} env-steps/s = updates/s ({label})"
+                                         for label, rate in paper.items()))
     if args.ceiling:
         flops = update_flops(Mosac(obs_dim, 5, 2, hp), buffer, args.batch)
-        print(f"\nceiling: one update at batch {args.batch} × {hp.num_preferences} = {flops / 1e9:.2f} GFLOP of matrix "
-              f"products; at that shape, 2 threads:")
+        print(f"\nceiling: one update at batch {args.batch} × {hp.num_preferences} = {flops / 1e9:.2f} GFLOP of "
+              f"matrix products; at that shape, 2 threads:")
         for dtype, label in ((torch.float32, "float32"), (torch.bfloat16, "bf16 products")):
             rate = sgemm_rate(args.batch * hp.num_preferences, hp.hidden[0], args.seconds, dtype)
             ours = updates[label, 2]

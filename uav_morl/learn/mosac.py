@@ -261,7 +261,8 @@ class Mosac(nn.Module):
         loss_pi = actor_loss(pi, log_pi, q.detach(), w, alpha)
         loss_alpha = alpha_loss(pi.detach(), log_pi.detach(), self.log_alpha,
                                 target_entropy(mask, 1.0) * entropy_fraction)
-        report = {"loss_q": loss_q.detach(), "alpha": alpha, "entropy": -(pi.detach() * log_pi.detach()).sum(-1).mean()}
+        entropy = -(pi.detach() * log_pi.detach()).sum(-1).mean()
+        report = {"loss_q": loss_q.detach(), "alpha": alpha, "entropy": entropy}
         if ret is not None:
             sil_pi, sil_q, active = self_imitation_losses(q, pi, log_pi, action, ret, ret_valid, w, alpha)
             report.update(sil_actor=sil_pi.detach(), sil_critic=sil_q.detach(), sil_active=active)

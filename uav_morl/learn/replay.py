@@ -167,7 +167,7 @@ class ReplayBuffer:
             if "missions" in state:
                 missions = state["missions"].numpy()
                 self.mission_start, self.mission_length = missions[0].copy(), missions[1].copy()
-                if len(missions) > 2:                   # saved before eligible missions: all of them were
+                if len(missions) > 2:                   # a state saved before eligibility: every mission was
                     self.mission_eligible = missions[2].astype(np.bool_)
             else:                                   # saved without returns: the missions in flight stay unknown
                 self.mission_length[:] = -1

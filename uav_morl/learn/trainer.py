@@ -79,6 +79,7 @@ class Trainer:
         self.mask = info["action_mask"]
         self.preference = self._draw_preferences(config.num_envs)
         self.warmup_rules = [self._new_rule() for _ in range(config.num_envs)]
+        self.toured = np.zeros(config.num_envs, np.bool_)     # rows the planner's tour acted on last (_behaviour)
         self.guided = np.zeros(config.num_envs, np.bool_)     # missions flown by the Naive family (guided_missions)
         self.progress = Progress()
         self.last_losses: dict[str, torch.Tensor] = {}
