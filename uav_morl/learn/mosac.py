@@ -161,7 +161,7 @@ def self_imitation_losses(q: torch.Tensor, pi: torch.Tensor, log_pi: torch.Tenso
     return actor, critic, (advantage > 0).float().mean()
 
 
-def target_entropy(mask: torch.Tensor, fraction: float) -> torch.Tensor:
+def target_entropy(mask: torch.Tensor, fraction: float | torch.Tensor) -> torch.Tensor:
     """H0 per state: ``fraction`` of the largest entropy its valid actions allow, log(n_valid)."""
     return fraction * torch.log(mask.sum(dim=-1).clamp(min=1).to(torch.float32))
 
@@ -259,8 +259,7 @@ class Mosac(nn.Module):
         loss_q = critic_loss(q, action, y)
         pi, log_pi = masked_policy(logits, mask)
         loss_pi = actor_loss(pi, log_pi, q.detach(), w, alpha)
-        loss_alpha = alpha_loss(pi.detach(), log_pi.detach(), self.log_alpha,
-                                target_entropy(mask, 1.0) * entropy_fraction)
+        loss_alpha = alpha_loss(pi.detach(), log_pi.detach(), self.log_alpha, target_entropy(mask, entropy_fraction))
         entropy = -(pi.detach() * log_pi.detach()).sum(-1).mean()
         report = {"loss_q": loss_q.detach(), "alpha": alpha, "entropy": entropy}
         if ret is not None:

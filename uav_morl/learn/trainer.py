@@ -105,7 +105,7 @@ class Trainer:
 
     def _behaviour(self) -> np.ndarray:
         p = self.progress
-        self.toured = np.zeros(self.cfg.num_envs, np.bool_)      # rows whose action the planner's tour chose
+        self.toured[:] = False                                   # set by _ruled where the planner's tour acts
         scores = self.rng.random(self.mask.shape) * self.mask
         uniform = scores.argmax(axis=1)
         if p.step < self.cfg.warmup_steps:
