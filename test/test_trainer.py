@@ -152,8 +152,9 @@ def test_shipped_configs_follow_the_paper():
                                                            "self_imitation_source"}
     for stem, cfg in configs.items():          # experiments beside them: one documented change
         if stem.startswith("mosac_tau_"):
-            # on MOSAC-τ, or on the planned-guidance experiment for the configs named after it
-            base = configs["mosac_tau_planned"] if stem.startswith("mosac_tau_planned_") else tau
+            # on MOSAC-τ, or on the experiment a config is named after (planned guidance, its self-imitation)
+            base = next((configs[b] for b in ("mosac_tau_planned_sil", "mosac_tau_planned")
+                         if stem.startswith(b + "_")), tau)
             differ = {k for k, v in cfg.parameters().items() if base.parameters()[k] != v} - {"name"}
             # on the config as it was when the experiment ran: before the shipped config read the devices nearest
             # first
@@ -184,3 +185,33 @@ def test_self_imitation_from_planned_missions_only(scenario, world):
         if source == "planned":
             assert valid[source].any() and toured[valid[source]].all()     # every valid row was flown by a tour
     assert valid["all"].sum() > valid["planned"].sum()               # Naive's arrived missions count under "all"
+
+
+@pytest.mark.parametrize("planned_random", [0.0, 0.5])
+def test_planned_missions_fly_the_tour_as_planned(scenario, world, planned_random):
+    """``guided_planned_random``: a planned mission takes a random action with that chance, not ``warmup_random``'s
+    (at 0, every action is the tour's own); the Naive family's missions keep ``warmup_random``."""
+    import copy
+    cfg = TrainConfig(**dict(TINY, warmup_steps=1000), warmup_policy="naive", guided_missions=0.5,
+                      guided_planned=1.0, warmup_random=1.0, guided_planned_random=planned_random)
+    trainer = Trainer(cfg, scenario, "unused", world=world)
+    flown = []
+    step = trainer.batch.step
+    trainer.batch.step = lambda actions: flown.append(actions.copy()) or step(actions)
+    trainer.collect_and_update()                        # plans every mission's tour at its first slot
+    same = total = 0
+    for _ in range(200):
+        rules = copy.deepcopy(trainer.warmup_rules)
+        planned = [e for e, rule in enumerate(rules) if not rule.pending]
+        expected = {e: rules[e].act(trainer.obs[e], trainer.mask[e]) for e in planned}
+        trainer.collect_and_update()
+        for e in planned:
+            total += 1
+            same += int(flown[-1][e] == expected[e])
+    assert total > 300
+    if planned_random == 0:
+        assert same == total                            # the tour's every action, none random
+    else:
+        assert same < total                             # random actions among the tour's
+    with pytest.raises(ConfigError, match="'guided_planned_random' must lie in \\[0, 1\\], got 1.5"):
+        TrainConfig(guided_planned_random=1.5)

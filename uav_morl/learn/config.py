@@ -60,6 +60,13 @@ class TrainConfig(MosacHyperparameters):
     channel known, ≈ 0.1 s of planning per mission) instead of the Naive family: demonstrations of tours through
     far devices in a good order, which neither a nearest-first rule nor a heated-up policy flies. Checked first,
     so ``guided_random_order`` applies to the rest."""
+    guided_planned_random: float = 0.2
+    """Probability of a random valid action in a mission flown by the planner's tour (``guided_planned``; the
+    Naive family's missions keep ``warmup_random``). The default, 0.2, is what the planned runs of sessions 7–8
+    flew (``warmup_random``'s value): with it the planner's tour at w = (1, 0) collects 80.3 % of the data on the
+    20 held-out placements instead of 97.0 % — below the policy's own data end, so self-imitation had little to
+    imitate there. At 0 the tours are the planner's demonstrations as planned (closed-loop: collection still
+    follows the episode's channel)."""
     self_imitation_source: str = "all"
     """Which missions self-imitation learns from (with ``self_imitation`` or ``self_imitation_critic`` > 0):
     ``all`` arrived missions (Oh et al. 2018), or only the ``planned`` ones — the guided missions flown by the
@@ -152,6 +159,9 @@ class TrainConfig(MosacHyperparameters):
                               f"{self.guided_random_order!r}")
         if not 0 <= self.warmup_random <= 1:
             raise ConfigError(f"training parameter 'warmup_random' must lie in [0, 1], got {self.warmup_random!r}")
+        if not 0 <= self.guided_planned_random <= 1:
+            raise ConfigError(f"training parameter 'guided_planned_random' must lie in [0, 1], got "
+                              f"{self.guided_planned_random!r}")
         if not 0 <= self.gamma <= 1:   # 1 is sound here: every mission ends within max_steps slots
             raise ConfigError(f"training parameter 'gamma' must lie in [0, 1], got {self.gamma!r}")
         if not 0 < self.polyak <= 1:

@@ -122,8 +122,8 @@ class Trainer:
     def _ruled(self, uniform: np.ndarray, which: np.ndarray) -> np.ndarray:
         """The Naive family's actions (N drawn per mission; with ``guided_random_order``, some of them random tours;
         with ``guided_planned``, some the planner's tour for the mission's preference) where ``which``, each
-        replaced by a uniformly random valid one with probability ``warmup_random``: missions that arrive early, at
-        every trade-off."""
+        replaced by a uniformly random valid one with probability ``warmup_random`` (``guided_planned_random`` in a
+        planned mission): missions that arrive early, at every trade-off."""
         ruled = uniform.copy()
         for e in np.flatnonzero(which):
             rule = self.warmup_rules[e]
@@ -134,7 +134,9 @@ class Trainer:
                 self.progress.planned += 1
             ruled[e] = self.warmup_rules[e].act(self.obs[e], self.mask[e])
             self.toured[e] = isinstance(rule, TourPolicy)
-        explore = self.rng.random(len(ruled)) < self.cfg.warmup_random
+        toured = np.array([isinstance(rule, TourPolicy) for rule in self.warmup_rules])
+        chance = np.where(toured, self.cfg.guided_planned_random, self.cfg.warmup_random)
+        explore = self.rng.random(len(ruled)) < chance       # one draw per row whatever the chances (exact resume)
         return np.where(explore, uniform, ruled)
 
     def collect_and_update(self) -> None:
