@@ -171,6 +171,45 @@ def test_self_imitation_update_needs_returns_and_reports_its_terms():
     assert float(out["sil_active"]) == 0.0 and float(out["sil_critic"]) == 0.0
 
 
+def test_self_imitation_at_the_missions_own_preferences():
+    """``self_imitation_own_preference``: the self-imitation terms see the J·B sampled rows and, besides, the B rows
+    at their missions' own preferences; eqs. (19)–(24) see the sampled rows only."""
+    import copy
+    from uav_morl.learn.mosac import self_imitation_losses
+    hp = MosacHyperparameters(hidden=[8], self_imitation=1.0, self_imitation_critic=0.01,
+                              self_imitation_own_preference=True)
+    agent = Mosac(3, 5, 2, hp, seed=0)
+    b, j = 4, hp.num_preferences
+    torch.manual_seed(1)
+    batch = (torch.randn(b, 3), torch.tensor([0, 1, 2, 3]), torch.rand(b, 2), torch.randn(b, 3),
+             torch.ones(b), torch.ones(b, 5, dtype=torch.bool), torch.ones(b, 5, dtype=torch.bool))
+    ret, valid = torch.rand(b, 2), torch.tensor([True, True, False, True])
+    own = torch.tensor([[1.0, 0.0], [0.0, 1.0], [0.5, 0.5], [0.9, 0.1]])
+    with pytest.raises(ValueError, match="own preferences"):
+        agent.update(*batch, 0.3, ret, valid)
+    twin = copy.deepcopy(agent)
+    w = sample_preferences(b * j, 2, copy.deepcopy(agent.generator))
+    out = agent.update(*batch, 0.3, ret, valid, own)
+    obs = torch.cat([batch[0].repeat_interleave(j, 0), batch[0]])
+    w_all = torch.cat([w, own])
+    with torch.no_grad():
+        q, logits = twin.critic(obs, w_all), twin.actor(obs, w_all)
+        pi, log_pi = masked_policy(logits, torch.ones(len(obs), 5, dtype=torch.bool))
+        actor, critic, active = self_imitation_losses(
+            q, pi, log_pi, torch.cat([batch[1].repeat_interleave(j, 0), batch[1]]),
+            torch.cat([ret.repeat_interleave(j, 0), ret]), torch.cat([valid.repeat_interleave(j, 0), valid]),
+            w_all, twin.log_alpha.exp())
+    assert float(out["sil_actor"]) == pytest.approx(float(actor), rel=1e-5)
+    assert float(out["sil_critic"]) == pytest.approx(float(critic), rel=1e-5)
+    assert float(out["sil_active"]) == pytest.approx(float(active))
+    # and without the own-preference rows the same update reports other terms
+    plain = copy.deepcopy(twin)
+    plain.hp = MosacHyperparameters(hidden=[8], self_imitation=1.0, self_imitation_critic=0.01)
+    other = plain.update(*batch, 0.3, ret, valid)
+    assert float(other["sil_critic"]) != pytest.approx(float(critic), rel=1e-5)
+    assert float(other["loss_q"]) == pytest.approx(float(out["loss_q"]), rel=1e-6)   # eq. (19) unchanged
+
+
 def test_nearest_first_makes_the_networks_blind_to_the_devices_numbering():
     from uav_morl.learn.networks import Actor, TwinCritic, nearest_first
     torch.manual_seed(0)

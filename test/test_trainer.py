@@ -17,14 +17,16 @@ TINY = dict(name="tiny", total_steps=400, num_envs=2, warmup_steps=100, updates_
             entropy_end=0.3, entropy_decay_steps=300)
 
 
-@pytest.mark.parametrize("n_step, imitation, tours, planned, source",
-                         [(1, 0.0, 0.0, 0.0, "all"), (3, 0.0, 0.0, 0.0, "all"), (1, 1.0, 0.0, 0.0, "all"),
-                          (1, 0.0, 0.5, 0.0, "all"), (1, 0.0, 0.0, 0.5, "all"), (1, 1.0, 0.0, 1.0, "planned")])
-def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imitation, tours, planned, source):
+@pytest.mark.parametrize("n_step, imitation, tours, planned, source, own",
+                         [(1, 0.0, 0.0, 0.0, "all", False), (3, 0.0, 0.0, 0.0, "all", False),
+                          (1, 1.0, 0.0, 0.0, "all", False), (1, 0.0, 0.5, 0.0, "all", False),
+                          (1, 0.0, 0.0, 0.5, "all", False), (1, 1.0, 0.0, 1.0, "planned", False),
+                          (1, 1.0, 0.0, 1.0, "planned", True)])
+def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imitation, tours, planned, source, own):
     guidance = dict(guided_missions=0.5, guided_random_order=tours, guided_planned=planned,
                     warmup_policy="naive") if tours or planned else {}
     cfg = TrainConfig(**TINY, n_step=n_step, self_imitation=imitation, self_imitation_critic=imitation / 10,
-                      self_imitation_source=source, **guidance)
+                      self_imitation_source=source, self_imitation_own_preference=own, **guidance)
     straight = Trainer(cfg, scenario, tmp_path / "straight", world=world)
     straight.run(show_progress=False)
 
@@ -41,6 +43,10 @@ def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imit
     if imitation:
         assert torch.equal(straight.buffer.ret, second.buffer.ret) and straight.buffer.ret_valid.any()
         assert "sil_active" in straight.last_losses
+    if own:                                     # each row keeps its mission's preference, a point of the simplex
+        kept = second.buffer.ret_preference[:second.buffer.size]
+        assert torch.equal(straight.buffer.ret_preference, second.buffer.ret_preference)
+        assert torch.allclose(kept.sum(dim=1), torch.ones(len(kept))) and len(torch.unique(kept[:, 0])) > 2
     assert np.array_equal(straight.obs, second.obs)
     assert straight.progress.planned == second.progress.planned and (straight.progress.planned > 0) == (planned > 0)
     rows_a = [json.loads(line) for line in (tmp_path / "straight" / "metrics.jsonl").read_text().splitlines()]
@@ -149,12 +155,13 @@ def test_shipped_configs_follow_the_paper():
         differ = {k for k, v in cfg.parameters().items() if tau.parameters()[k] != v}
         assert differ <= {"name", "entropy_start", "entropy_end", "temperature_start", "temperature_end"}
     speed, imitation = {"precision", "compile_losses"}, {"self_imitation", "self_imitation_critic",
-                                                           "self_imitation_source"}
+                                                           "self_imitation_source", "self_imitation_own_preference"}
     for stem, cfg in configs.items():          # experiments beside them: one documented change
         if stem.startswith("mosac_tau_"):
-            # on MOSAC-τ, or on the experiment a config is named after (planned guidance, its self-imitation)
-            base = next((configs[b] for b in ("mosac_tau_planned_sil", "mosac_tau_planned")
-                         if stem.startswith(b + "_")), tau)
+            # on MOSAC-τ, or on the experiment a config is named after (mosac_tau_planned_sil_exact on
+            # mosac_tau_planned_sil, on mosac_tau_planned): the longest such name
+            named = [b for b in configs if b.startswith("mosac_tau_") and stem.startswith(b + "_")]
+            base = configs[max(named, key=len)] if named else tau
             differ = {k for k, v in cfg.parameters().items() if base.parameters()[k] != v} - {"name"}
             # on the config as it was when the experiment ran: before the shipped config read the devices nearest
             # first

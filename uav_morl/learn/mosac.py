@@ -83,6 +83,11 @@ class MosacHyperparameters:
     """β_π, weight of the self-imitation actor term (0: the paper's MOSAC; see :func:`self_imitation_losses`)."""
     self_imitation_critic: float = 0.0
     """β_Q, weight of the self-imitation lower bound on the critics."""
+    self_imitation_own_preference: bool = False
+    """Self-imitation also at each row's own mission preference w_m (the one its mission was flown for), not only
+    at the J sampled ones: B more rows for the self-imitation terms (eqs. 19–24 still see the J sampled
+    preferences only). A tour planned for w_m is a demonstration for w_m; at sampled preferences it beats the
+    critics' value only by chance, and seldom near the simplex's corners, where J uniform draws seldom fall."""
 
     @property
     def imitates(self) -> bool:
@@ -213,16 +218,24 @@ class Mosac(nn.Module):
         return float(self.log_alpha.detach().exp())
 
     def update(self, obs, action, reward, next_obs, not_done, mask, next_mask, entropy_fraction: float,
-               ret: torch.Tensor | None = None, ret_valid: torch.Tensor | None = None) -> dict:
+               ret: torch.Tensor | None = None, ret_valid: torch.Tensor | None = None,
+               ret_preference: torch.Tensor | None = None) -> dict:
         """One gradient step on a batch of B transitions, each paired with J sampled preferences.
 
         ``ret``/``ret_valid`` (the missions' vector returns-to-go, :class:`ReplayBuffer` with ``returns``) are
-        needed when self-imitation is on, ignored otherwise.
+        needed when self-imitation is on, ignored otherwise; ``ret_preference`` (the missions' own preferences,
+        ``ReplayBuffer(preferences=True)``) with ``self_imitation_own_preference``.
         """
         j = self.hp.num_preferences
         imitate = self.hp.imitates
         if imitate and ret is None:
             raise ValueError("self-imitation needs the missions' returns: sample from a ReplayBuffer(returns=True)")
+        own = None
+        if imitate and self.hp.self_imitation_own_preference:
+            if ret_preference is None:
+                raise ValueError("self-imitation at the missions' own preferences needs them: sample from a "
+                                 "ReplayBuffer(returns=True, preferences=True)")
+            own = (obs, action, mask, ret, ret_valid, ret_preference)
         w = sample_preferences(obs.shape[0] * j, self.num_objectives, self.generator)
         obs, action, reward, next_obs, not_done, mask, next_mask = (
             t.repeat_interleave(j, dim=0) for t in (obs, action, reward, next_obs, not_done, mask, next_mask))
@@ -231,7 +244,7 @@ class Mosac(nn.Module):
         else:
             ret = ret_valid = None
         total, report = self._losses(obs, action, reward, next_obs, not_done, mask, next_mask, w,
-                                     torch.as_tensor(float(entropy_fraction)), ret, ret_valid)
+                                     torch.as_tensor(float(entropy_fraction)), ret, ret_valid, own)
         # The three losses share no parameters (the actor's sees the critics detached, α's sees π detached, the
         # target is computed without gradients), so one backward pass of their sum gives each network exactly its
         # own loss's gradient; every loss was computed before any step, as in the three-pass form.
@@ -244,18 +257,28 @@ class Mosac(nn.Module):
             torch._foreach_lerp_(self._target, self._online, self.hp.polyak)      # Alg. 1 step 18
         return report
 
-    def _losses(self, obs, action, reward, next_obs, not_done, mask, next_mask, w, entropy_fraction, ret, ret_valid):
+    def _losses(self, obs, action, reward, next_obs, not_done, mask, next_mask, w, entropy_fraction, ret, ret_valid,
+                own=None):
         """Eqs. (20), (19), (22), (24) on a batch already paired with its preferences: (their sum, a report).
 
-        With ``compile_losses`` this is the function torch.compile turns into one graph (forward and backward)."""
+        ``own``: (obs, action, mask, ret, ret_valid, preference) of the B rows at their missions' own preferences,
+        for the self-imitation terms only (``self_imitation_own_preference``); they join the online networks'
+        forward pass. With ``compile_losses`` this is the function torch.compile turns into one graph (forward and
+        backward)."""
         alpha = self.log_alpha.exp().detach()
         with torch.no_grad():
             with self.autocast():
                 next_logits, target_q = self.actor(next_obs, w), self.target_critic(next_obs, w)
             next_pi, next_log_pi = masked_policy(next_logits, next_mask)
             y = soft_target(reward, not_done, next_pi, next_log_pi, target_q, w, alpha, self.hp.gamma)
+        rows = obs.shape[0]
+        if own is not None:                       # the own-preference rows ride along in one forward pass
+            obs_all, w_all = torch.cat([obs, own[0]]), torch.cat([w, own[5]])
+        else:
+            obs_all, w_all = obs, w
         with self.autocast():
-            q, logits = self.critic(obs, w), self.actor(obs, w)
+            q_all, logits_all = self.critic(obs_all, w_all), self.actor(obs_all, w_all)
+        q, logits = q_all[:, :rows], logits_all[:rows]
         loss_q = critic_loss(q, action, y)
         pi, log_pi = masked_policy(logits, mask)
         loss_pi = actor_loss(pi, log_pi, q.detach(), w, alpha)
@@ -263,7 +286,13 @@ class Mosac(nn.Module):
         entropy = -(pi.detach() * log_pi.detach()).sum(-1).mean()
         report = {"loss_q": loss_q.detach(), "alpha": alpha, "entropy": entropy}
         if ret is not None:
-            sil_pi, sil_q, active = self_imitation_losses(q, pi, log_pi, action, ret, ret_valid, w, alpha)
+            if own is None:
+                sil_pi, sil_q, active = self_imitation_losses(q, pi, log_pi, action, ret, ret_valid, w, alpha)
+            else:
+                pi_all, log_pi_all = masked_policy(logits_all, torch.cat([mask, own[2]]))
+                sil_pi, sil_q, active = self_imitation_losses(
+                    q_all, pi_all, log_pi_all, torch.cat([action, own[1]]), torch.cat([ret, own[3]]),
+                    torch.cat([ret_valid, own[4]]), w_all, alpha)
             report.update(sil_actor=sil_pi.detach(), sil_critic=sil_q.detach(), sil_active=active)
             loss_q = loss_q + self.hp.self_imitation_critic * sil_q
             loss_pi = loss_pi + self.hp.self_imitation * sil_pi

@@ -18,7 +18,9 @@ row of it gets its discounted vector return-to-go G_t = Σ_k γ^k r_{t+k} and is
 returns ``ret`` and ``ret_valid``. Rows of a mission still in flight, or cut by the step cap (its tail unknown),
 stay invalid. Like n-step returns this relies on one row per stream per ``add``. ``add``'s ``eligible`` (per row)
 restricts the returns to chosen missions: a mission any of whose rows was added as not eligible stays invalid
-(the trainer's ``self_imitation_source: planned``).
+(the trainer's ``self_imitation_source: planned``). With ``preferences=True`` each row also keeps the preference its
+mission was flown for (``add``'s ``preference``), and ``sample`` returns it after ``ret_valid`` (self-imitation at
+the mission's own preference, the trainer's ``self_imitation_own_preference``).
 """
 
 import numpy as np
@@ -29,7 +31,8 @@ class ReplayBuffer:
     FIELDS = ("obs", "action", "reward", "next_obs", "not_done", "mask", "next_mask")
 
     def __init__(self, capacity: int, obs_dim: int, num_actions: int, num_objectives: int = 2, seed: int = 0,
-                 n_step: int = 1, gamma: float = 1.0, streams: int = 1, returns: bool = False):
+                 n_step: int = 1, gamma: float = 1.0, streams: int = 1, returns: bool = False,
+                 preferences: bool = False):
         if capacity <= 0:
             raise ValueError(f"replay capacity must be positive, got {capacity}")
         if n_step < 1:
@@ -39,6 +42,11 @@ class ReplayBuffer:
         self.capacity = int(capacity)
         self.n_step, self.gamma, self.streams = int(n_step), float(gamma), int(streams)
         self.returns = bool(returns)
+        self.preferences = bool(preferences)
+        if self.preferences and not self.returns:
+            raise ValueError("preferences=True keeps the missions' preferences beside their returns: needs returns=True")
+        if self.preferences:
+            self.ret_preference = torch.zeros(capacity, num_objectives)
         if self.returns:
             self.ret = torch.zeros(capacity, num_objectives)
             self.ret_valid = torch.zeros(capacity, dtype=torch.bool)
@@ -61,18 +69,24 @@ class ReplayBuffer:
     def __len__(self) -> int:
         return self.size
 
-    def add(self, obs, action, reward, next_obs, terminated, mask, next_mask, ends=None, eligible=None) -> None:
+    def add(self, obs, action, reward, next_obs, terminated, mask, next_mask, ends=None, eligible=None,
+            preference=None) -> None:
         """Append a batch of transitions (numpy arrays or tensors with a leading batch axis).
 
         ``ends`` marks rows after which their mission does not go on (terminated or truncated); it defaults to
         ``terminated``. ``eligible`` (returns-to-go only; default all True) marks rows whose mission may get its
-        returns. With n-step returns every call must add one row per stream, in the same stream order.
+        returns; ``preference`` (with ``preferences=True``, required) the preference each row's mission is flown for.
+        With n-step returns every call must add one row per stream, in the same stream order.
         """
         n = len(action)
         if (self.n_step > 1 or self.returns) and n != self.streams:
             what = f"n_step = {self.n_step}" if self.n_step > 1 else "returns-to-go"
             raise ValueError(f"with {what} each add must hold one row per stream ({self.streams}), got {n} rows")
+        if self.preferences and preference is None:
+            raise ValueError("this buffer keeps the missions' preferences: add(..., preference=) is required")
         idx = (torch.arange(n) + self.cursor) % self.capacity
+        if self.preferences:
+            self.ret_preference[idx] = torch.as_tensor(preference, dtype=torch.float32)
         self.obs[idx] = torch.as_tensor(obs, dtype=torch.float32)
         self.action[idx] = torch.as_tensor(action, dtype=torch.int64)
         self.reward[idx] = torch.as_tensor(reward, dtype=torch.float32)
@@ -120,6 +134,8 @@ class ReplayBuffer:
             idx, batch = self._sample_n_step(batch_size)
         if self.returns:
             batch = batch + (self.ret[idx], self.ret_valid[idx])
+        if self.preferences:
+            batch = batch + (self.ret_preference[idx],)
         return batch
 
     def _sample_n_step(self, batch_size: int) -> tuple[torch.Tensor, ...]:
@@ -153,7 +169,7 @@ class ReplayBuffer:
         return state
 
     def _return_fields(self) -> tuple[str, ...]:
-        return ("ret", "ret_valid") if self.returns else ()
+        return (("ret", "ret_valid") if self.returns else ()) + (("ret_preference",) if self.preferences else ())
 
     def load_state_dict(self, state: dict) -> None:
         if state["capacity"] != self.capacity:

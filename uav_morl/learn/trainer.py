@@ -70,7 +70,8 @@ class Trainer:
         self.agent = Mosac(obs_dim, NUM_ACTIONS, 2, config.hyperparameters(), seed=config.seed)
         self.buffer = ReplayBuffer(config.buffer_size, obs_dim, NUM_ACTIONS, 2, seed=config.seed + 1,
                                    n_step=config.n_step, gamma=config.gamma, streams=config.num_envs,
-                                   returns=config.imitates)
+                                   returns=config.imitates,
+                                   preferences=config.imitates and config.self_imitation_own_preference)
         self.batch = HarvestBatch(config.num_envs, world=self.world, exploring_starts=config.exploring_starts)
         self.rng = np.random.default_rng(config.seed + 2)            # warm-up actions, behaviour preferences
         self.act_generator = torch.Generator().manual_seed(config.seed + 3)
@@ -148,7 +149,7 @@ class Trainer:
         # self_imitation_source: planned — only missions every action of which came from the planner's tour
         eligible = self.toured if cfg.self_imitation_source == "planned" else None
         self.buffer.add(self.obs, actions, reward, info["final_obs"], terminated, self.mask, info["final_mask"],
-                        ends=terminated | truncated, eligible=eligible)
+                        ends=terminated | truncated, eligible=eligible, preference=self.preference)
         self.obs, self.mask = obs, info["action_mask"]
         if "episode_done" in info:
             done = info["episode_done"]
