@@ -135,8 +135,7 @@ class Trainer:
                 self.progress.planned += 1
             ruled[e] = self.warmup_rules[e].act(self.obs[e], self.mask[e])
             self.toured[e] = isinstance(rule, TourPolicy)
-        toured = np.array([isinstance(rule, TourPolicy) for rule in self.warmup_rules])
-        chance = np.where(toured, self.cfg.guided_planned_random, self.cfg.warmup_random)
+        chance = np.where(self.toured, self.cfg.guided_planned_random, self.cfg.warmup_random)
         explore = self.rng.random(len(ruled)) < chance       # one draw per row whatever the chances (exact resume)
         return np.where(explore, uniform, ruled)
 
@@ -146,7 +145,8 @@ class Trainer:
         actions = self._behaviour()
         guided_before = self.guided.copy()
         obs, reward, terminated, truncated, info = self.batch.step(actions)
-        # self_imitation_source: planned — only missions every action of which came from the planner's tour
+        # self_imitation_source: planned — only missions flown by the planner's tour (its random actions included at
+        # guided_planned_random > 0)
         eligible = self.toured if cfg.self_imitation_source == "planned" else None
         self.buffer.add(self.obs, actions, reward, info["final_obs"], terminated, self.mask, info["final_mask"],
                         ends=terminated | truncated, eligible=eligible, preference=self.preference)
