@@ -105,4 +105,5 @@ def test_missions_preferences_are_kept_beside_their_returns():
     buffer.add(*row, preference=np.array([[0.5, 0.5], [0.25, 0.75]]))
     assert buffer.ret_preference[:4].tolist() == [[1.0, 0.0], [0.25, 0.75], [0.5, 0.5], [0.25, 0.75]]
     *_, ret, valid, preference = buffer.sample(32)
-    assert preference.shape == (32, 2) and ((preference == 0.25) | (preference >= 0.5) | (preference == 0)).all()
+    stored = {tuple(r) for r in buffer.ret_preference[:4].tolist()}
+    assert preference.shape == (32, 2) and all(tuple(r) in stored for r in preference.tolist())

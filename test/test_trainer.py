@@ -197,7 +197,7 @@ def test_self_imitation_from_planned_missions_only(scenario, world):
 @pytest.mark.parametrize("planned_random", [0.0, 0.5])
 def test_planned_missions_fly_the_tour_as_planned(scenario, world, planned_random):
     """``guided_planned_random``: a planned mission takes a random action with that chance, not ``warmup_random``'s
-    (at 0, every action is the tour's own); the Naive family's missions keep ``warmup_random``."""
+    (at 0, every action is the tour's own), not ``warmup_random``'s (1 here)."""
     import copy
     cfg = TrainConfig(**dict(TINY, warmup_steps=1000), warmup_policy="naive", guided_missions=0.5,
                       guided_planned=1.0, warmup_random=1.0, guided_planned_random=planned_random)
