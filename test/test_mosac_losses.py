@@ -113,6 +113,32 @@ def test_update_moves_parameters_and_targets_slowly():
         assert torch.allclose(t, t0 + 0.1 * (p - t0))           # Polyak: θ̄ ← θ̄ + ρ(θ − θ̄)
 
 
+def test_averaged_actor_is_a_polyak_average_that_leaves_training_unchanged():
+    b = 8
+    batch = (torch.randn(b, 6), torch.randint(0, 5, (b,)), torch.rand(b, 2), torch.randn(b, 6), torch.ones(b),
+             torch.ones(b, 5, dtype=torch.bool), torch.ones(b, 5, dtype=torch.bool))
+    plain = Mosac(6, 5, 2, MosacHyperparameters(hidden=[16]), seed=0)
+    averaged = Mosac(6, 5, 2, MosacHyperparameters(hidden=[16], actor_average=0.25), seed=0)
+    assert plain.deployed_actor is plain.actor and not hasattr(plain, "average_actor")
+    expected = [p.clone() for p in averaged.actor.parameters()]        # φ̄₀ = φ₀
+    for _ in range(3):
+        plain.update(*batch, entropy_fraction=0.5)
+        averaged.update(*batch, entropy_fraction=0.5)
+        expected = [e + 0.25 * (p - e) for e, p in zip(expected, averaged.actor.parameters())]
+    for p, q in zip(plain.actor.parameters(), averaged.actor.parameters()):     # the online actor learns the same
+        assert torch.equal(p, q)
+    for e, a in zip(expected, averaged.deployed_actor.parameters()):
+        assert torch.allclose(e, a, atol=1e-7)
+    assert not any(a.requires_grad for a in averaged.average_actor.parameters())
+    obs, w, mask = torch.randn(64, 6), torch.rand(64, 2), torch.ones(64, 5, dtype=torch.bool)
+    online = averaged.act(obs, w, mask, greedy=True)
+    deployed = averaged.act(obs, w, mask, greedy=True, deployed=True)
+    assert torch.equal(online, plain.act(obs, w, mask, greedy=True))
+    assert torch.equal(deployed, averaged.average_actor(obs, w).argmax(dim=-1))
+    with pytest.raises(ValueError, match="actor_average must lie in \\[0, 1\\], got 1.5"):
+        Mosac(6, 5, 2, MosacHyperparameters(hidden=[16], actor_average=1.5))
+
+
 def test_schedules():
     cfg = TrainConfig(temperature_start=5.0, temperature_end=1.5, temperature_decay_steps=100_000,
                       entropy_start=0.6, entropy_end=0.3, entropy_decay_steps=200_000)
@@ -208,6 +234,42 @@ def test_self_imitation_at_the_missions_own_preferences():
     other = plain.update(*batch, 0.3, ret, valid)
     assert float(other["sil_critic"]) != pytest.approx(float(critic), rel=1e-5)
     assert float(other["loss_q"]) == pytest.approx(float(out["loss_q"]), rel=1e-6)   # eq. (19) unchanged
+
+
+def test_demonstration_loss_by_hand_and_in_the_update():
+    """β_D: −log π of the own-preference rows' actions at their own preferences, averaged over the valid rows only;
+    it joins the actor's loss, and it needs the own-preference rows."""
+    import copy
+    from uav_morl.learn.mosac import demonstration_loss
+    log_pi = torch.log(torch.tensor([[0.5, 0.25, 0.25], [0.1, 0.8, 0.1], [0.2, 0.2, 0.6]]))
+    action, valid = torch.tensor([0, 1, 0]), torch.tensor([True, True, False])
+    assert float(demonstration_loss(log_pi, action, valid)) == pytest.approx(-(math.log(0.5) + math.log(0.8)) / 2)
+    assert float(demonstration_loss(log_pi, action, torch.zeros(3, dtype=torch.bool))) == 0.0
+
+    hp = MosacHyperparameters(hidden=[8], self_imitation=0.2, self_imitation_critic=0.1,
+                              self_imitation_own_preference=True, demonstration=0.5)
+    agent = Mosac(3, 5, 2, hp, seed=0)
+    b = 4
+    torch.manual_seed(2)
+    batch = (torch.randn(b, 3), torch.tensor([0, 1, 2, 3]), torch.rand(b, 2), torch.randn(b, 3),
+             torch.ones(b), torch.ones(b, 5, dtype=torch.bool), torch.ones(b, 5, dtype=torch.bool))
+    ret, valid = torch.rand(b, 2), torch.tensor([True, False, True, True])
+    own = torch.tensor([[1.0, 0.0], [0.0, 1.0], [0.5, 0.5], [0.9, 0.1]])
+    twin = copy.deepcopy(agent)
+    out = agent.update(*batch, 0.3, ret, valid, own)
+    with torch.no_grad():
+        _, log_pi_own = masked_policy(twin.actor(batch[0], own), batch[5])
+    assert float(out["demo_nll"]) == pytest.approx(float(demonstration_loss(log_pi_own, batch[1], valid)), rel=1e-5)
+    # the term is in the actor's loss: the same update without it reports a loss_pi lower by β_D · demo_nll
+    plain = copy.deepcopy(twin)
+    plain.hp = MosacHyperparameters(hidden=[8], self_imitation=0.2, self_imitation_critic=0.1,
+                                    self_imitation_own_preference=True)
+    other = plain.update(*batch, 0.3, ret, valid, own)
+    assert "demo_nll" not in other
+    assert float(out["loss_pi"]) - float(other["loss_pi"]) == pytest.approx(0.5 * float(out["demo_nll"]), rel=1e-4)
+    lonely = Mosac(3, 5, 2, MosacHyperparameters(hidden=[8], self_imitation=0.2, demonstration=0.5), seed=0)
+    with pytest.raises(ValueError, match="demonstration needs the own-preference rows"):
+        lonely.update(*batch, 0.3, ret, valid)
 
 
 def test_nearest_first_makes_the_networks_blind_to_the_devices_numbering():

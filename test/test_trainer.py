@@ -17,16 +17,18 @@ TINY = dict(name="tiny", total_steps=400, num_envs=2, warmup_steps=100, updates_
             entropy_end=0.3, entropy_decay_steps=300)
 
 
-@pytest.mark.parametrize("n_step, imitation, tours, planned, source, own",
-                         [(1, 0.0, 0.0, 0.0, "all", False), (3, 0.0, 0.0, 0.0, "all", False),
-                          (1, 1.0, 0.0, 0.0, "all", False), (1, 0.0, 0.5, 0.0, "all", False),
-                          (1, 0.0, 0.0, 0.5, "all", False), (1, 1.0, 0.0, 1.0, "planned", False),
-                          (1, 1.0, 0.0, 1.0, "planned", True)])
-def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imitation, tours, planned, source, own):
+@pytest.mark.parametrize("n_step, imitation, tours, planned, source, own, average",
+                         [(1, 0.0, 0.0, 0.0, "all", False, 0.0), (3, 0.0, 0.0, 0.0, "all", False, 0.0),
+                          (1, 1.0, 0.0, 0.0, "all", False, 0.0), (1, 0.0, 0.5, 0.0, "all", False, 0.0),
+                          (1, 0.0, 0.0, 0.5, "all", False, 0.0), (1, 1.0, 0.0, 1.0, "planned", False, 0.0),
+                          (1, 1.0, 0.0, 1.0, "planned", True, 0.0), (1, 1.0, 0.0, 1.0, "planned", False, 0.05)])
+def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imitation, tours, planned, source, own,
+                                         average):
     guidance = dict(guided_missions=0.5, guided_random_order=tours, guided_planned=planned,
                     warmup_policy="naive") if tours or planned else {}
     cfg = TrainConfig(**TINY, n_step=n_step, self_imitation=imitation, self_imitation_critic=imitation / 10,
-                      self_imitation_source=source, self_imitation_own_preference=own, **guidance)
+                      self_imitation_source=source, self_imitation_own_preference=own, actor_average=average,
+                      demonstration=0.5 if own else 0.0, **guidance)
     straight = Trainer(cfg, scenario, tmp_path / "straight", world=world)
     straight.run(show_progress=False)
 
@@ -44,6 +46,7 @@ def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imit
         assert torch.equal(straight.buffer.ret, second.buffer.ret) and straight.buffer.ret_valid.any()
         assert "sil_active" in straight.last_losses
     if own:                                     # each row keeps its mission's preference, a point of the simplex
+        assert float(straight.last_losses["demo_nll"]) > 0 and "demo_nll" in rows_of(tmp_path / "straight")[-1]
         kept = second.buffer.ret_preference[:second.buffer.size]
         assert torch.equal(straight.buffer.ret_preference, second.buffer.ret_preference)
         assert torch.allclose(kept.sum(dim=1), torch.ones(len(kept))) and len(torch.unique(kept[:, 0])) > 2
@@ -56,6 +59,17 @@ def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imit
     keys = [k for k in rows_a[-1] if k.startswith(("greedy", "stochastic"))]
     assert [rows_a[-1][k] for k in keys] == [rows_b[-1][k] for k in keys]
     assert (tmp_path / "split" / "metrics.csv").read_text().count("\n") == 2   # header + one evaluation
+    if average:                  # the averaged actor is part of the resumed state, and it is what policy.pt ships
+        assert any(k.startswith("average_actor.") for k in second.agent.state_dict())
+        shipped = checkpoint.load(tmp_path / "split" / "policy.pt")
+        for name, value in second.agent.average_actor.state_dict().items():
+            assert torch.equal(shipped["actor"][name], value)
+            assert torch.equal(shipped["online_actor"][name], second.agent.actor.state_dict()[name])
+        assert any(not torch.equal(shipped["actor"][k], shipped["online_actor"][k]) for k in shipped["actor"])
+
+
+def rows_of(run):
+    return [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
 
 
 def test_behaviour_preferences_crowd_the_corners_below_concentration_one(scenario, world):
@@ -125,6 +139,10 @@ def test_unsafe_or_corrupt_checkpoints_are_refused(tmp_path):
     ("behaviour_concentration", float("inf"), "'behaviour_concentration' must be a positive number, got inf"),
     ("self_imitation", -0.5, "'self_imitation' must be a non-negative number, got -0.5"),
     ("self_imitation_critic", float("nan"), "'self_imitation_critic' must be a non-negative number, got nan"),
+    ("demonstration", 0.5, "'demonstration' = 0.5 clones the planner's tours at their own preferences: it needs"),
+    ("demonstration", -1.0, "'demonstration' must be a non-negative number, got -1.0"),
+    ("actor_average", 1.0, "'actor_average' must lie in [0, 1), got 1.0"),
+    ("actor_average", -0.01, "'actor_average' must lie in [0, 1), got -0.01"),
 ])
 def test_config_validation(key, value, message):
     with pytest.raises(ConfigError) as err:

@@ -122,7 +122,7 @@ class TrainConfig(MosacHyperparameters):
             value = getattr(self, key)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
                 raise ConfigError(f"training parameter {key!r} must be a positive number, got {value!r}")
-        for key in ("self_imitation", "self_imitation_critic"):
+        for key in ("self_imitation", "self_imitation_critic", "demonstration"):
             value = getattr(self, key)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
                 raise ConfigError(f"training parameter {key!r} must be a non-negative number, got {value!r}")
@@ -140,6 +140,11 @@ class TrainConfig(MosacHyperparameters):
             raise ConfigError("training parameter 'self_imitation_source' = 'planned' needs planned missions: "
                               f"guided_missions = {self.guided_missions!r} and guided_planned = "
                               f"{self.guided_planned!r} must both be positive")
+        if self.demonstration > 0 and not (self.self_imitation_own_preference and self.imitates
+                                           and self.self_imitation_source == "planned"):
+            raise ConfigError(f"training parameter 'demonstration' = {self.demonstration!r} clones the planner's "
+                              "tours at their own preferences: it needs self_imitation_source = 'planned', "
+                              "self_imitation_own_preference = true and self-imitation on")
         if self.precision not in PRECISIONS:
             raise ConfigError(f"training parameter 'precision' must be one of {', '.join(PRECISIONS)}, got "
                               f"{self.precision!r}")
@@ -162,6 +167,8 @@ class TrainConfig(MosacHyperparameters):
         if not 0 <= self.guided_planned_random <= 1:
             raise ConfigError(f"training parameter 'guided_planned_random' must lie in [0, 1], got "
                               f"{self.guided_planned_random!r}")
+        if not 0 <= self.actor_average < 1:
+            raise ConfigError(f"training parameter 'actor_average' must lie in [0, 1), got {self.actor_average!r}")
         if not 0 <= self.gamma <= 1:   # 1 is sound here: every mission ends within max_steps slots
             raise ConfigError(f"training parameter 'gamma' must lie in [0, 1], got {self.gamma!r}")
         if not 0 < self.polyak <= 1:

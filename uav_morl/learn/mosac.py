@@ -9,7 +9,8 @@ The four equations the learner is made of are the four functions below, named af
 
 Not in the paper, off by default: :func:`self_imitation_losses`, self-imitation learning (Oh et al., ICML 2018)
 in the preference-conditioned soft setting — the actor imitates, and the critic is bounded below by, the
-decisions of past missions whose scalarised return w·G beat the critics' value (see the function).
+decisions of past missions whose scalarised return w·G beat the critics' value (see the function); and
+:func:`demonstration_loss`, behaviour cloning of the planner's tours at the preferences they were planned for.
 
 Choices the paper leaves open, and why:
 
@@ -33,12 +34,17 @@ Choices the paper leaves open, and why:
   has them), while the weights, the Adam state, the networks' outputs and every loss above stay float32.
 * **One backward pass.** The three losses share no parameters, so :meth:`Mosac.update` back-propagates their sum
   once; optionally (``compile_losses``) the forward passes and losses are one ``torch.compile`` graph.
+* **An averaged actor for deployment** (``actor_average``, off by default): a Polyak average φ̄ of the actor's
+  weights over its last ≈ 1/ρ̄ updates, which is what evaluation and the checkpoints use. The held-out data end
+  of single checkpoints swings by ±2–3 points between evaluations 20K steps apart; the average damps that
+  swing without touching the training (the online actor still acts and learns).
 * **Devices read nearest first** (``device_order: nearest``, the shipped config): the networks sort the device
   blocks before their first layer (:func:`uav_morl.learn.networks.nearest_first`), so they are exactly invariant
   to the devices' numbering, as the MDP is; the observation keeps its fixed order.
 """
 
 import contextlib
+import copy
 import math
 from dataclasses import dataclass, field
 
@@ -88,6 +94,17 @@ class MosacHyperparameters:
     at the J sampled ones: B more rows for the self-imitation terms (eqs. 19–24 still see the J sampled
     preferences only). A tour planned for w_m is a demonstration for w_m; at sampled preferences it beats the
     critics' value only by chance, and seldom near the simplex's corners, where J uniform draws seldom fall."""
+
+    demonstration: float = 0.0
+    """β_D, weight of behaviour cloning of the planner's demonstrations (0: off): E[−log π(a|s, w_m)] over the
+    own-preference rows whose return is valid — with ``self_imitation_source: planned``, the rows of missions flown
+    by the planner's tour, each at the preference w_m it was planned for. Unlike the self-imitation actor term it
+    does not wait for a demonstration to beat the critics' value (see :func:`demonstration_loss`); needs
+    ``self_imitation_own_preference``."""
+    actor_average: float = 0.0
+    """ρ̄, Polyak rate of an averaged copy of the actor, φ̄ ← φ̄ + ρ̄(φ − φ̄) after every update (0: off, the paper).
+    With it, what is evaluated, selected as best and shipped is the averaged actor φ̄; the behaviour policy and
+    every loss keep the online actor φ, so training itself is unchanged (see :attr:`Mosac.deployed_actor`)."""
 
     @property
     def imitates(self) -> bool:
@@ -166,6 +183,17 @@ def self_imitation_losses(q: torch.Tensor, pi: torch.Tensor, log_pi: torch.Tenso
     return actor, critic, (advantage > 0).float().mean()
 
 
+def demonstration_loss(log_pi: torch.Tensor, action: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    """Behaviour cloning, E[−log π(a|s, w)] over the rows with ``valid`` True (0 when there are none).
+
+    For the planner's tours at their own preference: the planner knows the placement and the episode's channel, so
+    its first decisions (which device first, e.g. one behind p_I before the others on the way) are right where the
+    critics cannot yet tell the two ways apart — there w·G need not beat V(s, w), and self-imitation is silent."""
+    valid = valid.float()
+    log_pi_a = log_pi.gather(-1, action.view(-1, 1)).squeeze(-1)
+    return -(valid * log_pi_a).sum() / valid.sum().clamp(min=1.0)
+
+
 def target_entropy(mask: torch.Tensor, fraction: float | torch.Tensor) -> torch.Tensor:
     """H0 per state: ``fraction`` of the largest entropy its valid actions allow, log(n_valid)."""
     return fraction * torch.log(mask.sum(dim=-1).clamp(min=1).to(torch.float32))
@@ -187,6 +215,8 @@ class Mosac(nn.Module):
         self.hp = hp or MosacHyperparameters()
         if self.hp.precision not in PRECISIONS:
             raise ValueError(f"precision must be one of {PRECISIONS}, got {self.hp.precision!r}")
+        if not 0 <= self.hp.actor_average <= 1:
+            raise ValueError(f"actor_average must lie in [0, 1], got {self.hp.actor_average!r}")
         self.obs_dim, self.num_actions, self.num_objectives = obs_dim, num_actions, num_objectives
         torch.manual_seed(seed)
         self.actor = Actor(obs_dim, num_objectives, num_actions, self.hp.hidden, self.hp.device_order)
@@ -204,6 +234,8 @@ class Mosac(nn.Module):
         self.generator = torch.Generator().manual_seed(seed)
         self._online = list(self.critic.parameters())
         self._target = list(self.target_critic.parameters())
+        if self.hp.actor_average > 0:
+            self.average_actor = copy.deepcopy(self.actor).requires_grad_(False)
         if self.hp.compile_losses:
             self._losses = torch.compile(self._losses, dynamic=False)
 
@@ -212,6 +244,11 @@ class Mosac(nn.Module):
         if self.hp.precision == "bfloat16":
             return torch.autocast("cpu", dtype=torch.bfloat16)
         return contextlib.nullcontext()
+
+    @property
+    def deployed_actor(self) -> Actor:
+        """The actor that is evaluated and shipped: the averaged φ̄ with ``actor_average`` > 0, else the online φ."""
+        return self.average_actor if self.hp.actor_average > 0 else self.actor
 
     @property
     def alpha(self) -> float:
@@ -236,6 +273,9 @@ class Mosac(nn.Module):
                 raise ValueError("self-imitation at the missions' own preferences needs them: sample from a "
                                  "ReplayBuffer(returns=True, preferences=True)")
             own = (obs, action, mask, ret, ret_valid, ret_preference)
+        if self.hp.demonstration > 0 and own is None:
+            raise ValueError("demonstration needs the own-preference rows: set self_imitation_own_preference "
+                             "(with self-imitation on)")
         w = sample_preferences(obs.shape[0] * j, self.num_objectives, self.generator)
         obs, action, reward, next_obs, not_done, mask, next_mask = (
             t.repeat_interleave(j, dim=0) for t in (obs, action, reward, next_obs, not_done, mask, next_mask))
@@ -255,6 +295,9 @@ class Mosac(nn.Module):
             optimizer.step()
         with torch.no_grad():
             torch._foreach_lerp_(self._target, self._online, self.hp.polyak)      # Alg. 1 step 18
+            if self.hp.actor_average > 0:                                         # φ̄ ← φ̄ + ρ̄(φ − φ̄)
+                torch._foreach_lerp_(list(self.average_actor.parameters()), list(self.actor.parameters()),
+                                     self.hp.actor_average)
         return report
 
     def _losses(self, obs, action, reward, next_obs, not_done, mask, next_mask, w, entropy_fraction, ret, ret_valid,
@@ -293,6 +336,10 @@ class Mosac(nn.Module):
                 sil_pi, sil_q, active = self_imitation_losses(
                     q_all, pi_all, log_pi_all, torch.cat([action, own[1]]), torch.cat([ret, own[3]]),
                     torch.cat([ret_valid, own[4]]), w_all, alpha)
+                if self.hp.demonstration > 0:          # the own-preference rows' actions, cloned where valid
+                    demo = demonstration_loss(log_pi_all[rows:], own[1], own[4])
+                    report["demo_nll"] = demo.detach()
+                    loss_pi = loss_pi + self.hp.demonstration * demo
             report.update(sil_actor=sil_pi.detach(), sil_critic=sil_q.detach(), sil_active=active)
             loss_q = loss_q + self.hp.self_imitation_critic * sil_q
             loss_pi = loss_pi + self.hp.self_imitation * sil_pi
@@ -301,9 +348,10 @@ class Mosac(nn.Module):
 
     @torch.no_grad()
     def act(self, obs: torch.Tensor, preference: torch.Tensor, mask: torch.Tensor, temperature: float = 1.0,
-            greedy: bool = False, generator: torch.Generator | None = None) -> torch.Tensor:
-        """Actions for a batch: a ~ π^τ(·|s, w) over the valid actions, or the most likely valid one."""
-        logits = self.actor(obs, preference)
+            greedy: bool = False, generator: torch.Generator | None = None, deployed: bool = False) -> torch.Tensor:
+        """Actions for a batch: a ~ π^τ(·|s, w) over the valid actions, or the most likely valid one; by the
+        online actor (behaviour), or with ``deployed`` by :attr:`deployed_actor` (evaluation)."""
+        logits = (self.deployed_actor if deployed else self.actor)(obs, preference)
         if greedy:
             return logits.masked_fill(~mask, MASKED_LOGIT).argmax(dim=-1)
         pi, _ = masked_policy(logits, mask, temperature)

@@ -52,12 +52,14 @@ class Progress:
 
 
 def agent_policy(agent: Mosac, greedy: bool, generator: torch.Generator | None = None):
-    """A batch policy ``act(obs, mask, preference)`` from the agent's actor (τ = 1)."""
+    """A batch policy ``act(obs, mask, preference)`` from the agent's deployed actor (τ = 1; the averaged actor
+    with ``actor_average``)."""
 
     def act(obs, mask, preference):
         with torch.no_grad():
             return agent.act(torch.from_numpy(obs), torch.from_numpy(np.asarray(preference, np.float32)),
-                             torch.from_numpy(mask).bool(), greedy=greedy, generator=generator).numpy()
+                             torch.from_numpy(mask).bool(), greedy=greedy, generator=generator,
+                             deployed=True).numpy()
     return act
 
 
@@ -196,7 +198,11 @@ class Trainer:
         meta = checkpoint.policy_metadata(self.scenario, self.cfg.hidden, self.cfg.name, self.progress.step)
         meta["config"] = self.cfg.parameters()
         meta["device_order"] = self.cfg.device_order          # how the actor reads the devices (MosacPolicy.load)
-        return {"meta": meta, "actor": self.agent.actor.state_dict(), "critic": self.agent.critic.state_dict()}
+        payload = {"meta": meta, "actor": self.agent.deployed_actor.state_dict(),
+                   "critic": self.agent.critic.state_dict()}
+        if self.cfg.actor_average > 0:      # the averaged actor ships; the online one rides along for diagnosis
+            payload["online_actor"] = self.agent.actor.state_dict()
+        return payload
 
     def state_dict(self) -> dict[str, Any]:
         st = self.batch.state
@@ -288,7 +294,7 @@ class Trainer:
                "temperature": self.cfg.temperature(p.step), "entropy_target": self.cfg.entropy_fraction(p.step),
                "alpha": self.agent.alpha, "loss_q": float(self.last_losses.get("loss_q", float("nan"))),
                "loss_pi": float(self.last_losses.get("loss_pi", float("nan"))),
-               **{k: float(self.last_losses[k]) for k in ("sil_active", "sil_actor", "sil_critic")
+               **{k: float(self.last_losses[k]) for k in ("sil_active", "sil_actor", "sil_critic", "demo_nll")
                   if k in self.last_losses},
                "train_data": float(recent[:, 0].mean()), "train_battery": float(recent[:, 1].mean())}
         row["train_s"] = round(p.wall_s - p.eval_s, 2)      # wall-clock of training alone, up to this evaluation
