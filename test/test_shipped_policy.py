@@ -37,15 +37,18 @@ def test_committed_evaluation_is_reproduced(world, folder):
 def test_shipped_policy_against_naive_on_placements_no_evaluation_used(world):
     """Quality, on 5 placements that neither checkpoint selection nor the committed evaluation saw (seeds 3e6+).
 
-    What the shipped policy achieves of issue 3's targets, checked so that a regression fails: at w = (0, 1) it
-    flies home for ≤ 34 battery units (the shortest path costs 32); its greedy front dominates every Naive point
-    (N = 0..K: some front point collects at least as much for no more battery), and its hypervolume clearly beats
-    Naive's. Not achieved, and so not asserted: ≥ 95 % of the data at w = (1, 0) (README, "Where the learner
-    stands")."""
+    What the shipped policy (session 10: MOSAC-τ that learns from the planner's demonstrations, averaged actor)
+    achieves of issue 3's targets, checked so that a regression fails: at w = (0, 1) it flies home for ≤ 34
+    battery units (the shortest path costs 32); its greedy front dominates every Naive point (N = 0..K: some
+    front point collects at least as much for no more battery), and its hypervolume clearly beats Naive's. At
+    w = (1, 0) it collects ≥ 90 % of the data (93.8 % here; sessions 4–9's policy 78.5 %): a guard on what was
+    reached, not the issue's 95 %, which it does not reach (README, "Where the learner stands")."""
     policy = MosacPolicy.load(SHIPPED / "policy.pt", world.scenario, greedy=True)
     greedy = evaluate_preference_policy(world, policy.act_batch, "greedy", placements=5, seed_base=3_000_000)
     naive = evaluate_naive(world, placements=5, seed_base=3_000_000)
     assert greedy.battery[0] <= 34.0
+    data_end, _ = greedy.ends()
+    assert data_end >= 0.90, data_end
     front = greedy.front()
     for n, point in enumerate(naive.returns):          # (data fraction, −battery fraction) for N = 0..K
         assert (front >= point).all(axis=1).any(), (n, point)

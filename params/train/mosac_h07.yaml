@@ -5,11 +5,16 @@ mosac_trainer:
     name: MOSAC-H07
     scenario: ../scenario.yaml
     seed: 0
-    total_steps: 500000
+    total_steps: 700000
     num_envs: 16
     warmup_steps: 10000
     exploring_starts: 0.5
     guided_missions: 0.25
+    guided_planned: 1.0
+    guided_planned_random: 0.0
+    self_imitation: 0.2
+    self_imitation_critic: 0.1
+    self_imitation_source: planned
     warmup_random: 0.2
     updates_per_step: 0.5
     batch_size: 128
@@ -33,4 +38,7 @@ mosac_trainer:
     eval_every: 20000
     eval_placements: 5
     checkpoint_every: 20000
-    threads: 2
+    threads: 1
+    precision: bfloat16
+    compile_losses: true
+    actor_average: 0.0001

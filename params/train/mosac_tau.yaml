@@ -1,24 +1,31 @@
-# MOSAC-τ, the shipped policy's config (paper Sec. III-D). The paper's settings are kept where it gives them
-# (H0 = 0.6·H_max → H_final = 0.3·H_max, τ0 = 5 → τ_final = 1.5 over μ_τ = 100K steps, 2 × 256 MLPs, J = 3,
-# 500K environment steps). Parameters the paper leaves open are chosen here and explained in README.md
-# ("Parameters the paper left open"): among them, half an update per environment step over 16 parallel
-# scenarios (twice the placements per update of the paper's protocol, for the same compute) and layer-normalised
-# critics (the plain ones diverged after ~60K updates in every run of session 1), exploring starts (half the
-# training missions begin from a random feasible state; evaluation: p_I only) and guided missions (a quarter are
-# flown by the Naive family with 20 % random actions: missions that reach p_F with battery to spare, which a
-# high-entropy policy almost never flies — without them the critic cannot see that flying home saves energy),
-# and networks that read the devices nearest first (device_order: nearest, session 4: exactly invariant to the
-# devices' numbering; the observation itself keeps its fixed order — uav_morl/learn/networks.py nearest_first).
+# MOSAC-τ, the shipped policy's config (paper Sec. III-D; session 10: run as
+# params/train/mosac_tau_planned_sil_exact_q01_avg.yaml, whose parameters these are, with total_steps 700000). The
+# paper's settings are kept where it gives them (H0 = 0.6·H_max → H_final = 0.3·H_max, τ0 = 5 → τ_final = 1.5 over
+# μ_τ = 100K steps, 2 × 256 MLPs, J = 3). Parameters the paper leaves open are chosen here and explained in
+# README.md ("Parameters the paper left open"): half an update per environment step over 16 parallel scenarios,
+# layer-normalised critics, exploring starts (half the training missions begin from a random feasible state;
+# evaluation: p_I only), networks that read the devices nearest first (device_order: nearest), 700K steps, and
+# what MOSAC learns from besides its own missions: a quarter of the training missions are flown by the
+# full-knowledge planner's tour for the mission's own preference, as planned (guided_missions, guided_planned,
+# guided_planned_random 0), and self-imitation learns from those demonstrations only (β_π = 0.2, β_Q = 0.1,
+# self_imitation_source: planned). What is evaluated, selected and shipped is a Polyak average of the actor's
+# weights (actor_average 1e-4). bf16 matrix products and compiled losses on one thread: the arithmetic it was
+# trained with.
 mosac_trainer:
   ros__parameters:
     name: MOSAC-tau
     scenario: ../scenario.yaml
     seed: 0
-    total_steps: 500000
+    total_steps: 700000
     num_envs: 16
     warmup_steps: 10000
     exploring_starts: 0.5
     guided_missions: 0.25
+    guided_planned: 1.0
+    guided_planned_random: 0.0
+    self_imitation: 0.2
+    self_imitation_critic: 0.1
+    self_imitation_source: planned
     warmup_random: 0.2
     updates_per_step: 0.5
     batch_size: 128
@@ -42,4 +49,7 @@ mosac_trainer:
     eval_every: 20000
     eval_placements: 5
     checkpoint_every: 20000
-    threads: 2
+    threads: 1
+    precision: bfloat16
+    compile_losses: true
+    actor_average: 0.0001

@@ -1,7 +1,9 @@
-# The config as run by `uav-morl train --config params/train/mosac_tau_nearest.yaml --out runs/nearest` (seed 0; that
-# file's parameters, all of them, are now params/train/mosac_tau.yaml's, which resumes or repeats the run), all
-# 500 000 steps in one go (75.6 min); policy.pt is its best.pt (step 440 000, the best greedy hypervolume of the
-# training-time evaluations). Scenario path rewritten relative to this folder.
+# The config as run by `uav-morl train --config params/train/mosac_tau_planned_sil_exact_q01_avg.yaml --out
+# runs/avg_s0` (seed 0; that file's parameters, all of them, are now params/train/mosac_tau.yaml's, with
+# total_steps 700000), trained to 500 000 steps and resumed with `--total-steps 700000` (48.6 min in all);
+# policy.pt is its best.pt (step 580 000, the best greedy hypervolume of the training-time evaluations), holding
+# the averaged actor (`actor` — what ships) and the online one (`online_actor`, for diagnosis). Scenario path
+# rewritten relative to this folder.
 mosac_trainer:
   ros__parameters:
     hidden:
@@ -16,18 +18,27 @@ mosac_trainer:
     initial_alpha: 0.01
     critic_layer_norm: true
     device_order: nearest
-    self_imitation: 0.0
-    self_imitation_critic: 0.0
-    name: MOSAC-tau
+    precision: bfloat16
+    compile_losses: true
+    self_imitation: 0.2
+    self_imitation_critic: 0.1
+    self_imitation_own_preference: false
+    actor_average: 0.0001
+    name: MOSAC-tau-planned-sil-exact-q01-avg
     scenario: ../../scenario.yaml
     seed: 0
-    total_steps: 500000
+    total_steps: 700000
     num_envs: 16
     warmup_steps: 10000
     warmup_policy: uniform
     warmup_random: 0.2
     exploring_starts: 0.5
     guided_missions: 0.25
+    guided_random_order: 0.0
+    guided_planned: 1.0
+    guided_planned_random: 0.0
+    self_imitation_source: planned
+    behaviour_concentration: 1.0
     n_step: 1
     updates_per_step: 0.5
     batch_size: 128
@@ -41,4 +52,4 @@ mosac_trainer:
     eval_every: 20000
     eval_placements: 5
     checkpoint_every: 20000
-    threads: 2
+    threads: 1

@@ -1,3 +1,7 @@
+# The config as run by `uav-morl train --config params/train/mosac_tau_planned_sil_exact_q01_avg.yaml --out
+# runs/avg_s1 --seed 1 --threads 1` (the shipped config's parameters, seed 1), trained to 500 000 steps and
+# resumed with `--total-steps 700000` (48.5 min in all); policy.pt is its best.pt (step 520 000). Scenario path
+# rewritten relative to this folder.
 mosac_trainer:
   ros__parameters:
     hidden:
@@ -12,12 +16,16 @@ mosac_trainer:
     initial_alpha: 0.01
     critic_layer_norm: true
     device_order: nearest
-    self_imitation: 0.0
-    self_imitation_critic: 0.0
-    name: MOSAC-tau
-    scenario: ../scenario.yaml
+    precision: bfloat16
+    compile_losses: true
+    self_imitation: 0.2
+    self_imitation_critic: 0.1
+    self_imitation_own_preference: false
+    actor_average: 0.0001
+    name: MOSAC-tau-planned-sil-exact-q01-avg
+    scenario: ../../../../scenario.yaml
     seed: 1
-    total_steps: 500000
+    total_steps: 700000
     num_envs: 16
     warmup_steps: 10000
     warmup_policy: uniform
@@ -25,6 +33,10 @@ mosac_trainer:
     exploring_starts: 0.5
     guided_missions: 0.25
     guided_random_order: 0.0
+    guided_planned: 1.0
+    guided_planned_random: 0.0
+    self_imitation_source: planned
+    behaviour_concentration: 1.0
     n_step: 1
     updates_per_step: 0.5
     batch_size: 128
