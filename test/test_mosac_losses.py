@@ -135,7 +135,7 @@ def test_averaged_actor_is_a_polyak_average_that_leaves_training_unchanged():
     deployed = averaged.act(obs, w, mask, greedy=True, deployed=True)
     assert torch.equal(online, plain.act(obs, w, mask, greedy=True))
     assert torch.equal(deployed, averaged.average_actor(obs, w).argmax(dim=-1))
-    with pytest.raises(ValueError, match="actor_average must lie in \\[0, 1\\], got 1.5"):
+    with pytest.raises(ValueError, match="actor_average must lie in \\[0, 1\\), got 1.5"):
         Mosac(6, 5, 2, MosacHyperparameters(hidden=[16], actor_average=1.5))
 
 

@@ -66,6 +66,16 @@ def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imit
             assert torch.equal(shipped["actor"][name], value)
             assert torch.equal(shipped["online_actor"][name], second.agent.actor.state_dict()[name])
         assert any(not torch.equal(shipped["actor"][k], shipped["online_actor"][k]) for k in shipped["actor"])
+        # the training-time evaluation is of the averaged actor (what policy.pt ships), not of the online one
+        from uav_morl.learn.evaluation import evaluate_preference_policy
+        final = MosacPolicy.load(tmp_path / "straight" / "policy.pt", scenario)
+        hv = evaluate_preference_policy(world, final.act_batch, "averaged", placements=1).metrics["hypervolume"]
+        final.actor.load_state_dict(checkpoint.load(tmp_path / "straight" / "policy.pt")["online_actor"])
+        online = evaluate_preference_policy(world, final.act_batch, "online", placements=1)
+        assert rows_a[-1]["greedy_hypervolume"] == pytest.approx(hv)
+        assert np.abs(online.returns - evaluate_preference_policy(
+            world, MosacPolicy.load(tmp_path / "straight" / "policy.pt", scenario).act_batch, "averaged",
+            placements=1).returns).max() > 0
 
 
 def rows_of(run):
@@ -143,6 +153,7 @@ def test_unsafe_or_corrupt_checkpoints_are_refused(tmp_path):
     ("demonstration", -1.0, "'demonstration' must be a non-negative number, got -1.0"),
     ("actor_average", 1.0, "'actor_average' must lie in [0, 1), got 1.0"),
     ("actor_average", -0.01, "'actor_average' must lie in [0, 1), got -0.01"),
+    ("actor_average", "1e-4", "'actor_average' must lie in [0, 1), got '1e-4'"),
 ])
 def test_config_validation(key, value, message):
     with pytest.raises(ConfigError) as err:

@@ -1,3 +1,5 @@
+# (Session 10: "the shipped config" and "mosac_tau.yaml" below mean MOSAC-τ as shipped in sessions 4–9, now
+# params/train/previous/mosac_tau_session4.yaml, which is what this experiment changes one thing on.)
 # Experiment (session 8): the shipped MOSAC-τ config with the learner's fast path on — bf16 matrix products
 # (precision: bfloat16; weights, Adam state, outputs and losses stay float32) and compiled losses
 # (compile_losses: true) — to measure whether training quality survives them: on this AMX Xeon they make the

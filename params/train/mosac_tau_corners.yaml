@@ -1,3 +1,5 @@
+# (Session 10: "the shipped config" and "mosac_tau.yaml" below mean MOSAC-τ as shipped in sessions 4–9, now
+# params/train/previous/mosac_tau_session4.yaml, which is what this experiment changes one thing on.)
 # Experiment (session 6): the shipped MOSAC-τ config with one change, behaviour_concentration = 0.5: each training
 # mission's preference is drawn from Dirichlet(0.5, 0.5) (the arcsine law on w_data) instead of uniformly on the
 # simplex. Why: the data end (w = (1, 0)) is what misses its target, and under the uniform D_W only 10 % of the

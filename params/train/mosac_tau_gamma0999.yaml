@@ -1,3 +1,5 @@
+# (Session 10: "the shipped config" and "mosac_tau.yaml" below mean MOSAC-τ as shipped in sessions 4–9, now
+# params/train/previous/mosac_tau_session4.yaml, which is what this experiment changes one thing on.)
 # Experiment (session 5): the shipped MOSAC-τ config with one change, γ = 0.999 instead of 0.995. Why: the
 # evaluation is undiscounted, and at w = (1, 0) the shipped policy misses whole devices far from its route. With
 # γ = 0.995 over a ~100-slot mission, a tour that empties the near devices early and never reaches the far one is

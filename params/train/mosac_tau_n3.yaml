@@ -1,3 +1,5 @@
+# (Session 10: "the shipped config" and "mosac_tau.yaml" below mean MOSAC-τ as shipped in sessions 4–9, now
+# params/train/previous/mosac_tau_session4.yaml, which is what this experiment changes one thing on.)
 # MOSAC-τ with 3-step critic targets (n_step: 3, not in the paper; see uav_morl/learn/replay.py): otherwise
 # the config of params/train/mosac_tau.yaml as it was when this ran
 # (device_order: fixed; the shipped config now reads the devices nearest first), whose comment follows.

@@ -1,3 +1,5 @@
+# (Session 10: "the shipped config" and "mosac_tau.yaml" below mean MOSAC-τ as shipped in sessions 4–9, now
+# params/train/previous/mosac_tau_session4.yaml, which is what this experiment changes one thing on.)
 # Experiment (session 7): the shipped MOSAC-τ config with one change, guided_planned = 1: the guided missions (a
 # quarter of the training missions) fly the full-knowledge planner's tour for the mission's own preference
 # (uav_morl/references/tour.py best_tour: the 24 best tours by a mean-channel model flown from the mission's

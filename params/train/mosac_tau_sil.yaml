@@ -1,3 +1,5 @@
+# (Session 10: "the shipped config" and "mosac_tau.yaml" below mean MOSAC-τ as shipped in sessions 4–9, now
+# params/train/previous/mosac_tau_session4.yaml, which is what this experiment changes one thing on.)
 # MOSAC-τ with self-imitation (self_imitation: 1.0 on the actor, self_imitation_critic: 0.01 on the critics; not in
 # the paper, see uav_morl/learn/mosac.py self_imitation_losses): otherwise the config of
 # params/train/mosac_tau.yaml as it was when this ran

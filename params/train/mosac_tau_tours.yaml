@@ -1,3 +1,5 @@
+# (Session 10: "the shipped config" and "mosac_tau.yaml" below mean MOSAC-τ as shipped in sessions 4–9, now
+# params/train/previous/mosac_tau_session4.yaml, which is what this experiment changes one thing on.)
 # Experiment (session 5): the shipped MOSAC-τ config with one change, random tours among the guided missions
 # (guided_random_order: 0.5). Half the guided missions visit N devices drawn at random, in a random order, instead
 # of Naive's nearest first. Why: at w = (1, 0) the shipped policy misses whole devices in the corners of the map

@@ -1,3 +1,5 @@
+# (Session 10: "the shipped config" and "mosac_tau.yaml" below mean MOSAC-τ as shipped in sessions 4–9, now
+# params/train/previous/mosac_tau_session4.yaml, which is what this experiment changes one thing on.)
 # Experiment (session 8): the shipped MOSAC-τ config at one gradient update per environment step (the paper's
 # protocol ratio) instead of half: twice the updates on the same data, affordable with the learner's fast path
 # (bf16 products, compiled losses), which come along. Why: the data end (w = (1, 0)) misses far devices because

@@ -1,3 +1,5 @@
+# (Session 10: "the shipped config" and "mosac_tau.yaml" below mean MOSAC-τ as shipped in sessions 4–9, now
+# params/train/previous/mosac_tau_session4.yaml, which is what this experiment changes one thing on.)
 # Experiment (session 8): the shipped MOSAC-τ config with 2 × 512 networks (actor and critics) instead of the
 # paper's 2 × 256, with the learner's fast path (bf16 products, compiled losses). Why: the policy is a reactive
 # MLP that must pick, from the current observation alone, a tour through up to six devices under a battery limit;

@@ -143,8 +143,10 @@ class TrainConfig(MosacHyperparameters):
         if self.demonstration > 0 and not (self.self_imitation_own_preference and self.imitates
                                            and self.self_imitation_source == "planned"):
             raise ConfigError(f"training parameter 'demonstration' = {self.demonstration!r} clones the planner's "
-                              "tours at their own preferences: it needs self_imitation_source = 'planned', "
-                              "self_imitation_own_preference = true and self-imitation on")
+                              "tours at their own preferences: it needs self_imitation_source = 'planned' (got "
+                              f"{self.self_imitation_source!r}), self_imitation_own_preference = true (got "
+                              f"{self.self_imitation_own_preference!r}) and self_imitation or self_imitation_critic "
+                              f"> 0 (got {self.self_imitation!r}, {self.self_imitation_critic!r})")
         if self.precision not in PRECISIONS:
             raise ConfigError(f"training parameter 'precision' must be one of {', '.join(PRECISIONS)}, got "
                               f"{self.precision!r}")
@@ -167,7 +169,8 @@ class TrainConfig(MosacHyperparameters):
         if not 0 <= self.guided_planned_random <= 1:
             raise ConfigError(f"training parameter 'guided_planned_random' must lie in [0, 1], got "
                               f"{self.guided_planned_random!r}")
-        if not 0 <= self.actor_average < 1:
+        if (isinstance(self.actor_average, bool) or not isinstance(self.actor_average, (int, float))
+                or not 0 <= self.actor_average < 1):
             raise ConfigError(f"training parameter 'actor_average' must lie in [0, 1), got {self.actor_average!r}")
         if not 0 <= self.gamma <= 1:   # 1 is sound here: every mission ends within max_steps slots
             raise ConfigError(f"training parameter 'gamma' must lie in [0, 1], got {self.gamma!r}")

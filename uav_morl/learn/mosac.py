@@ -215,8 +215,8 @@ class Mosac(nn.Module):
         self.hp = hp or MosacHyperparameters()
         if self.hp.precision not in PRECISIONS:
             raise ValueError(f"precision must be one of {PRECISIONS}, got {self.hp.precision!r}")
-        if not 0 <= self.hp.actor_average <= 1:
-            raise ValueError(f"actor_average must lie in [0, 1], got {self.hp.actor_average!r}")
+        if not 0 <= self.hp.actor_average < 1:
+            raise ValueError(f"actor_average must lie in [0, 1), got {self.hp.actor_average!r}")
         self.obs_dim, self.num_actions, self.num_objectives = obs_dim, num_actions, num_objectives
         torch.manual_seed(seed)
         self.actor = Actor(obs_dim, num_objectives, num_actions, self.hp.hidden, self.hp.device_order)
