@@ -19,9 +19,11 @@ def test_shipped_files_are_there():
         assert (SHIPPED / name).stat().st_size > 100, name
 
 
-@pytest.mark.parametrize("folder", [SHIPPED, SHIPPED / "reproduction" / "seed1"], ids=["shipped", "seed1"])
+@pytest.mark.parametrize("folder", [SHIPPED, SHIPPED / "reproduction" / "seed1", SHIPPED / "reproduction" / "seed2"],
+                         ids=["shipped", "seed1", "seed2"])
 def test_committed_evaluation_is_reproduced(world, folder):
-    """The evaluations committed beside the shipped policy and beside its second seed are what they do."""
+    """The evaluations committed beside the shipped policy and beside its reproductions (seeds 1 and 2) are what they
+    do."""
     committed = json.loads((folder / "evaluation.json").read_text())
     policy = MosacPolicy.load(folder / "policy.pt", world.scenario, greedy=True)
     placements = committed["placements"]
