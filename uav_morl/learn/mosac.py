@@ -236,6 +236,8 @@ class Mosac(nn.Module):
         self._target = list(self.target_critic.parameters())
         if self.hp.actor_average > 0:
             self.average_actor = copy.deepcopy(self.actor).requires_grad_(False)
+            self._actor_params = list(self.actor.parameters())
+            self._average_params = list(self.average_actor.parameters())
         if self.hp.compile_losses:
             self._losses = torch.compile(self._losses, dynamic=False)
 
@@ -296,8 +298,7 @@ class Mosac(nn.Module):
         with torch.no_grad():
             torch._foreach_lerp_(self._target, self._online, self.hp.polyak)      # Alg. 1 step 18
             if self.hp.actor_average > 0:                                         # φ̄ ← φ̄ + ρ̄(φ − φ̄)
-                torch._foreach_lerp_(list(self.average_actor.parameters()), list(self.actor.parameters()),
-                                     self.hp.actor_average)
+                torch._foreach_lerp_(self._average_params, self._actor_params, self.hp.actor_average)
         return report
 
     def _losses(self, obs, action, reward, next_obs, not_done, mask, next_mask, w, entropy_fraction, ret, ret_valid,
