@@ -42,18 +42,17 @@ def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imit
     for a, b in zip(straight.agent.state_dict().values(), second.agent.state_dict().values()):
         assert torch.equal(a, b)
     assert torch.equal(straight.buffer.obs, second.buffer.obs)
+    rows_a, rows_b = rows_of(tmp_path / "straight"), rows_of(tmp_path / "split")
     if imitation:
         assert torch.equal(straight.buffer.ret, second.buffer.ret) and straight.buffer.ret_valid.any()
         assert "sil_active" in straight.last_losses
     if own:                                     # each row keeps its mission's preference, a point of the simplex
-        assert float(straight.last_losses["demo_nll"]) > 0 and "demo_nll" in rows_of(tmp_path / "straight")[-1]
+        assert float(straight.last_losses["demo_nll"]) > 0 and "demo_nll" in rows_a[-1]
         kept = second.buffer.ret_preference[:second.buffer.size]
         assert torch.equal(straight.buffer.ret_preference, second.buffer.ret_preference)
         assert torch.allclose(kept.sum(dim=1), torch.ones(len(kept))) and len(torch.unique(kept[:, 0])) > 2
     assert np.array_equal(straight.obs, second.obs)
     assert straight.progress.planned == second.progress.planned and (straight.progress.planned > 0) == (planned > 0)
-    rows_a = [json.loads(line) for line in (tmp_path / "straight" / "metrics.jsonl").read_text().splitlines()]
-    rows_b = [json.loads(line) for line in (tmp_path / "split" / "metrics.jsonl").read_text().splitlines()]
     assert 0 <= rows_a[-1]["greedy_data_at_data_end"] <= 1
     assert rows_a[-1]["greedy_battery_at_energy_end"] >= scenario.shortest_path_cost
     keys = [k for k in rows_a[-1] if k.startswith(("greedy", "stochastic"))]
@@ -68,14 +67,12 @@ def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imit
         assert any(not torch.equal(shipped["actor"][k], shipped["online_actor"][k]) for k in shipped["actor"])
         # the training-time evaluation is of the averaged actor (what policy.pt ships), not of the online one
         from uav_morl.learn.evaluation import evaluate_preference_policy
-        final = MosacPolicy.load(tmp_path / "straight" / "policy.pt", scenario)
-        hv = evaluate_preference_policy(world, final.act_batch, "averaged", placements=1).metrics["hypervolume"]
-        final.actor.load_state_dict(checkpoint.load(tmp_path / "straight" / "policy.pt")["online_actor"])
+        final = MosacPolicy.load(tmp_path / "split" / "policy.pt", scenario)
+        averaged = evaluate_preference_policy(world, final.act_batch, "averaged", placements=1)
+        final.actor.load_state_dict(shipped["online_actor"])
         online = evaluate_preference_policy(world, final.act_batch, "online", placements=1)
-        assert rows_a[-1]["greedy_hypervolume"] == pytest.approx(hv)
-        assert np.abs(online.returns - evaluate_preference_policy(
-            world, MosacPolicy.load(tmp_path / "straight" / "policy.pt", scenario).act_batch, "averaged",
-            placements=1).returns).max() > 0
+        assert rows_b[-1]["greedy_hypervolume"] == pytest.approx(averaged.metrics["hypervolume"])
+        assert np.abs(online.returns - averaged.returns).max() > 0
 
 
 def rows_of(run):
@@ -205,8 +202,8 @@ def test_shipped_configs_follow_the_paper():
             # first
             differ -= {"device_order"} if cfg.device_order == "fixed" else set()
             differ -= {"threads"}              # how many cores a run takes is not part of the experiment
-            # self-imitation's and cloning's weights and source count as one change; the learner's speed settings come along
-            # with an experiment, or are the experiment
+            # self-imitation's and cloning's weights and source count as one change; the learner's speed settings
+            # come along with an experiment, or are the experiment
             changes = [c for c in [differ & imitation, *({k} for k in differ - imitation - speed)] if c]
             assert len(changes) == 1 or (not changes and differ == speed), (stem, differ)
 
