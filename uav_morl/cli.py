@@ -70,13 +70,13 @@ def _cmd_train(args: argparse.Namespace) -> int:
             print(f"{args.out} already holds a run; offline training does not resume (the replay is rebuilt from "
                   f"the bags): use a new --out", file=sys.stderr)
             return 2
-        trainer = OfflineTrainer(cfg, scenario, args.out, args.from_bags)
+        trainer = OfflineTrainer(cfg, scenario, args.out, args.from_bags, snapshots=args.snapshots)
         out = trainer.run(show_progress=not args.quiet)
         print(f"trained {cfg.name} offline from {trainer.source['transitions']:,} transitions to "
               f"{trainer.progress.updates:,} updates ({trainer.progress.wall_s / 60:.1f} min); policy: "
               f"{out / 'policy.pt'}, metrics: {out / 'metrics.csv'}")
         return 0
-    trainer = resume_or_start(cfg, scenario, args.out, resume=not args.no_resume)
+    trainer = resume_or_start(cfg, scenario, args.out, resume=not args.no_resume, snapshots=args.snapshots)
     if trainer.progress.step:
         print(f"resuming {args.out} at step {trainer.progress.step:,}")
     out = trainer.run(show_progress=not args.quiet)
@@ -90,6 +90,24 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
     evaluate_checkpoint(args.checkpoint, args.out, params=args.params, placements=args.placements,
                         trajectory_seed=args.seed, seed_base=args.seed_base, planner=args.planner)
+    return 0
+
+
+def _cmd_select(args: argparse.Namespace) -> int:
+    from uav_morl.console import make_console
+    from uav_morl.learn.selection import Targets, judge, selection_table, snapshots_of, write_selection
+    from uav_morl.scenario import Scenario
+    from uav_morl.sim.world import world_for
+
+    targets = Targets(args.data_target, args.battery_target)
+    world = world_for(Scenario.load(args.params))
+    candidates = judge(world, snapshots_of(args.runs), args.placements, args.seed_base, show_progress=not args.quiet)
+    chosen = write_selection(args.out, candidates, targets, args.placements, args.seed_base)
+    console = make_console()
+    console.print(selection_table(candidates, targets))
+    console.print(f"selected {chosen.path} (step {chosen.step:,}, {chosen.targets_met(targets)} of 3 targets on "
+                  f"{args.placements} validation placements, seeds {args.seed_base}+); copied to "
+                  f"{Path(args.out) / 'policy.pt'}; every candidate in {Path(args.out) / 'selection.csv'}")
     return 0
 
 
@@ -243,6 +261,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="override the config's torch threads (two runs side by side: 1 each)")
     train.add_argument("--no-resume", action="store_true", help="ignore a trainer_state.pt in --out")
     train.add_argument("--quiet", action="store_true", help="no progress bar")
+    train.add_argument("--snapshots", action="store_true",
+                       help="keep the policy of every evaluation in OUT/snapshots/ (for uav-morl select); "
+                            "training is unchanged")
     train.add_argument("--from-bags", default=None, metavar="DIR",
                        help="train offline from the transitions of the MCAP bags in DIR (no simulator in the loop)")
     train.set_defaults(func=_cmd_train)
@@ -259,6 +280,19 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--planner", action="store_true",
                           help="also the full-knowledge planner's front, and each front's share of its hypervolume")
     evaluate.set_defaults(func=_cmd_evaluate)
+
+    select = sub.add_parser("select", help="choose one policy among runs' snapshots on validation placements "
+                                           "(issue 3's targets first, then hypervolume)")
+    select.add_argument("runs", nargs="+", help="run folders trained with --snapshots")
+    select.add_argument("--out", required=True, help="folder for selection.csv, selection.json and policy.pt")
+    select.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")
+    select.add_argument("--placements", type=int, default=50, help="validation placements per preference")
+    select.add_argument("--seed-base", type=int, default=1_000_000,
+                        help="first validation placement seed (keep it apart from the held-out sets reported on)")
+    select.add_argument("--data-target", type=float, default=0.95, help="share of the data to collect at w = (1, 0)")
+    select.add_argument("--battery-target", type=float, default=34.0, help="battery units at most at w = (0, 1)")
+    select.add_argument("--quiet", action="store_true", help="no progress bar")
+    select.set_defaults(func=_cmd_select)
 
     demo = sub.add_parser("demo", help="fly missions and write their pictures (the README's main job)")
     demo.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")

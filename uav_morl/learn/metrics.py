@@ -19,6 +19,12 @@ def non_dominated(points: np.ndarray) -> np.ndarray:
     return points[keep]
 
 
+def covered(front: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """For each point, whether some front point is at least as good in every objective (weak dominance)."""
+    front, points = np.asarray(front, np.float64).reshape(-1, 2), np.asarray(points, np.float64).reshape(-1, 2)
+    return np.array([bool(np.all(front >= p, axis=1).any()) for p in points], dtype=bool)
+
+
 def hypervolume(points: np.ndarray, reference: np.ndarray = REFERENCE_POINT) -> float:
     """Area dominated by the front and dominating the reference point (2 objectives)."""
     front = non_dominated(points)

@@ -64,8 +64,12 @@ def agent_policy(agent: Mosac, greedy: bool, generator: torch.Generator | None =
 
 
 class Trainer:
-    def __init__(self, config: TrainConfig, scenario: Scenario, out: str | Path, world: World | None = None):
+    def __init__(self, config: TrainConfig, scenario: Scenario, out: str | Path, world: World | None = None,
+                 snapshots: bool = False):
         self.cfg, self.scenario, self.out = config, scenario, Path(out)
+        # keep the deployed policy of every evaluation as snapshots/step_NNNNNNN.pt, for `uav-morl select`
+        # (bookkeeping only: it draws no random numbers, so a run with snapshots trains bit for bit the same)
+        self.snapshots = snapshots
         self.world = world if world is not None else world_for(scenario)
         torch.set_num_threads(config.threads)
         obs_dim = observation_size(scenario.num_devices)
@@ -315,7 +319,14 @@ class Trainer:
         if row["greedy_hypervolume"] > p.best_hv:
             p.best_hv = row["greedy_hypervolume"]
             checkpoint.save(self.out / "best.pt", self.policy_payload())
+        if self.snapshots:
+            checkpoint.save(snapshot_path(self.out, p.step), self.policy_payload())
         return row
+
+
+def snapshot_path(run: str | Path, step: int) -> Path:
+    """Where a run started with snapshots keeps the deployed policy evaluated at ``step``."""
+    return Path(run) / "snapshots" / f"step_{step:07d}.pt"
 
 
 def _tensors(value):
@@ -339,8 +350,9 @@ def _arrays(value):
     return value
 
 
-def resume_or_start(config: TrainConfig, scenario: Scenario, out: str | Path, resume: bool = True) -> Trainer:
-    trainer = Trainer(config, scenario, out)
+def resume_or_start(config: TrainConfig, scenario: Scenario, out: str | Path, resume: bool = True,
+                    snapshots: bool = False) -> Trainer:
+    trainer = Trainer(config, scenario, out, snapshots=snapshots)
     state_path = Path(out) / "trainer_state.pt"
     if resume and state_path.exists():
         state = checkpoint.load(state_path)
