@@ -1,6 +1,6 @@
 """Snapshot selection (`uav-morl select`): a run with snapshots keeps one policy per evaluation and trains the same
-as one without; the rule ranks issue 3's targets first, then hypervolume; the figures it ranks by are the
-evaluation's own."""
+as one without; the rule ranks the battery and Naive constraints first, then the data end, then hypervolume; the
+figures it ranks by are the evaluation's own."""
 
 import csv
 import json
@@ -53,20 +53,21 @@ def candidate(step, hv, data, battery, naive=7, run="r"):
     return Candidate(f"{run}/snapshots/step_{step:07d}.pt", run, step, hv, data, battery, naive, 7)
 
 
-def test_rule_ranks_targets_met_before_hypervolume():
+def test_rule_ranks_constraints_then_the_data_end_then_hypervolume():
     targets = Targets()
-    high_hv_short_of_data = candidate(100, 0.53, 0.949, 32.0)
-    all_targets = candidate(200, 0.50, 0.95, 34.0)
-    all_targets_better_hv = candidate(300, 0.51, 0.96, 33.0)
+    high_hv = candidate(100, 0.53, 0.90, 32.0)
+    more_data = candidate(200, 0.50, 0.92, 34.0)
+    more_data_better_hv = candidate(300, 0.51, 0.92, 33.0)
     naive_missed = candidate(400, 0.60, 0.99, 32.0, naive=6)
-    order = ranked([high_hv_short_of_data, all_targets, naive_missed, all_targets_better_hv], targets)
-    assert order[0] is all_targets_better_hv and order[1] is all_targets
-    assert [c.targets_met(targets) for c in order] == [3, 3, 2, 2]
-    assert order[2] is naive_missed                       # 2 of 3 each: the higher hypervolume first
+    too_much_battery = candidate(500, 0.60, 0.99, 34.5)
+    order = ranked([high_hv, more_data, naive_missed, too_much_battery, more_data_better_hv], targets)
+    assert order[:3] == [more_data_better_hv, more_data, high_hv]      # equal data: the higher hypervolume first
+    assert [c.constraints_met(targets) for c in order] == [2, 2, 2, 1, 1]
+    assert order[3] is naive_missed                                   # 1 of 2 each: the earlier step (equal figures)
     tie = ranked([candidate(500, 0.5, 0.97, 32.0), candidate(300, 0.5, 0.97, 32.0)], targets)
-    assert tie[0].step == 300                             # equal figures: the earlier step
-    assert candidate(1, 0.5, 0.97, 34.5).targets_met(targets) == 2
-    assert candidate(1, 0.5, 0.97, 34.5).targets_met(Targets(battery_units=35.0)) == 3
+    assert tie[0].step == 300
+    assert [c.targets_met(targets) for c in (high_hv, candidate(1, 0.5, 0.95, 34.0), too_much_battery)] == [2, 3, 2]
+    assert too_much_battery.constraints_met(Targets(battery_units=35.0)) == 2
 
 
 @pytest.mark.parametrize("kwargs, message", [(dict(data_share=1.5), "'data_share' = 1.5"),

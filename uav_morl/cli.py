@@ -282,7 +282,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.set_defaults(func=_cmd_evaluate)
 
     select = sub.add_parser("select", help="choose one policy among runs' snapshots on validation placements "
-                                           "(issue 3's targets first, then hypervolume)")
+                                           "(battery and Naive constraints, then the data end, then hypervolume)")
     select.add_argument("runs", nargs="+", help="run folders trained with --snapshots")
     select.add_argument("--out", required=True, help="folder for selection.csv, selection.json and policy.pt")
     select.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")

@@ -3,15 +3,19 @@
 A run trained with ``--snapshots`` keeps the deployed policy of every evaluation. Each snapshot is flown greedily
 for the 101 test preferences on ``placements`` validation placements (seeds ``seed_base``+, the placements the
 training-time evaluations draw from, disjoint from the held-out sets a shipped policy is reported on: 2e6+ and the
-quality test's 3e6+). The rule, issue 3's targets first and then the paper's indicator:
+quality test's 3e6+). The rule:
 
-1. the number of targets the snapshot meets there: at w = (1, 0) it collects ≥ ``data_share`` of the data; at
-   w = (0, 1) it spends ≤ ``battery_units``; its front covers every Naive point (N = 0..K) on the same placements;
-2. among those meeting the most, the highest greedy hypervolume (then the earlier step, then the run's order).
+1. the number of constraints the snapshot meets there: at w = (0, 1) it spends ≤ ``battery_units``; its front
+   covers every Naive point (N = 0..K) on the same placements;
+2. among those meeting the most, the highest data share at w = (1, 0), the target the learner is furthest from;
+3. then the highest greedy hypervolume, then the earlier step, then the run's order.
 
-Training-time ``best.pt`` keeps the highest hypervolume on 5 placements alone; on the data end that choice is a
-matter of chance (README, "Where the learner stands"), which is why this rule looks at the targets first and on
-10× as many placements.
+The data end is maximised, not held to issue 3's threshold (``data_share``, which the table still reports as a
+target met or not): what share is reachable depends on the placements. The full-knowledge planner collects
+93.7 % at w = (1, 0) on the first 50 validation placements and 97.3 % on the 20 held-out ones, so a 95 % threshold
+on validation would leave the data end out of the choice altogether. Training-time ``best.pt`` keeps the highest
+hypervolume on 5 placements alone; on the data end that choice is a matter of chance (README, "Where the learner
+stands"), which is why this rule looks at the data end, and on 10× as many placements.
 """
 
 import csv
@@ -55,7 +59,12 @@ class Candidate:
     naive_covered: int         # Naive points (N = 0..K) the front covers
     naive_points: int
 
+    def constraints_met(self, targets: Targets) -> int:
+        """The rule's first key: battery at w = (0, 1) and the Naive points covered."""
+        return int(self.battery_units <= targets.battery_units) + int(self.naive_covered == self.naive_points)
+
     def targets_met(self, targets: Targets) -> int:
+        """Issue 3's three targets, the data threshold included (reported; the rule ranks by ``constraints_met``)."""
         return (int(self.data_share >= targets.data_share) + int(self.battery_units <= targets.battery_units)
                 + int(self.naive_covered == self.naive_points))
 
@@ -93,8 +102,10 @@ def ranked(candidates: list[Candidate], targets: Targets) -> list[Candidate]:
     """Best first, by the rule in the module's docstring."""
     if not candidates:
         raise ValueError("no candidates to select from")
-    order = sorted(range(len(candidates)), key=lambda i: (-candidates[i].targets_met(targets),
-                                                          -candidates[i].hypervolume, candidates[i].step, i))
+    def key(i):
+        c = candidates[i]
+        return -c.constraints_met(targets), -c.data_share, -c.hypervolume, c.step, i
+    order = sorted(range(len(candidates)), key=key)
     return [candidates[i] for i in order]
 
 
@@ -112,7 +123,8 @@ def write_selection(out: str | Path, candidates: list[Candidate], targets: Targe
             writer.writerow({**asdict(c), "targets_met": c.targets_met(targets)})
     chosen = order[0]
     (out / "selection.json").write_text(json.dumps({
-        "rule": "most of issue 3's targets met on the validation placements, then the highest greedy hypervolume",
+        "rule": "most constraints met on the validation placements (battery at w = (0, 1), Naive covered), then "
+                "the highest data share at w = (1, 0), then the highest greedy hypervolume",
         "targets": asdict(targets), "placements": placements, "seed_base": seed_base,
         "candidates": len(candidates), "chosen": {**asdict(chosen), "targets_met": chosen.targets_met(targets)},
     }, indent=1))
