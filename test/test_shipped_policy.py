@@ -19,10 +19,13 @@ def test_shipped_files_are_there():
         assert (SHIPPED / name).stat().st_size > 100, name
 
 
-@pytest.mark.parametrize("folder", [SHIPPED, SHIPPED / "reproduction" / "seed1", SHIPPED / "reproduction" / "seed2"],
-                         ids=["shipped", "seed1", "seed2"])
+REPRODUCTIONS = [1, 2, 3, 4, 5, 6]       # seeds 1–2: session 10; 3–6: session 11, the shipped config's own command
+
+
+@pytest.mark.parametrize("folder", [SHIPPED, *(SHIPPED / "reproduction" / f"seed{s}" for s in REPRODUCTIONS)],
+                         ids=["shipped", *(f"seed{s}" for s in REPRODUCTIONS)])
 def test_committed_evaluation_is_reproduced(world, folder):
-    """The evaluations committed beside the shipped policy and beside its reproductions (seeds 1 and 2) are what they
+    """The evaluations committed beside the shipped policy and beside its reproductions (seeds 1 to 6) are what they
     do."""
     committed = json.loads((folder / "evaluation.json").read_text())
     policy = MosacPolicy.load(folder / "policy.pt", world.scenario, greedy=True)
