@@ -16,6 +16,10 @@ target met or not): what share is reachable depends on the placements. The full-
 on validation would leave the data end out of the choice altogether. Training-time ``best.pt`` keeps the highest
 hypervolume on 5 placements alone; on the data end that choice is a matter of chance (README, "Where the learner
 stands"), which is why this rule looks at the data end, and on 10× as many placements.
+
+Measured in session 11 (README, "A selection rule that weighs the data end"): over seeds 3–6 of the shipped
+config it chose a snapshot that collects 93.2 % on validation and 90.7 % on the 20 held-out placements, and seed by
+seed it did no better than best.pt. The shipped policy is still its run's best.pt.
 """
 
 import csv
