@@ -69,8 +69,7 @@ class Candidate:
 
     def targets_met(self, targets: Targets) -> int:
         """Issue 3's three targets, the data threshold included (reported; the rule ranks by ``constraints_met``)."""
-        return (int(self.data_share >= targets.data_share) + int(self.battery_units <= targets.battery_units)
-                + int(self.naive_covered == self.naive_points))
+        return self.constraints_met(targets) + int(self.data_share >= targets.data_share)
 
 
 def snapshots_of(runs: list[str | Path]) -> list[Path]:
