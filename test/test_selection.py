@@ -16,10 +16,10 @@ from uav_morl.learn.policy import MosacPolicy
 from uav_morl.learn.selection import Candidate, Targets, judge, ranked, snapshots_of, write_selection
 from uav_morl.learn.trainer import Trainer, snapshot_path
 
-SMALL = dict(name="small", total_steps=600, num_envs=2, warmup_steps=100, updates_per_step=0.5, batch_size=16,
-             buffer_size=1000, hidden=[16], eval_every=200, eval_placements=1, checkpoint_every=600, threads=1,
-             temperature_start=3.0, temperature_end=1.0, temperature_decay_steps=300, entropy_start=0.6,
-             entropy_end=0.3, entropy_decay_steps=300, actor_average=0.05)
+from test_trainer import TINY
+
+SMALL = {**TINY, "name": "small", "total_steps": 600, "eval_every": 200, "checkpoint_every": 600,
+         "actor_average": 0.05}            # test_trainer's tiny run, evaluated three times, with an averaged actor
 
 
 @pytest.fixture(scope="module")

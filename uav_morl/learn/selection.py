@@ -33,6 +33,7 @@ from tqdm import tqdm
 from uav_morl.learn.evaluation import EVAL_SEED_BASE, evaluate_naive, evaluate_preference_policy
 from uav_morl.learn.metrics import covered
 from uav_morl.learn.policy import MosacPolicy
+from uav_morl.learn.trainer import snapshot_paths
 from uav_morl.sim.world import World
 
 
@@ -76,7 +77,7 @@ def snapshots_of(runs: list[str | Path]) -> list[Path]:
     """Every snapshot of ``runs``, run by run, in step order; a run without any is an error naming it."""
     paths = []
     for run in runs:
-        found = sorted(Path(run).glob("snapshots/step_*.pt"))
+        found = snapshot_paths(run)
         if not found:
             raise FileNotFoundError(f"run {run!s}: no snapshots/step_*.pt (train it with --snapshots)")
         paths.extend(found)

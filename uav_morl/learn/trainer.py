@@ -316,17 +316,25 @@ class Trainer:
         rows = [json.loads(line) for line in (self.out / "metrics.jsonl").read_text().splitlines()]
         curves_figure(self.out / "curves.png", rows, f"{self.cfg.name}: held-out evaluations during training "
                                                      f"({self.cfg.eval_placements} placements × 101 preferences)")
-        if row["greedy_hypervolume"] > p.best_hv:
-            p.best_hv = row["greedy_hypervolume"]
-            checkpoint.save(self.out / "best.pt", self.policy_payload())
-        if self.snapshots:
-            checkpoint.save(snapshot_path(self.out, p.step), self.policy_payload())
+        best = row["greedy_hypervolume"] > p.best_hv
+        if best or self.snapshots:
+            payload = self.policy_payload()             # built once when it is both the best and a snapshot
+            if best:
+                p.best_hv = row["greedy_hypervolume"]
+                checkpoint.save(self.out / "best.pt", payload)
+            if self.snapshots:
+                checkpoint.save(snapshot_path(self.out, p.step), payload)
         return row
 
 
 def snapshot_path(run: str | Path, step: int) -> Path:
     """Where a run started with snapshots keeps the deployed policy evaluated at ``step``."""
     return Path(run) / "snapshots" / f"step_{step:07d}.pt"
+
+
+def snapshot_paths(run: str | Path) -> list[Path]:
+    """A run's snapshots, in step order (the names are zero-padded)."""
+    return sorted(snapshot_path(run, 0).parent.glob("step_*.pt"))
 
 
 def _tensors(value):
