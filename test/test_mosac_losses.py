@@ -272,6 +272,48 @@ def test_demonstration_loss_by_hand_and_in_the_update():
         lonely.update(*batch, 0.3, ret, valid)
 
 
+def test_demonstration_margin_loss_by_hand_and_in_the_update():
+    """β_D with a margin m: max over the valid actions of l_b + m·1(b ≠ a), less l_a, averaged over the valid rows;
+    0 for a row whose demonstrated action already leads by m, masked actions never count, and in the update it
+    replaces −log π in the actor's loss."""
+    import copy
+    from uav_morl.learn.mosac import demonstration_margin_loss
+    logits = torch.tensor([[2.0, 0.5, 0.0], [0.0, 1.0, 0.8], [0.0, 0.0, 9.0], [3.0, 0.0, 1.0]])
+    mask = torch.tensor([[True, True, True], [True, True, True], [True, True, False], [True, True, True]])
+    action = torch.tensor([0, 1, 0, 1])
+    valid = torch.tensor([True, True, True, False])
+    # row 0 leads by 1.5 ≥ m: 0; row 1: max(0 + 1, 1.0, 0.8 + 1) − 1.0 = 0.8; row 2: the 9.0 is masked, max(0, 0 + 1)
+    # − 0 = 1; row 3 is not valid
+    assert float(demonstration_margin_loss(logits, mask, action, valid, 1.0)) == pytest.approx((0.0 + 0.8 + 1.0) / 3)
+    assert float(demonstration_margin_loss(logits, mask, action, torch.zeros(4, dtype=torch.bool), 1.0)) == 0.0
+    # with a small enough margin every valid row's demonstrated action already leads: nothing to pull
+    lead = torch.tensor([[2.0, 0.5, 0.0], [0.0, 1.0, 0.8]])
+    assert float(demonstration_margin_loss(lead, torch.ones(2, 3, dtype=torch.bool), torch.tensor([0, 1]),
+                                           torch.ones(2, dtype=torch.bool), 0.1)) == 0.0
+
+    hp = MosacHyperparameters(hidden=[8], self_imitation=0.2, self_imitation_critic=0.1,
+                              self_imitation_own_preference=True, demonstration=0.5, demonstration_margin=0.8)
+    agent = Mosac(3, 5, 2, hp, seed=0)
+    b = 4
+    torch.manual_seed(2)
+    batch = (torch.randn(b, 3), torch.tensor([0, 1, 2, 3]), torch.rand(b, 2), torch.randn(b, 3),
+             torch.ones(b), torch.ones(b, 5, dtype=torch.bool), torch.ones(b, 5, dtype=torch.bool))
+    ret, ok = torch.rand(b, 2), torch.tensor([True, False, True, True])
+    own = torch.tensor([[1.0, 0.0], [0.0, 1.0], [0.5, 0.5], [0.9, 0.1]])
+    twin = copy.deepcopy(agent)
+    out = agent.update(*batch, 0.3, ret, ok, own)
+    with torch.no_grad():
+        expected = demonstration_margin_loss(twin.actor(batch[0], own), batch[5], batch[1], ok, 0.8)
+    assert float(expected) > 0
+    assert float(out["demo_margin"]) == pytest.approx(float(expected), rel=1e-5)
+    assert "demo_nll" not in out
+    plain = copy.deepcopy(twin)
+    plain.hp = MosacHyperparameters(hidden=[8], self_imitation=0.2, self_imitation_critic=0.1,
+                                    self_imitation_own_preference=True)
+    other = plain.update(*batch, 0.3, ret, ok, own)
+    assert float(out["loss_pi"]) - float(other["loss_pi"]) == pytest.approx(0.5 * float(expected), rel=1e-4)
+
+
 def test_nearest_first_makes_the_networks_blind_to_the_devices_numbering():
     from uav_morl.learn.networks import Actor, TwinCritic, nearest_first
     torch.manual_seed(0)

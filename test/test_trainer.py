@@ -148,6 +148,8 @@ def test_unsafe_or_corrupt_checkpoints_are_refused(tmp_path):
     ("self_imitation_critic", float("nan"), "'self_imitation_critic' must be a non-negative number, got nan"),
     ("demonstration", 0.5, "'demonstration' = 0.5 clones the planner's tours at their own preferences: it needs"),
     ("demonstration", -1.0, "'demonstration' must be a non-negative number, got -1.0"),
+    ("demonstration_margin", -0.5, "'demonstration_margin' must be a non-negative number, got -0.5"),
+    ("demonstration_margin", 1.0, "'demonstration_margin' = 1.0 shapes the demonstration term, which is off"),
     ("actor_average", 1.0, "'actor_average' must lie in [0, 1), got 1.0"),
     ("actor_average", -0.01, "'actor_average' must lie in [0, 1), got -0.01"),
     ("actor_average", "1e-4", "'actor_average' must lie in [0, 1), got '1e-4'"),
@@ -190,7 +192,7 @@ def test_shipped_configs_follow_the_paper():
     assert (folder / "previous" / previous.scenario).resolve() == (folder / tau.scenario).resolve()
     speed = {"precision", "compile_losses"}
     imitation = {"self_imitation", "self_imitation_critic", "self_imitation_source", "self_imitation_own_preference",
-                 "demonstration"}           # learning from past missions and the planner's tours: one change
+                 "demonstration", "demonstration_margin"}           # learning from past missions and the planner's tours: one change
     for stem, cfg in configs.items():          # experiments beside them: one documented change
         if stem.startswith("mosac_tau_"):
             # on the previous MOSAC-τ, or on the experiment a config is named after (mosac_tau_planned_sil_exact on

@@ -122,11 +122,11 @@ class TrainConfig(MosacHyperparameters):
             value = getattr(self, key)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
                 raise ConfigError(f"training parameter {key!r} must be a positive number, got {value!r}")
-        for key in ("self_imitation", "self_imitation_critic", "demonstration"):
+        for key in ("self_imitation", "self_imitation_critic", "demonstration", "demonstration_margin"):
             value = getattr(self, key)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
                 raise ConfigError(f"training parameter {key!r} must be a non-negative number, got {value!r}")
-        for key in ("critic_layer_norm", "compile_losses", "self_imitation_own_preference"):
+        for key in ("critic_layer_norm", "compile_losses", "self_imitation_own_preference", "serving_points"):
             if not isinstance(getattr(self, key), bool):
                 raise ConfigError(f"training parameter {key!r} must be true or false, got {getattr(self, key)!r}")
         if self.device_order not in DEVICE_ORDERS:
@@ -147,6 +147,9 @@ class TrainConfig(MosacHyperparameters):
                               f"{self.self_imitation_source!r}), self_imitation_own_preference = true (got "
                               f"{self.self_imitation_own_preference!r}) and self_imitation or self_imitation_critic "
                               f"> 0 (got {self.self_imitation!r}, {self.self_imitation_critic!r})")
+        if self.demonstration_margin > 0 and self.demonstration == 0:
+            raise ConfigError(f"training parameter 'demonstration_margin' = {self.demonstration_margin!r} shapes the "
+                              "demonstration term, which is off: set demonstration > 0")
         if self.precision not in PRECISIONS:
             raise ConfigError(f"training parameter 'precision' must be one of {', '.join(PRECISIONS)}, got "
                               f"{self.precision!r}")

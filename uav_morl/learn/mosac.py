@@ -10,7 +10,8 @@ The four equations the learner is made of are the four functions below, named af
 Not in the paper, off by default: :func:`self_imitation_losses`, self-imitation learning (Oh et al., ICML 2018)
 in the preference-conditioned soft setting — the actor imitates, and the critic is bounded below by, the
 decisions of past missions whose scalarised return w·G beat the critics' value (see the function); and
-:func:`demonstration_loss`, behaviour cloning of the planner's tours at the preferences they were planned for.
+:func:`demonstration_loss`, behaviour cloning of the planner's tours at the preferences they were planned for
+(or :func:`demonstration_margin_loss`, the same demonstrations by a margin in the actor's logits).
 
 Choices the paper leaves open, and why:
 
@@ -51,7 +52,7 @@ from dataclasses import dataclass, field
 import torch
 from torch import nn
 
-from uav_morl.learn.networks import Actor, TwinCritic
+from uav_morl.learn.networks import Actor, ServingOffsets, TwinCritic
 
 MASKED_LOGIT = -1e9
 PRECISIONS = ("float32", "bfloat16")
@@ -95,12 +96,22 @@ class MosacHyperparameters:
     preferences only). A tour planned for w_m is a demonstration for w_m; at sampled preferences it beats the
     critics' value only by chance, and seldom near the simplex's corners, where J uniform draws seldom fall."""
 
+    serving_points: bool = False
+    """Actor and critics also read, per device, the offset from the UAV to the device's serving point, looked up in
+    the city map (:class:`uav_morl.learn.networks.ServingOffsets`; not in the paper: the paper's agent knows where
+    the devices are but not where it would see them in LoS). The agent then needs ``serving``."""
     demonstration: float = 0.0
     """β_D, weight of behaviour cloning of the planner's demonstrations (0: off): E[−log π(a|s, w_m)] over the
     own-preference rows whose return is valid — with ``self_imitation_source: planned``, the rows of missions flown
     by the planner's tour, each at the preference w_m it was planned for. Unlike the self-imitation actor term it
     does not wait for a demonstration to beat the critics' value (see :func:`demonstration_loss`); needs
     ``self_imitation_own_preference``."""
+    demonstration_margin: float = 0.0
+    """m, with β_D > 0: 0 clones by −log π (:func:`demonstration_loss`); m > 0 makes the demonstration term the
+    large-margin loss of DQfD (Hester et al., AAAI 2018) on the actor's logits instead,
+    max_b [l_b + m·1(b ≠ a)] − l_a (:func:`demonstration_margin_loss`). It is 0 once the demonstrated action's logit
+    leads every other valid one by m, so it makes the greedy choice the planner's without sharpening π beyond
+    that; −log π keeps sharpening, and α rises to hold the entropy target (session 10)."""
     actor_average: float = 0.0
     """ρ̄, Polyak rate of an averaged copy of the actor, φ̄ ← φ̄ + ρ̄(φ − φ̄) after every update (0: off, the paper).
     With it, what is evaluated, selected as best and shipped is the averaged actor φ̄; the behaviour policy and
@@ -194,6 +205,20 @@ def demonstration_loss(log_pi: torch.Tensor, action: torch.Tensor, valid: torch.
     return -(valid * log_pi_a).sum() / valid.sum().clamp(min=1.0)
 
 
+def demonstration_margin_loss(logits: torch.Tensor, mask: torch.Tensor, action: torch.Tensor, valid: torch.Tensor,
+                              margin: float) -> torch.Tensor:
+    """Large-margin behaviour cloning (DQfD's J_E on the actor's logits l): E[max_b (l_b + m·1(b ≠ a)) − l_a] over
+    the rows with ``valid`` True, over the valid actions b only (0 when there are none). A row whose demonstrated
+    action a already leads every other valid action by m adds nothing: the greedy policy is pulled to the
+    demonstration, π's entropy is left to α."""
+    valid = valid.float()
+    masked = logits.float().masked_fill(~mask, MASKED_LOGIT)
+    l_a = masked.gather(-1, action.view(-1, 1)).squeeze(-1)
+    others = torch.ones_like(masked).scatter_(-1, action.view(-1, 1), 0.0)
+    hinge = (masked + margin * others).max(dim=-1).values - l_a                  # ≥ 0 (b = a gives 0)
+    return (valid * hinge).sum() / valid.sum().clamp(min=1.0)
+
+
 def target_entropy(mask: torch.Tensor, fraction: float | torch.Tensor) -> torch.Tensor:
     """H0 per state: ``fraction`` of the largest entropy its valid actions allow, log(n_valid)."""
     return fraction * torch.log(mask.sum(dim=-1).clamp(min=1).to(torch.float32))
@@ -210,20 +235,23 @@ class Mosac(nn.Module):
     """Actor, twin critics with Polyak targets, α, and their optimizers; :meth:`update` is Alg. 1 steps 13–18."""
 
     def __init__(self, obs_dim: int, num_actions: int, num_objectives: int = 2,
-                 hp: MosacHyperparameters | None = None, seed: int = 0):
+                 hp: MosacHyperparameters | None = None, seed: int = 0, serving: ServingOffsets | None = None):
         super().__init__()
         self.hp = hp or MosacHyperparameters()
+        if self.hp.serving_points and serving is None:
+            raise ValueError("serving_points needs the city's serving points: pass serving=ServingOffsets.for_world()")
+        serving = serving if self.hp.serving_points else None
         if self.hp.precision not in PRECISIONS:
             raise ValueError(f"precision must be one of {PRECISIONS}, got {self.hp.precision!r}")
         if not 0 <= self.hp.actor_average < 1:
             raise ValueError(f"actor_average must lie in [0, 1), got {self.hp.actor_average!r}")
         self.obs_dim, self.num_actions, self.num_objectives = obs_dim, num_actions, num_objectives
         torch.manual_seed(seed)
-        self.actor = Actor(obs_dim, num_objectives, num_actions, self.hp.hidden, self.hp.device_order)
+        self.actor = Actor(obs_dim, num_objectives, num_actions, self.hp.hidden, self.hp.device_order, serving)
         self.critic = TwinCritic(obs_dim, num_objectives, num_actions, self.hp.hidden, self.hp.critic_layer_norm,
-                                 self.hp.device_order)
+                                 self.hp.device_order, serving)
         self.target_critic = TwinCritic(obs_dim, num_objectives, num_actions, self.hp.hidden,
-                                        self.hp.critic_layer_norm, self.hp.device_order)
+                                        self.hp.critic_layer_norm, self.hp.device_order, serving)
         self.target_critic.load_state_dict(self.critic.state_dict())            # Alg. 1 step 3
         self.target_critic.requires_grad_(False)
         self.log_alpha = nn.Parameter(torch.tensor(math.log(self.hp.initial_alpha)))
@@ -337,9 +365,14 @@ class Mosac(nn.Module):
                 sil_pi, sil_q, active = self_imitation_losses(
                     q_all, pi_all, log_pi_all, torch.cat([action, own[1]]), torch.cat([ret, own[3]]),
                     torch.cat([ret_valid, own[4]]), w_all, alpha)
-                if self.hp.demonstration > 0:          # the own-preference rows' actions, cloned where valid
+                if self.hp.demonstration > 0 and self.hp.demonstration_margin > 0:   # by a margin in the logits
+                    demo = demonstration_margin_loss(logits_all[rows:], own[2], own[1], own[4],
+                                                     self.hp.demonstration_margin)
+                    report["demo_margin"] = demo.detach()
+                elif self.hp.demonstration > 0:        # the own-preference rows' actions, cloned where valid
                     demo = demonstration_loss(log_pi_all[rows:], own[1], own[4])
                     report["demo_nll"] = demo.detach()
+                if self.hp.demonstration > 0:
                     loss_pi = loss_pi + self.hp.demonstration * demo
             report.update(sil_actor=sil_pi.detach(), sil_critic=sil_q.detach(), sil_active=active)
             loss_q = loss_q + self.hp.self_imitation_critic * sil_q

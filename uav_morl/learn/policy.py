@@ -11,7 +11,7 @@ import torch
 
 from uav_morl.learn import checkpoint
 from uav_morl.learn.mosac import MASKED_LOGIT, masked_policy
-from uav_morl.learn.networks import Actor
+from uav_morl.learn.networks import Actor, ServingOffsets
 from uav_morl.scenario import Scenario
 
 
@@ -33,8 +33,9 @@ class MosacPolicy:
         if scenario is not None:
             checkpoint.check_compatible(meta, scenario, path)
         obs_dim = len(meta["observation_layout"])
+        serving = ServingOffsets.like(payload["actor"]) if meta.get("serving_points", False) else None
         actor = Actor(obs_dim, meta["num_objectives"], meta["num_actions"], meta["hidden"],
-                      meta.get("device_order", "fixed"))
+                      meta.get("device_order", "fixed"), serving)
         actor.load_state_dict(payload["actor"])
         return cls(actor, meta, greedy, seed)
 

@@ -24,6 +24,7 @@ from uav_morl.learn.config import TRAINER_NODE, TrainConfig
 from uav_morl.learn.evaluation import evaluate_preference_policy
 from uav_morl.learn.figures import curves_figure
 from uav_morl.learn.mosac import Mosac
+from uav_morl.learn.networks import ServingOffsets
 from uav_morl.learn.replay import ReplayBuffer
 from uav_morl.references.naive import NaivePolicy
 from uav_morl.references.planner import serving_cells
@@ -73,7 +74,8 @@ class Trainer:
         self.world = world if world is not None else world_for(scenario)
         torch.set_num_threads(config.threads)
         obs_dim = observation_size(scenario.num_devices)
-        self.agent = Mosac(obs_dim, NUM_ACTIONS, 2, config.hyperparameters(), seed=config.seed)
+        serving = ServingOffsets.for_world(self.world) if config.serving_points else None
+        self.agent = Mosac(obs_dim, NUM_ACTIONS, 2, config.hyperparameters(), seed=config.seed, serving=serving)
         self.buffer = ReplayBuffer(config.buffer_size, obs_dim, NUM_ACTIONS, 2, seed=config.seed + 1,
                                    n_step=config.n_step, gamma=config.gamma, streams=config.num_envs,
                                    returns=config.imitates,
@@ -202,6 +204,7 @@ class Trainer:
         meta = checkpoint.policy_metadata(self.scenario, self.cfg.hidden, self.cfg.name, self.progress.step)
         meta["config"] = self.cfg.parameters()
         meta["device_order"] = self.cfg.device_order          # how the actor reads the devices (MosacPolicy.load)
+        meta["serving_points"] = self.cfg.serving_points      # and whether it reads their serving points
         payload = {"meta": meta, "actor": self.agent.deployed_actor.state_dict(),
                    "critic": self.agent.critic.state_dict()}
         if self.cfg.actor_average > 0:      # the averaged actor ships; the online one rides along for diagnosis
@@ -298,7 +301,8 @@ class Trainer:
                "temperature": self.cfg.temperature(p.step), "entropy_target": self.cfg.entropy_fraction(p.step),
                "alpha": self.agent.alpha, "loss_q": float(self.last_losses.get("loss_q", float("nan"))),
                "loss_pi": float(self.last_losses.get("loss_pi", float("nan"))),
-               **{k: float(self.last_losses[k]) for k in ("sil_active", "sil_actor", "sil_critic", "demo_nll")
+               **{k: float(self.last_losses[k]) for k in ("sil_active", "sil_actor", "sil_critic", "demo_nll",
+                                                                   "demo_margin")
                   if k in self.last_losses},
                "train_data": float(recent[:, 0].mean()), "train_battery": float(recent[:, 1].mean())}
         row["train_s"] = round(p.wall_s - p.eval_s, 2)      # wall-clock of training alone, up to this evaluation

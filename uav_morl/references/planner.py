@@ -20,8 +20,8 @@ import numpy as np
 
 from uav_morl.learn.evaluation import FrontReport, evaluation_seeds, indicators, run_first_episodes, EVAL_SEED_BASE
 from uav_morl.learn.metrics import non_dominated, preference_grid
-from uav_morl.sim.channel import ChannelParams, path_gain_db, snr_db
 from uav_morl.sim.observation import DEVICE_FEATURES, UAV_FEATURES
+from uav_morl.sim.serving import serving_lattice
 from uav_morl.sim.uav import toward_destination
 from uav_morl.sim.world import World
 
@@ -38,21 +38,7 @@ def plans(num_devices: int) -> list[tuple[int, ...]]:
 
 def serving_cells(world: World, device_cells: np.ndarray) -> np.ndarray:
     """(K, 2) lattice indices of the point with the best mean SNR to each device (ties: the nearest)."""
-    s = world.scenario
-    ch = ChannelParams.from_scenario(s)
-    ni, nj = s.lattice_shape
-    ii, jj = np.meshgrid(np.arange(ni), np.arange(nj), indexing="ij")
-    x, y = (ii * s.step_length).ravel(), (jj * s.step_length).ravel()
-    out = np.zeros((len(device_cells), 2), np.int64)
-    for k, cell in enumerate(device_cells):
-        dx, dy = world.free_xy[cell]
-        d = np.sqrt((x - dx) ** 2 + (y - dy) ** 2 + s.altitude ** 2)
-        los = world.los[cell]
-        mean_snr = np.array([snr_db(path_gain_db(d[u], bool(los[u]), 0.0, ch), ch) for u in range(len(d))])
-        best = np.flatnonzero(mean_snr >= mean_snr.max() - 1e-9)
-        u = best[np.argmin(d[best])]
-        out[k] = (u // nj, u % nj)
-    return out
+    return serving_lattice(world, device_cells)
 
 
 class PlanExecutor:

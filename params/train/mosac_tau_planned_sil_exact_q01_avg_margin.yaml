@@ -1,0 +1,52 @@
+# Experiment (session 12): the shipped config's experiment (mosac_tau_planned_sil_exact_q01_avg.yaml, 500K; run with
+# --total-steps 700000 like the shipped policy) plus the planner's tours cloned by a margin in the actor's logits
+# (demonstration = β_D = 0.02, demonstration_margin = m = 1.0: DQfD's large-margin loss, with the own-preference
+# rows it needs). Session 10's cloning by −log π (β_D = 0.1 and 0.01) kept sharpening π, α rose to hold the entropy
+# target, and the front came undone; the margin stops pulling once the planner's action leads by m, so it should
+# make the greedy choice the planner's where the critics cannot tell the ways apart (the first slots of a tour)
+# without that.
+mosac_trainer:
+  ros__parameters:
+    name: MOSAC-tau-planned-sil-exact-q01-avg-margin
+    scenario: ../scenario.yaml
+    seed: 0
+    total_steps: 500000
+    num_envs: 16
+    warmup_steps: 10000
+    exploring_starts: 0.5
+    guided_missions: 0.25
+    guided_planned: 1.0
+    guided_planned_random: 0.0
+    self_imitation: 0.2
+    self_imitation_critic: 0.1
+    self_imitation_source: planned
+    self_imitation_own_preference: true
+    demonstration: 0.02
+    demonstration_margin: 1.0
+    warmup_random: 0.2
+    updates_per_step: 0.5
+    batch_size: 128
+    buffer_size: 500000
+    hidden: [256, 256]
+    critic_layer_norm: true
+    device_order: nearest
+    gamma: 0.995
+    critic_lr: 0.0003
+    actor_lr: 0.0003
+    alpha_lr: 0.0003
+    polyak: 0.005
+    num_preferences: 3
+    initial_alpha: 0.01
+    entropy_start: 0.6
+    entropy_end: 0.3
+    entropy_decay_steps: 250000
+    temperature_start: 5.0
+    temperature_end: 1.5
+    temperature_decay_steps: 100000
+    eval_every: 20000
+    eval_placements: 5
+    checkpoint_every: 20000
+    threads: 1
+    precision: bfloat16
+    compile_losses: true
+    actor_average: 0.0001
