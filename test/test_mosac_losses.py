@@ -79,6 +79,31 @@ def test_target_entropy_follows_the_valid_actions():
     assert target_entropy(mask, 0.6).tolist() == pytest.approx([0.6 * math.log(5), 0.6 * math.log(2), 0.0])
 
 
+def test_without_entropy_backup_the_critics_target_is_the_plain_bootstrap():
+    """``entropy_backup: false``: y = r + γ·π(s')ᵀQ̄(s'), eq. (20) with α = 0 in the target only; the default keeps
+    eq. (20) with the learnt α. Checked through the loss_q an update reports, computed before any step."""
+    import copy
+    torch.manual_seed(3)
+    b, j = 6, 3
+    batch = (torch.randn(b, 6), torch.randint(0, 5, (b,)), torch.rand(b, 2), torch.randn(b, 6), torch.ones(b),
+             torch.ones(b, 5, dtype=torch.bool), torch.ones(b, 5, dtype=torch.bool))
+    losses = {}
+    for backup in (True, False):
+        agent = Mosac(6, 5, 2, MosacHyperparameters(hidden=[16], initial_alpha=0.5, entropy_backup=backup), seed=0)
+        twin = copy.deepcopy(agent)
+        w = sample_preferences(b * j, 2, copy.deepcopy(twin.generator))
+        obs, action, reward, next_obs, not_done = (t.repeat_interleave(j, dim=0) for t in batch[:5])
+        with torch.no_grad():
+            next_pi, next_log_pi = masked_policy(twin.actor(next_obs, w), torch.ones(b * j, 5, dtype=torch.bool))
+            alpha = torch.tensor(0.5 if backup else 0.0)
+            y = soft_target(reward, not_done, next_pi, next_log_pi, twin.target_critic(next_obs, w), w, alpha,
+                            twin.hp.gamma)
+            expected = critic_loss(twin.critic(obs, w), action, y)
+        losses[backup] = float(agent.update(*batch, 0.3)["loss_q"])
+        assert losses[backup] == pytest.approx(float(expected), rel=1e-5)
+    assert losses[True] != pytest.approx(losses[False], rel=1e-3)
+
+
 def test_preferences_are_uniform_on_the_simplex():
     w = sample_preferences(20000, 2, torch.Generator().manual_seed(0))
     assert torch.allclose(w.sum(1), torch.ones(20000)) and (w >= 0).all()

@@ -126,7 +126,8 @@ class TrainConfig(MosacHyperparameters):
             value = getattr(self, key)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
                 raise ConfigError(f"training parameter {key!r} must be a non-negative number, got {value!r}")
-        for key in ("critic_layer_norm", "compile_losses", "self_imitation_own_preference", "serving_points"):
+        for key in ("critic_layer_norm", "compile_losses", "self_imitation_own_preference", "serving_points",
+                    "entropy_backup"):
             if not isinstance(getattr(self, key), bool):
                 raise ConfigError(f"training parameter {key!r} must be true or false, got {getattr(self, key)!r}")
         if self.device_order not in DEVICE_ORDERS:

@@ -96,6 +96,13 @@ class MosacHyperparameters:
     preferences only). A tour planned for w_m is a demonstration for w_m; at sampled preferences it beats the
     critics' value only by chance, and seldom near the simplex's corners, where J uniform draws seldom fall."""
 
+    entropy_backup: bool = True
+    """Eq. (20) as the paper writes it: the critics' target adds −α log π(s') for every slot still to fly, so Q is
+    the *soft* value. False: the target bootstraps π(s')ᵀQ̄(s') alone, so Q is the value of the returns themselves
+    and α log π acts in the actor's loss (eq. 22) only; self-imitation then compares w·G with that value
+    (π(s)ᵀQ(s)). Not in the paper. Why: at w = (1, 0) a soft value grows with every slot a mission lasts — the
+    entropy bonus pays for hovering, which the data objective does not charge for — and self-imitation compares a
+    demonstration's plain return with a value that includes the bonus."""
     serving_points: bool = False
     """Actor and critics also read, per device, the offset from the UAV to the device's serving point, looked up in
     the city map (:class:`uav_morl.learn.networks.ServingOffsets`; not in the paper: the paper's agent knows where
@@ -342,7 +349,8 @@ class Mosac(nn.Module):
             with self.autocast():
                 next_logits, target_q = self.actor(next_obs, w), self.target_critic(next_obs, w)
             next_pi, next_log_pi = masked_policy(next_logits, next_mask)
-            y = soft_target(reward, not_done, next_pi, next_log_pi, target_q, w, alpha, self.hp.gamma)
+            backup = alpha if self.hp.entropy_backup else torch.zeros_like(alpha)      # see entropy_backup
+            y = soft_target(reward, not_done, next_pi, next_log_pi, target_q, w, backup, self.hp.gamma)
         rows = obs.shape[0]
         if own is not None:                       # the own-preference rows ride along in one forward pass
             obs_all, w_all = torch.cat([obs, own[0]]), torch.cat([w, own[5]])
@@ -359,12 +367,12 @@ class Mosac(nn.Module):
         report = {"loss_q": loss_q.detach(), "alpha": alpha, "entropy": entropy}
         if ret is not None:
             if own is None:
-                sil_pi, sil_q, active = self_imitation_losses(q, pi, log_pi, action, ret, ret_valid, w, alpha)
+                sil_pi, sil_q, active = self_imitation_losses(q, pi, log_pi, action, ret, ret_valid, w, backup)
             else:
                 pi_all, log_pi_all = masked_policy(logits_all, torch.cat([mask, own[2]]))
                 sil_pi, sil_q, active = self_imitation_losses(
                     q_all, pi_all, log_pi_all, torch.cat([action, own[1]]), torch.cat([ret, own[3]]),
-                    torch.cat([ret_valid, own[4]]), w_all, alpha)
+                    torch.cat([ret_valid, own[4]]), w_all, backup)
                 if self.hp.demonstration > 0 and self.hp.demonstration_margin > 0:   # by a margin in the logits
                     demo = demonstration_margin_loss(logits_all[rows:], own[2], own[1], own[4],
                                                      self.hp.demonstration_margin)
