@@ -5,6 +5,9 @@
 # 90.4 %): at w = (1, 0) nothing charges for slots spent hovering and wandering, and a soft value pays α·H for each
 # of them. Without the bonus the critics value the returns alone, and self-imitation compares a demonstration's
 # return with a value of the same kind.
+# Fixed before seed 4's run had finished (seed 3's held-out figures known): each seed is judged by its best.pt (the
+# shipped rule); should this config be shipped, the seed is the one whose best.pt collects most at w = (1, 0) on the
+# 50 validation placements (seeds 1e6+), not the one that does best on the held-out placements.
 mosac_trainer:
   ros__parameters:
     name: MOSAC-tau-planned-sil-exact-q01-avg-nobackup
