@@ -261,6 +261,17 @@ def test_self_imitation_at_the_missions_own_preferences():
     assert float(other["loss_q"]) == pytest.approx(float(out["loss_q"]), rel=1e-6)   # eq. (19) unchanged
 
 
+def _own_rows_batch():
+    """Four transitions of a 3-number observation with their returns, validity and own preferences."""
+    b = 4
+    torch.manual_seed(2)
+    batch = (torch.randn(b, 3), torch.tensor([0, 1, 2, 3]), torch.rand(b, 2), torch.randn(b, 3),
+             torch.ones(b), torch.ones(b, 5, dtype=torch.bool), torch.ones(b, 5, dtype=torch.bool))
+    ret, valid = torch.rand(b, 2), torch.tensor([True, False, True, True])
+    own = torch.tensor([[1.0, 0.0], [0.0, 1.0], [0.5, 0.5], [0.9, 0.1]])
+    return batch, ret, valid, own
+
+
 def test_demonstration_loss_by_hand_and_in_the_update():
     """β_D: −log π of the own-preference rows' actions at their own preferences, averaged over the valid rows only;
     it joins the actor's loss, and it needs the own-preference rows."""
@@ -274,12 +285,7 @@ def test_demonstration_loss_by_hand_and_in_the_update():
     hp = MosacHyperparameters(hidden=[8], self_imitation=0.2, self_imitation_critic=0.1,
                               self_imitation_own_preference=True, demonstration=0.5)
     agent = Mosac(3, 5, 2, hp, seed=0)
-    b = 4
-    torch.manual_seed(2)
-    batch = (torch.randn(b, 3), torch.tensor([0, 1, 2, 3]), torch.rand(b, 2), torch.randn(b, 3),
-             torch.ones(b), torch.ones(b, 5, dtype=torch.bool), torch.ones(b, 5, dtype=torch.bool))
-    ret, valid = torch.rand(b, 2), torch.tensor([True, False, True, True])
-    own = torch.tensor([[1.0, 0.0], [0.0, 1.0], [0.5, 0.5], [0.9, 0.1]])
+    batch, ret, valid, own = _own_rows_batch()
     twin = copy.deepcopy(agent)
     out = agent.update(*batch, 0.3, ret, valid, own)
     with torch.no_grad():
@@ -319,12 +325,7 @@ def test_demonstration_margin_loss_by_hand_and_in_the_update():
     hp = MosacHyperparameters(hidden=[8], self_imitation=0.2, self_imitation_critic=0.1,
                               self_imitation_own_preference=True, demonstration=0.5, demonstration_margin=0.8)
     agent = Mosac(3, 5, 2, hp, seed=0)
-    b = 4
-    torch.manual_seed(2)
-    batch = (torch.randn(b, 3), torch.tensor([0, 1, 2, 3]), torch.rand(b, 2), torch.randn(b, 3),
-             torch.ones(b), torch.ones(b, 5, dtype=torch.bool), torch.ones(b, 5, dtype=torch.bool))
-    ret, ok = torch.rand(b, 2), torch.tensor([True, False, True, True])
-    own = torch.tensor([[1.0, 0.0], [0.0, 1.0], [0.5, 0.5], [0.9, 0.1]])
+    batch, ret, ok, own = _own_rows_batch()
     twin = copy.deepcopy(agent)
     out = agent.update(*batch, 0.3, ret, ok, own)
     with torch.no_grad():

@@ -102,11 +102,13 @@ class MosacHyperparameters:
     and α log π acts in the actor's loss (eq. 22) only; self-imitation then compares w·G with that value
     (π(s)ᵀQ(s)). Not in the paper. Why: at w = (1, 0) a soft value grows with every slot a mission lasts — the
     entropy bonus pays for hovering, which the data objective does not charge for — and self-imitation compares a
-    demonstration's plain return with a value that includes the bonus."""
+    demonstration's plain return with a value that includes the bonus. Session 12, seeds 3 and 4: no better than the
+    paper's target over 75 placements (README)."""
     serving_points: bool = False
     """Actor and critics also read, per device, the offset from the UAV to the device's serving point, looked up in
     the city map (:class:`uav_morl.learn.networks.ServingOffsets`; not in the paper: the paper's agent knows where
-    the devices are but not where it would see them in LoS). The agent then needs ``serving``."""
+    the devices are but not where it would see them in LoS). The agent then needs ``serving``. Session 12, seeds 3
+    and 4: less idling near devices, the data end level (README)."""
     demonstration: float = 0.0
     """β_D, weight of behaviour cloning of the planner's demonstrations (0: off): E[−log π(a|s, w_m)] over the
     own-preference rows whose return is valid — with ``self_imitation_source: planned``, the rows of missions flown
@@ -118,7 +120,8 @@ class MosacHyperparameters:
     large-margin loss of DQfD (Hester et al., AAAI 2018) on the actor's logits instead,
     max_b [l_b + m·1(b ≠ a)] − l_a (:func:`demonstration_margin_loss`). It is 0 once the demonstrated action's logit
     leads every other valid one by m, so it makes the greedy choice the planner's without sharpening π beyond
-    that; −log π keeps sharpening, and α rises to hold the entropy target (session 10)."""
+    that; −log π keeps sharpening, and α rises to hold the entropy target (session 10). Session 12: α rose all the
+    same (README)."""
     actor_average: float = 0.0
     """ρ̄, Polyak rate of an averaged copy of the actor, φ̄ ← φ̄ + ρ̄(φ − φ̄) after every update (0: off, the paper).
     With it, what is evaluated, selected as best and shipped is the averaged actor φ̄; the behaviour policy and
@@ -373,14 +376,14 @@ class Mosac(nn.Module):
                 sil_pi, sil_q, active = self_imitation_losses(
                     q_all, pi_all, log_pi_all, torch.cat([action, own[1]]), torch.cat([ret, own[3]]),
                     torch.cat([ret_valid, own[4]]), w_all, backup)
-                if self.hp.demonstration > 0 and self.hp.demonstration_margin > 0:   # by a margin in the logits
-                    demo = demonstration_margin_loss(logits_all[rows:], own[2], own[1], own[4],
-                                                     self.hp.demonstration_margin)
-                    report["demo_margin"] = demo.detach()
-                elif self.hp.demonstration > 0:        # the own-preference rows' actions, cloned where valid
-                    demo = demonstration_loss(log_pi_all[rows:], own[1], own[4])
-                    report["demo_nll"] = demo.detach()
-                if self.hp.demonstration > 0:
+                if self.hp.demonstration > 0:          # the own-preference rows' actions, cloned where valid
+                    if self.hp.demonstration_margin > 0:                   # by a margin in the logits
+                        demo = demonstration_margin_loss(logits_all[rows:], own[2], own[1], own[4],
+                                                         self.hp.demonstration_margin)
+                        report["demo_margin"] = demo.detach()
+                    else:                                                  # by −log π
+                        demo = demonstration_loss(log_pi_all[rows:], own[1], own[4])
+                        report["demo_nll"] = demo.detach()
                     loss_pi = loss_pi + self.hp.demonstration * demo
             report.update(sil_actor=sil_pi.detach(), sil_critic=sil_q.detach(), sil_active=active)
             loss_q = loss_q + self.hp.self_imitation_critic * sil_q
