@@ -26,7 +26,7 @@ class ServingOffsets(nn.Module):
     device's position is recovered from the observation (p_n = p_F − d·L, p^k = p_n − d^k·L), its cell is looked
     up, and (serving point − p_n)/L joins the device's block (``serving_points: true``; not in the paper). The
     observation itself, the topics and the bags keep DESIGN §2's layout. Everything the lookup needs is a buffer, so
-    a checkpoint carries its map.
+    a checkpoint carries its map. Measured (seeds 3 and 4, README): less idling near devices, the data end level.
     """
 
     def __init__(self, table: torch.Tensor, geometry: torch.Tensor):
