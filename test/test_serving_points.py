@@ -65,7 +65,7 @@ def test_serving_offsets_read_each_devices_serving_point_from_the_observation(wo
     blocks = out[:, 4:].reshape(5, k, 8)
     assert np.array_equal(out[:, :4], obs[:, :4])
     assert np.array_equal(blocks[..., :6], obs[:, 4:].reshape(5, k, 6))
-    scale = max(s.area_x, s.area_y)
+    scale = s.length_scale
     for e in range(5):
         uav = batch.state.position[e] * s.step_length
         points = serving_lattice(world, batch.state.device_cell[e]) * s.step_length

@@ -141,6 +141,11 @@ class Scenario:
         return round(xy[0] / self.step_length), round(xy[1] / self.step_length)
 
     @property
+    def length_scale(self) -> float:
+        """L = max(area_x, area_y): the observation's offsets and distances are in units of L (DESIGN §2)."""
+        return max(self.area_x, self.area_y)
+
+    @property
     def shortest_path_cost(self) -> float:
         """Battery of the shortest lattice route from start to destination (32 in the default scenario)."""
         (sx, sy), (fx, fy) = self.start_index, self.destination_index

@@ -57,7 +57,7 @@ def observation(s: Scenario, xy, battery: float, remaining: np.ndarray, device_x
     observe_into(out, i * s.step_length, j * s.step_length, float(battery),
                  battery_to_destination(i, j, fi, fj, s.move_cost), remaining, device_xy,
                  np.asarray(snr, np.float64), s.altitude, fi * s.step_length, fj * s.step_length,
-                 s.battery_capacity, s.initial_data, max(s.area_x, s.area_y), s.snr_threshold_db)
+                 s.battery_capacity, s.initial_data, s.length_scale, s.snr_threshold_db)
     return out
 
 

@@ -42,7 +42,7 @@ class ServingOffsets(nn.Module):
         s = world.scenario
         x, y = s.destination[0], s.destination[1]
         return cls(torch.from_numpy(serving_table(world)),
-                   torch.tensor([x, y, max(s.area_x, s.area_y), CELL], dtype=torch.float32))
+                   torch.tensor([x, y, s.length_scale, CELL], dtype=torch.float32))
 
     @classmethod
     def like(cls, state: dict, prefix: str = "serving.") -> "ServingOffsets":

@@ -77,7 +77,7 @@ class PolicyServer(Node):
         k = s.num_devices
         observe_into(self.obs, 0.0, 0.0, s.battery_capacity, 0.0, np.full(k, s.initial_data), np.zeros((k, 2)),
                      np.zeros(k), s.altitude, 0.0, 0.0, s.battery_capacity, s.initial_data,
-                     max(s.area_x, s.area_y), s.snr_threshold_db)
+                     s.length_scale, s.snr_threshold_db)
         action_mask_into(self.mask, *s.start_index, s.battery_capacity, *s.destination_index, *s.lattice_shape,
                          s.move_cost, s.hover_cost)
         battery_to_destination(0, 0, 1, 1, s.move_cost)
@@ -203,7 +203,7 @@ class PolicyServer(Node):
         b_sc = battery_to_destination(i, j, fi, fj, s.move_cost)
         observe_into(self.obs, i * s.step_length, j * s.step_length, battery, b_sc, self.remaining,
                      self.device_xy, self.snr[t], s.altitude, fi * s.step_length, fj * s.step_length,
-                     s.battery_capacity, s.initial_data, max(s.area_x, s.area_y), s.snr_threshold_db)
+                     s.battery_capacity, s.initial_data, s.length_scale, s.snr_threshold_db)
         action_mask_into(self.mask, i, j, battery, fi, fj, *s.lattice_shape, s.move_cost, s.hover_cost)
         action = int(self.act(self.obs, self.mask, self.preference.astype(np.float32)))
         latency = (time.perf_counter() - started) * 1e3

@@ -47,7 +47,7 @@ class NaivePolicy:
     @classmethod
     def for_scenario(cls, scenario, num_targets: int, patience: int = 3,
                      order: Sequence[int] | None = None) -> "NaivePolicy":
-        return cls(num_targets, scenario.num_devices, scenario.step_length, max(scenario.area_x, scenario.area_y),
+        return cls(num_targets, scenario.num_devices, scenario.step_length, scenario.length_scale,
                    patience, order)
 
     def reset(self) -> None:

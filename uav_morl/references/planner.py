@@ -57,7 +57,7 @@ class PlanExecutor:
         self.last_left = np.full((n, k), s.initial_data)
         self.patience = patience
         self.fi, self.fj = s.destination_index
-        self.scale = max(s.area_x, s.area_y)
+        self.scale = s.length_scale
 
     def act(self, obs: np.ndarray, mask: np.ndarray, running: np.ndarray) -> np.ndarray:
         s = self.s

@@ -179,7 +179,7 @@ class TourPolicy:
     def __init__(self, scenario, order=None, points=None, patience: int = 2):
         self.s, self.patience = scenario, patience
         self.fi, self.fj = scenario.destination_index
-        self.scale = max(scenario.area_x, scenario.area_y)
+        self.scale = scenario.length_scale
         self.order: list[int] | None = None
         self.points: np.ndarray | None = None
         self.index, self.waited = 0, 0

@@ -32,7 +32,7 @@ SNR_CLIP = 5.0
 def observation_bounds(scenario) -> tuple[np.ndarray, np.ndarray]:
     """Bounds of every entry for the scenario's area and lattice."""
     k = scenario.num_devices
-    scale = max(scenario.area_x, scenario.area_y)
+    scale = scenario.length_scale
     ni, nj = scenario.lattice_shape
     route = scenario.move_cost * (ni + nj - 2) / scenario.battery_capacity
     far = np.sqrt(scenario.area_x ** 2 + scenario.area_y ** 2 + scenario.altitude ** 2) / scale

@@ -50,7 +50,7 @@ class Physics(NamedTuple):
         (nx, ny), (fi, fj) = s.lattice_shape, s.destination_index
         return cls(float(s.step_length), float(s.altitude), nx, ny, fi, fj, float(s.battery_capacity),
                    float(s.move_cost), float(s.hover_cost), float(s.initial_data), float(s.total_data),
-                   float(s.slot), float(s.snr_threshold_db), int(s.max_steps), float(max(s.area_x, s.area_y)),
+                   float(s.slot), float(s.snr_threshold_db), int(s.max_steps), float(s.length_scale),
                    ChannelParams.from_scenario(s))
 
 
