@@ -10,6 +10,7 @@ from uav_morl.learn import checkpoint
 from uav_morl.learn.config import ConfigError, TrainConfig
 from uav_morl.learn.policy import MosacPolicy
 from uav_morl.learn.trainer import Trainer, resume_or_start
+from uav_morl.references.tour import TourPolicy
 
 TINY = dict(name="tiny", total_steps=400, num_envs=2, warmup_steps=100, updates_per_step=0.5, batch_size=16,
             buffer_size=1000, hidden=[16], eval_every=400, eval_placements=1, checkpoint_every=200, threads=1,
@@ -88,6 +89,27 @@ def test_behaviour_preferences_crowd_the_corners_below_concentration_one(scenari
         return (w.max(axis=1) > 0.9).mean()
     assert abs(corner_share(1.0) - 0.2) < 0.02
     assert 0.5 < corner_share(0.3) < 0.6
+
+
+def test_planned_missions_at_the_data_end(scenario, world):
+    """``planned_data_end``: that share of the planner's missions is flown for w_data in [0.9, 1]; the others keep
+    their D_W draw."""
+    cfg = TrainConfig(**dict(TINY, num_envs=8, warmup_steps=100_000, total_steps=100_000), warmup_policy="naive",
+                      guided_missions=1.0, guided_planned=0.5, planned_data_end=1.0)
+    trainer = Trainer(cfg, scenario, "unused", world=world)
+    rules, planned, others = list(trainer.warmup_rules), [], []
+    while len(planned) < 12 or len(others) < 12:
+        trainer.collect_and_update()
+        for e, rule in enumerate(trainer.warmup_rules):
+            if rule is not rules[e]:                    # a new mission in scenario e
+                rules[e] = rule
+                (planned if isinstance(rule, TourPolicy) else others).append(float(trainer.preference[e, 0]))
+    assert min(planned) >= 0.9 and len(set(planned)) == len(planned)      # at the data end, each its own draw
+    assert min(others) < 0.9                                              # the Naive family's missions: D_W
+    with pytest.raises(ConfigError, match="'planned_data_end' = 0.5 needs planned missions"):
+        TrainConfig(planned_data_end=0.5)
+    with pytest.raises(ConfigError, match="'planned_data_end' must lie in \\[0, 1\\], got 2"):
+        TrainConfig(planned_data_end=2, guided_missions=0.5, guided_planned=1.0)
 
 
 def test_resume_with_another_config_is_refused(tmp_path, scenario, world):

@@ -67,6 +67,11 @@ class TrainConfig(MosacHyperparameters):
     20 held-out placements instead of 97.0 % — below the policy's own data end, so self-imitation had little to
     imitate there. At 0 the tours are the planner's demonstrations as planned (closed-loop: collection still
     follows the episode's channel)."""
+    planned_data_end: float = 0.0
+    """Share of the missions flown by the planner's tour (``guided_planned``) that are flown, and planned, for a
+    preference at the data end — w_data drawn uniformly in [0.9, 1] — instead of the mission's D_W draw. The data
+    end is where the policy falls short of the planner (it misses whole devices at w = (1, 0)), and at D_W only one
+    planned mission in ten is flown there. 0 draws nothing, so earlier runs resume bit for bit."""
     self_imitation_source: str = "all"
     """Which missions self-imitation learns from (with ``self_imitation`` or ``self_imitation_critic`` > 0):
     ``all`` arrived missions (Oh et al. 2018), or only the ``planned`` ones — the guided missions flown by the
@@ -170,6 +175,13 @@ class TrainConfig(MosacHyperparameters):
                               f"{self.guided_random_order!r}")
         if not 0 <= self.warmup_random <= 1:
             raise ConfigError(f"training parameter 'warmup_random' must lie in [0, 1], got {self.warmup_random!r}")
+        if not 0 <= self.planned_data_end <= 1:
+            raise ConfigError(f"training parameter 'planned_data_end' must lie in [0, 1], got "
+                              f"{self.planned_data_end!r}")
+        if self.planned_data_end > 0 and not (self.guided_planned > 0 and self.guided_missions > 0):
+            raise ConfigError(f"training parameter 'planned_data_end' = {self.planned_data_end!r} needs planned "
+                              f"missions: guided_missions = {self.guided_missions!r} and guided_planned = "
+                              f"{self.guided_planned!r} must both be positive")
         if not 0 <= self.guided_planned_random <= 1:
             raise ConfigError(f"training parameter 'guided_planned_random' must lie in [0, 1], got "
                               f"{self.guided_planned_random!r}")

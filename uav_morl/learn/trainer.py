@@ -112,6 +112,14 @@ class Trainer:
             return NaivePolicy.for_scenario(self.scenario, len(tour), order=[int(d) for d in tour])
         return NaivePolicy.for_scenario(self.scenario, int(self.rng.integers(k + 1)))
 
+    def _to_data_end(self, e: int) -> None:
+        """``planned_data_end``: this planned mission is flown, and planned, for w_data ~ U[0.9, 1] (two draws always,
+        so the stream does not depend on the outcome)."""
+        chosen, u = self.rng.random(), self.rng.random()
+        if chosen < self.cfg.planned_data_end:
+            w_data = 1.0 - 0.1 * u
+            self.preference[e] = (w_data, 1.0 - w_data)
+
     def _behaviour(self) -> np.ndarray:
         p = self.progress
         self.toured[:] = False                                   # set by _ruled where the planner's tour acts
@@ -166,6 +174,8 @@ class Trainer:
                 self.warmup_rules[e] = self._new_rule()
                 if cfg.guided_missions > 0:
                     self.guided[e] = self.rng.random() < cfg.guided_missions
+                if cfg.planned_data_end > 0 and self.guided[e] and isinstance(self.warmup_rules[e], TourPolicy):
+                    self._to_data_end(e)
             # the policy's own missions from p_I only (not exploring starts, not guided)
             self.train_episodes += [(float(r[0]), float(r[1])) for e, r, x in
                                     zip(done, info["episode"], info["episode_exploring"])
