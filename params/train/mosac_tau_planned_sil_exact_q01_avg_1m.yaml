@@ -1,0 +1,52 @@
+# Experiment (session 13): the shipped config with a longer budget, 1 000 000 environment steps instead of 700 000
+# (one change on mosac_tau_planned_sil_exact_q01_avg.yaml, which is mosac_tau.yaml at 500K). Runs of mosac_tau.yaml
+# extended with --total-steps 1000000 train bit for bit as this config does (resume is exact, and no schedule
+# depends on total_steps: the entropy target and τ have decayed by 250K and 100K).
+# Why: over all 75 placements (20 held-out at seeds 2e6+, the quality test's 5 at 3e6+, 50 validation at 1e6+) the
+# data share at w = (1, 0) of seeds 3–6's snapshots still rises at 700K: 88–90 % at 300–400K, 91–93 % at 600–700K.
+# Fixed before any of its results (session 13): judged per seed by best.pt (the shipped rule, the best training-time
+# HV over the whole run) on all 75 placements, against the same seed's 700K best.pt; should it be shipped, the
+# seed is the one whose best.pt collects most at w = (1, 0) on the 50 validation placements, whatever the held-out
+# placements say.
+mosac_trainer:
+  ros__parameters:
+    name: MOSAC-tau-planned-sil-exact-q01-avg-1m
+    scenario: ../scenario.yaml
+    seed: 0
+    total_steps: 1000000
+    num_envs: 16
+    warmup_steps: 10000
+    exploring_starts: 0.5
+    guided_missions: 0.25
+    guided_planned: 1.0
+    guided_planned_random: 0.0
+    self_imitation: 0.2
+    self_imitation_critic: 0.1
+    self_imitation_source: planned
+    warmup_random: 0.2
+    updates_per_step: 0.5
+    batch_size: 128
+    buffer_size: 500000
+    hidden: [256, 256]
+    critic_layer_norm: true
+    device_order: nearest
+    gamma: 0.995
+    critic_lr: 0.0003
+    actor_lr: 0.0003
+    alpha_lr: 0.0003
+    polyak: 0.005
+    num_preferences: 3
+    initial_alpha: 0.01
+    entropy_start: 0.6
+    entropy_end: 0.3
+    entropy_decay_steps: 250000
+    temperature_start: 5.0
+    temperature_end: 1.5
+    temperature_decay_steps: 100000
+    eval_every: 20000
+    eval_placements: 5
+    checkpoint_every: 20000
+    threads: 1
+    precision: bfloat16
+    compile_losses: true
+    actor_average: 0.0001
