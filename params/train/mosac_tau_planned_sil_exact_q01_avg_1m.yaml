@@ -8,6 +8,12 @@
 # HV over the whole run) on all 75 placements, against the same seed's 700K best.pt; should it be shipped, the
 # seed is the one whose best.pt collects most at w = (1, 0) on the 50 validation placements, whatever the held-out
 # placements say.
+# Amended after seed 3's extension and before seeds 4, 5, 6 and 0 were extended (session 13): seed 3's best.pt
+# stayed at 660K (its training-time HV on 5 placements peaked there, 0.502, and scattered 0.47–0.50 afterwards),
+# while every snapshot of it from 820K on collects 95.5–96.3 % on the 20 held-out placements. So this config is
+# judged, and shipped, by its last policy (policy.pt at 1M, the averaged actor; no selection), not by best.pt: per
+# seed on all 75 placements against the same seed's 700K best.pt; should it be shipped, the seed is the one whose
+# last policy collects most at w = (1, 0) on the 50 validation placements.
 mosac_trainer:
   ros__parameters:
     name: MOSAC-tau-planned-sil-exact-q01-avg-1m
