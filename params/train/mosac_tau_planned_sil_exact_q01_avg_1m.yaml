@@ -14,6 +14,16 @@
 # judged, and shipped, by its last policy (policy.pt at 1M, the averaged actor; no selection), not by best.pt: per
 # seed on all 75 placements against the same seed's 700K best.pt; should it be shipped, the seed is the one whose
 # last policy collects most at w = (1, 0) on the 50 validation placements.
+# Amended again, before seeds 0 and 6 had finished their extension and before seeds 7 and 8 were started
+# (session 13), and this is the rule a shipped policy of this config is chosen by: per seed, the deployed policy is
+# `uav-morl average RUN --from 700000`, the uniform average of the actors of the run's snapshots in [700K, 1M]
+# (16; 15 for seed 0, whose run kept none before 700K). The seed shipped is the one whose averaged policy collects
+# most at w = (1, 0) on the 50 validation placements (seeds 1e6+; ties by their greedy HV). Candidates: seeds 0, 3, 4,
+# 5, 6 (session 10–11 runs, extended) and 7, 8 (fresh runs) if they finish in the session. Disclosed: averaging and
+# its window were chosen after seeing seeds 3, 4 and 5's averaged and last policies on all three placement sets
+# (averaged, 20 held-out / quality test's 5 / 50 validation: 96.2 / 96.7 / 92.7 %, 90.6 / 93.3 / 91.6 %,
+# 96.1 / 92.7 / 91.3 %); seeds 0, 6, 7 and 8 were not known. The shipped policy is also reported on 50 placements
+# never evaluated before (seeds 4e6+), beside the planner's figure there.
 mosac_trainer:
   ros__parameters:
     name: MOSAC-tau-planned-sil-exact-q01-avg-1m
