@@ -111,6 +111,20 @@ def _cmd_select(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_average(args: argparse.Namespace) -> int:
+    from uav_morl.learn.averaging import average_run
+
+    try:
+        payload = average_run(args.run, args.out, args.first_step, args.last_step)
+    except ValueError as err:                      # no snapshot in the window, or snapshots of different runs
+        print(err, file=sys.stderr)
+        return 2
+    window = payload["meta"]["averaged"]
+    print(f"averaged {window['snapshots']} snapshots of {args.run} (steps {window['first_step']:,}–"
+          f"{window['last_step']:,}) into {args.out}")
+    return 0
+
+
 def _cmd_compare(args: argparse.Namespace) -> int:
     import torch
 
@@ -293,6 +307,14 @@ def build_parser() -> argparse.ArgumentParser:
     select.add_argument("--battery-target", type=float, default=34.0, help="battery units at most at w = (0, 1)")
     select.add_argument("--quiet", action="store_true", help="no progress bar")
     select.set_defaults(func=_cmd_select)
+
+    average = sub.add_parser("average", help="one policy from a run's snapshots in a window of steps: the uniform "
+                                             "average of their actors' weights")
+    average.add_argument("run", help="a run folder trained with --snapshots")
+    average.add_argument("--from", dest="first_step", type=int, required=True, help="first step of the window")
+    average.add_argument("--to", dest="last_step", type=int, default=None, help="last step (default: the run's last)")
+    average.add_argument("--out", required=True, help="the averaged policy checkpoint to write")
+    average.set_defaults(func=_cmd_average)
 
     demo = sub.add_parser("demo", help="fly missions and write their pictures (the README's main job)")
     demo.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")
