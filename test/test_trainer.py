@@ -205,10 +205,10 @@ def test_shipped_configs_follow_the_paper():
         differ = {k for k, v in cfg.parameters().items() if tau.parameters()[k] != v}
         assert differ <= {"name", "entropy_start", "entropy_end", "temperature_start", "temperature_end"}
     # the shipped config is the experiment its policy was trained with (session 10), under MOSAC-τ's name and with
-    # the budget the run was extended to
+    # the budget the runs were extended to (session 13: 1M)
     shipped = configs["mosac_tau_planned_sil_exact_q01_avg"]
     assert {k for k, v in tau.parameters().items() if shipped.parameters()[k] != v} == {"name", "total_steps"}
-    assert tau.total_steps == 700_000 and tau.actor_average > 0 and tau.guided_planned_random == 0
+    assert tau.total_steps == 1_000_000 and tau.actor_average > 0 and tau.guided_planned_random == 0
     # what the experiments of sessions 3–9 changed one thing on: MOSAC-τ as it was shipped until session 10
     previous = TrainConfig.load(folder / "previous" / "mosac_tau_session4.yaml")
     assert (folder / "previous" / previous.scenario).resolve() == (folder / tau.scenario).resolve()

@@ -5,7 +5,7 @@ mosac_trainer:
     name: MOSAC-H01
     scenario: ../scenario.yaml
     seed: 0
-    total_steps: 700000
+    total_steps: 1000000
     num_envs: 16
     warmup_steps: 10000
     exploring_starts: 0.5

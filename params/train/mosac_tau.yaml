@@ -1,10 +1,13 @@
-# MOSAC-τ, the shipped policy's config (paper Sec. III-D; session 10: run as
-# params/train/mosac_tau_planned_sil_exact_q01_avg.yaml, whose parameters these are, with total_steps 700000). The
+# MOSAC-τ, the shipped policy's config (paper Sec. III-D; session 13: 1 000 000 steps, its runs to 700K extended with
+# --total-steps 1000000, and the shipped policy is `uav-morl average RUN --from 700000`, the uniform average of the
+# run's snapshots in [700K, 1M], of the seed whose average collects most at w = (1, 0) on the 50 validation
+# placements: docs/results/selection_1m/. Sessions 10–12: the same parameters at 700K, best.pt shipped; session 10
+# ran them as params/train/mosac_tau_planned_sil_exact_q01_avg.yaml). The
 # paper's settings are kept where it gives them (H0 = 0.6·H_max → H_final = 0.3·H_max, τ0 = 5 → τ_final = 1.5 over
 # μ_τ = 100K steps, 2 × 256 MLPs, J = 3). Parameters the paper leaves open are chosen here and explained in
 # README.md ("Parameters the paper left open"): half an update per environment step over 16 parallel scenarios,
 # layer-normalised critics, exploring starts (half the training missions begin from a random feasible state;
-# evaluation: p_I only), networks that read the devices nearest first (device_order: nearest), 700K steps, and
+# evaluation: p_I only), networks that read the devices nearest first (device_order: nearest), 1M steps, and
 # what MOSAC learns from besides its own missions: a quarter of the training missions are flown by the
 # full-knowledge planner's tour for the mission's own preference, as planned (guided_missions, guided_planned,
 # guided_planned_random 0), and self-imitation learns from those demonstrations only (β_π = 0.2, β_Q = 0.1,
@@ -16,7 +19,7 @@ mosac_trainer:
     name: MOSAC-tau
     scenario: ../scenario.yaml
     seed: 0
-    total_steps: 700000
+    total_steps: 1000000
     num_envs: 16
     warmup_steps: 10000
     exploring_starts: 0.5

@@ -1,9 +1,3 @@
-# The config as run by `uav-morl train --config params/train/mosac_tau_planned_sil_exact_q01_avg.yaml --out
-# runs/avg_s0` (seed 0; that file's parameters, all of them, are now params/train/mosac_tau.yaml's, with
-# total_steps 700000), trained to 500 000 steps and resumed with `--total-steps 700000` (48.6 min in all);
-# policy.pt is its best.pt (step 580 000, the best greedy hypervolume of the training-time evaluations), holding
-# the averaged actor (`actor` — what ships) and the online one (`online_actor`, for diagnosis). Scenario path
-# rewritten relative to this folder.
 mosac_trainer:
   ros__parameters:
     hidden:
@@ -23,11 +17,15 @@ mosac_trainer:
     self_imitation: 0.2
     self_imitation_critic: 0.1
     self_imitation_own_preference: false
+    entropy_backup: true
+    serving_points: false
+    demonstration: 0.0
+    demonstration_margin: 0.0
     actor_average: 0.0001
-    name: MOSAC-tau-planned-sil-exact-q01-avg
-    scenario: ../../scenario.yaml
-    seed: 0
-    total_steps: 700000
+    name: MOSAC-tau
+    scenario: ../scenario.yaml
+    seed: 3
+    total_steps: 1000000
     num_envs: 16
     warmup_steps: 10000
     warmup_policy: uniform
@@ -37,6 +35,7 @@ mosac_trainer:
     guided_random_order: 0.0
     guided_planned: 1.0
     guided_planned_random: 0.0
+    planned_data_end: 0.0
     self_imitation_source: planned
     behaviour_concentration: 1.0
     n_step: 1
