@@ -3,6 +3,7 @@
 # mosac_tau_planned_sil_exact_q01_avg_g0999_nobackup.yaml (why: see there): γ = 0.999 with the entropy bonus kept in
 # the critics' target, on the config that now learns from the planner's tours (session 6 tried it on sessions 4–9's).
 # Judged like it, by best.pt on all 75 placements.
+# Result (session 13): stopped at 360K to make room for the 1M extensions, level with the base until then.
 mosac_trainer:
   ros__parameters:
     name: MOSAC-tau-planned-sil-exact-q01-avg-g0999

@@ -10,6 +10,9 @@
 # Fixed before any of its results: each seed is judged by its best.pt (the shipped rule) on all 75 placements
 # (20 held-out at seeds 2e6+, the quality test's 5 at 3e6+, 50 validation at 1e6+); should this config be shipped,
 # the seed is the one whose best.pt collects most at w = (1, 0) on the 50 validation placements.
+# Result (session 13): not kept. Seed 3, 700K: best.pt (620K) 0.507 / 95.3 % / 32.0 / 7 of 7 on the 20 held-out
+# placements, 90.5 % on validation (the same seed without the changes: 0.531 / 93.8 %, 90.4 %): level at the data end,
+# lower in HV.
 mosac_trainer:
   ros__parameters:
     name: MOSAC-tau-planned-sil-exact-q01-avg-g0999-nobackup
