@@ -6,10 +6,10 @@ import torch
 
 from uav_morl.cli import main
 from uav_morl.learn import checkpoint
-from uav_morl.learn.averaging import average_snapshots, snapshot_step, window
+from uav_morl.learn.averaging import average_snapshots, window
 from uav_morl.learn.config import TrainConfig
 from uav_morl.learn.policy import MosacPolicy
-from uav_morl.learn.trainer import Trainer, resume_or_start, snapshot_paths
+from uav_morl.learn.trainer import Trainer, resume_or_start, snapshot_paths, snapshot_step
 
 TINY = dict(name="tiny", total_steps=300, num_envs=2, warmup_steps=60, updates_per_step=0.5, batch_size=16,
             buffer_size=1000, hidden=[16], eval_every=100, eval_placements=1, checkpoint_every=100, threads=1,

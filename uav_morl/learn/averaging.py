@@ -19,16 +19,11 @@ from typing import Any
 import torch
 
 from uav_morl.learn import checkpoint
-from uav_morl.learn.trainer import snapshot_paths
+from uav_morl.learn.trainer import snapshot_paths, snapshot_step
 
 # meta entries that legitimately differ between snapshots of one run
 _PER_SNAPSHOT = {"step"}
 _PER_EXTENSION = {"total_steps"}
-
-
-def snapshot_step(path: Path) -> int:
-    """The step a snapshot file is named after (``step_0700000.pt`` → 700000)."""
-    return int(Path(path).stem.split("_", 1)[1])
 
 
 def window(run: str | Path, first_step: int, last_step: int | None = None) -> list[Path]:

@@ -346,6 +346,11 @@ def snapshot_path(run: str | Path, step: int) -> Path:
     return Path(run) / "snapshots" / f"step_{step:07d}.pt"
 
 
+def snapshot_step(path: str | Path) -> int:
+    """The step a snapshot file is named after, the inverse of :func:`snapshot_path` (``step_0700000.pt`` → 700000)."""
+    return int(Path(path).stem.split("_", 1)[1])
+
+
 def snapshot_paths(run: str | Path) -> list[Path]:
     """A run's snapshots, in step order (the names are zero-padded)."""
     return sorted(snapshot_path(run, 0).parent.glob("step_*.pt"))
