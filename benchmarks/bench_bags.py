@@ -19,7 +19,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from uav_morl.nodes import topics as tp  # noqa: E402
+from msg_adapters import topics as tp  # noqa: E402
 from uav_morl.nodes.node import Node  # noqa: E402
 from uav_morl.runtime.launcher import NODES, Graph  # noqa: E402
 
@@ -66,7 +66,7 @@ def main() -> None:
         print(f"lockstep graph, Naive policy: {plain:,.0f} slots/s without the recorder, {recorded:,.0f} with it "
               f"(medians of {args.repeats}: {[round(x) for x in plain_runs]} / {[round(x) for x in recorded_runs]}; "
               f"{(1 - recorded / plain) * 100:.1f} % slower; goal ≤ 10 %)")
-        from uav_morl.bags.collect import behaviour, collect
+        from uav_morl.drivers.collect import behaviour, collect
         from uav_morl.scenario import Scenario
         from uav_morl.sim.world import world_for
         world = world_for(Scenario.load())

@@ -19,7 +19,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from uav_morl.nodes import topics as tp  # noqa: E402
+from msg_adapters import topics as tp  # noqa: E402
 from uav_morl.nodes.node import Node, status_dict  # noqa: E402
 from uav_morl.runtime.launcher import Graph  # noqa: E402
 

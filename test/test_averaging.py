@@ -6,7 +6,7 @@ import torch
 
 from uav_morl.cli import main
 from uav_morl.learn import checkpoint
-from uav_morl.learn.averaging import average_snapshots, window
+from uav_morl.drivers.averaging import average_snapshots, window
 from uav_morl.learn.config import TrainConfig
 from uav_morl.learn.policy import MosacPolicy
 from uav_morl.learn.trainer import Trainer, resume_or_start, snapshot_paths, snapshot_step

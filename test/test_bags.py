@@ -19,7 +19,7 @@ from msg_adapters import conversions as cv
 from msg_adapters.schema import ros2msg, ros_name
 from uav_morl.bags.reader import BagDamage, read_bag
 from uav_morl.bags.writer import BagWriter
-from uav_morl.nodes import topics as tp
+from msg_adapters import topics as tp
 from uav_morl.nodes.node import status_dict
 from uav_morl.runtime.dds import DdsParticipant
 from messages_support import example_transition
@@ -145,7 +145,7 @@ def test_a_killed_recorder_leaves_a_bag_readable_up_to_its_last_chunk(tmp_path):
 
 
 def test_collected_bag_gives_back_the_simulators_transitions_bit_for_bit(tmp_path, world):
-    from uav_morl.bags.collect import behaviour, collect
+    from uav_morl.drivers.collect import behaviour, collect
     from uav_morl.bags.transitions import transitions_from_bags
     produced = {k: [] for k in ("obs", "action", "reward", "next_obs", "terminated", "mask", "next_mask")}
     finished = []
@@ -192,7 +192,7 @@ def test_collected_bag_gives_back_the_simulators_transitions_bit_for_bit(tmp_pat
 
 
 def test_a_malformed_transition_record_is_refused_counted_and_its_mission_left_out(tmp_path, world):
-    from uav_morl.bags.collect import behaviour, collect
+    from uav_morl.drivers.collect import behaviour, collect
     from uav_morl.bags.transitions import transitions_from_bags
     result = collect(world, behaviour("random", world.scenario, seed=5), episodes=2, out=tmp_path, num_envs=1,
                      seed=5, show_progress=False)
@@ -217,7 +217,7 @@ def test_a_malformed_transition_record_is_refused_counted_and_its_mission_left_o
 def test_offline_training_from_bags_uses_the_intact_ones_and_reports_the_damaged(tmp_path, world):
     from test_trainer import TINY
 
-    from uav_morl.bags.collect import behaviour, collect
+    from uav_morl.drivers.collect import behaviour, collect
     from uav_morl.learn.config import TrainConfig
     from uav_morl.learn.offline import OfflineTrainer
     bags = tmp_path / "bags"
@@ -278,7 +278,7 @@ def test_collect_writes_byte_for_byte_the_messages_the_graph_would(tmp_path, wor
     across label widths (slots 9 → 10, 99 → 100, ...), and every reader accepts the file: ours (record by
     record), mcap's indexed reader (summary, chunk and message indexes) and rosbags."""
     from msg_adapters.transition import parse_transition
-    from uav_morl.bags.collect import behaviour, collect
+    from uav_morl.drivers.collect import behaviour, collect
     s = world.scenario
     result = collect(world, behaviour("random", s, seed=4), episodes=10, out=tmp_path / "c.mcap", num_envs=3,
                      seed=4, show_progress=False)

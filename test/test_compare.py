@@ -8,7 +8,7 @@ import json
 
 import pytest
 
-from uav_morl.learn.compare import budget_config, compare
+from uav_morl.drivers.compare import budget_config, compare
 from uav_morl.learn.config import TrainConfig
 
 

@@ -17,7 +17,7 @@ from graph_support import assert_same_mission, mosac, replay, unique_domain, wai
 from msg_adapters import conversions as cv
 from msg_adapters.std_msgs import Float32MultiArray, MultiArrayLayout
 from msg_adapters.transition import parse_transition
-from uav_morl.nodes import topics as tp
+from msg_adapters import topics as tp
 from uav_morl.nodes.node import Node, status_dict
 from uav_morl.runtime.dds import DdsParticipant
 from uav_morl.runtime.launcher import Graph

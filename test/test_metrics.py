@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from uav_morl.learn.metrics import (expected_utility, hypervolume, max_utility, non_dominated, preference_grid,
+from uav_morl.evaluation.metrics import (expected_utility, hypervolume, max_utility, non_dominated, preference_grid,
                                     sparsity)
 
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import torch
 
-from uav_morl.learn.metrics import hypervolume, preference_grid
+from uav_morl.evaluation.metrics import hypervolume, preference_grid
 from uav_morl.learn.mosac import Mosac, MosacHyperparameters
 from uav_morl.learn.replay import ReplayBuffer
 

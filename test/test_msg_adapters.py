@@ -95,7 +95,7 @@ def test_time_conversion():
 
 
 def test_every_topic_type_of_the_graph_is_checked_here():
-    from uav_morl.nodes.topics import TOPICS
+    from msg_adapters.topics import TOPICS
     checked = {type(m) for m in EXAMPLES}
     assert {spec.type for spec in TOPICS.values()} <= checked
 

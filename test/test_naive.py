@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from uav_morl.learn.evaluation import evaluate_naive
+from uav_morl.references.naive import evaluate_naive
 from uav_morl.references.naive import NaivePolicy
-from uav_morl.rollout import fly
+from uav_morl.sim.rollout import fly
 from uav_morl.sim.env import HarvestEnv
 
 

@@ -10,7 +10,7 @@ from graph_support import assert_same_mission, mosac, replay
 from msg_adapters import conversions as cv
 from msg_adapters.std_msgs import Float32MultiArray, MultiArrayLayout, String
 from msg_adapters.transition import parse_transition
-from uav_morl.nodes import topics as tp
+from msg_adapters import topics as tp
 from uav_morl.nodes.device_node import Devices
 from uav_morl.nodes.node import status_dict
 from uav_morl.nodes.params import NodeParameterError, load_node_params

@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from uav_morl.learn.evaluation import evaluate_naive
-from uav_morl.learn.metrics import hypervolume
+from uav_morl.references.naive import evaluate_naive
+from uav_morl.evaluation.metrics import hypervolume
 from uav_morl.references.planner import evaluate_planner, placement_front, plans, serving_cells
 
 

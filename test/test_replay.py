@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from uav_morl.bags.collect import behaviour, collect
+from uav_morl.drivers.collect import behaviour, collect
 
 RERUN = shutil.which("rerun", path=os.path.dirname(sys.executable)) or shutil.which("rerun")
 CHUNK = re.compile(r"Chunk\(\S+\) with (\d+) rows \([^)]*\) - (\S+) - data columns: \[([^\]]*)\]")

@@ -58,7 +58,7 @@ def test_ros_linters(linter):
 
 def test_rclpy_runtime_maps_every_topic_type_to_its_ros_class():
     pytest.importorskip("rclpy", reason="rclpy is absent (ROS 2 is not installed on this machine)")
-    from uav_morl.nodes.topics import TOPICS
+    from msg_adapters.topics import TOPICS
     from uav_morl.runtime.ros import ros_message_class
     for spec in TOPICS.values():
         cls = ros_message_class(spec.type)

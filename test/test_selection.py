@@ -10,10 +10,11 @@ import torch
 
 from uav_morl.cli import main
 from uav_morl.learn.config import TrainConfig
-from uav_morl.learn.evaluation import evaluate_naive, evaluate_preference_policy
-from uav_morl.learn.metrics import covered
+from uav_morl.evaluation.fronts import evaluate_preference_policy
+from uav_morl.references.naive import evaluate_naive
+from uav_morl.evaluation.metrics import covered
 from uav_morl.learn.policy import MosacPolicy
-from uav_morl.learn.selection import Candidate, Targets, judge, ranked, snapshots_of, write_selection
+from uav_morl.drivers.selection import Candidate, Targets, judge, ranked, snapshots_of, write_selection
 from uav_morl.learn.trainer import Trainer, snapshot_path
 
 from test_trainer import TINY

@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uav_morl.learn.evaluation import evaluate_naive, evaluate_preference_policy
+from uav_morl.evaluation.fronts import evaluate_preference_policy
+from uav_morl.references.naive import evaluate_naive
 from uav_morl.learn.policy import MosacPolicy
 
 SHIPPED = Path(__file__).resolve().parent.parent / "params" / "policies" / "mosac_tau"

@@ -67,7 +67,7 @@ def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imit
             assert torch.equal(shipped["online_actor"][name], second.agent.actor.state_dict()[name])
         assert any(not torch.equal(shipped["actor"][k], shipped["online_actor"][k]) for k in shipped["actor"])
         # the training-time evaluation is of the averaged actor (what policy.pt ships), not of the online one
-        from uav_morl.learn.evaluation import evaluate_preference_policy
+        from uav_morl.evaluation.fronts import evaluate_preference_policy
         final = MosacPolicy.load(tmp_path / "split" / "policy.pt", scenario)
         averaged = evaluate_preference_policy(world, final.act_batch, "averaged", placements=1)
         final.actor.load_state_dict(shipped["online_actor"])

@@ -40,7 +40,7 @@ SHIPPED_POLICY = Path(__file__).resolve().parent.parent / "params" / "policies" 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
     from uav_morl.console import make_console
-    from uav_morl.demo import run_demo
+    from uav_morl.drivers.demo import run_demo
 
     return run_demo(args.out, args.policy, args.seed, args.switch_step, args.placements, make_console())
 
@@ -86,7 +86,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
-    from uav_morl.learn.report import evaluate_checkpoint
+    from uav_morl.drivers.checkpoint_report import evaluate_checkpoint
 
     evaluate_checkpoint(args.checkpoint, args.out, params=args.params, placements=args.placements,
                         trajectory_seed=args.seed, seed_base=args.seed_base, planner=args.planner)
@@ -95,7 +95,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
 def _cmd_select(args: argparse.Namespace) -> int:
     from uav_morl.console import make_console
-    from uav_morl.learn.selection import Targets, judge, selection_table, snapshots_of, write_selection
+    from uav_morl.drivers.selection import Targets, judge, selection_table, snapshots_of, write_selection
     from uav_morl.scenario import Scenario
     from uav_morl.sim.world import world_for
 
@@ -112,7 +112,7 @@ def _cmd_select(args: argparse.Namespace) -> int:
 
 
 def _cmd_average(args: argparse.Namespace) -> int:
-    from uav_morl.learn.averaging import average_run
+    from uav_morl.drivers.averaging import average_run
 
     try:
         payload = average_run(args.run, args.out, args.first_step, args.last_step)
@@ -129,7 +129,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     import torch
 
     from uav_morl.console import make_console
-    from uav_morl.learn.compare import compare
+    from uav_morl.drivers.compare import compare
     from uav_morl.scenario import Scenario
     from uav_morl.sim.world import world_for
 
@@ -146,7 +146,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_collect(args: argparse.Namespace) -> int:
-    from uav_morl.bags.collect import behaviour, collect
+    from uav_morl.drivers.collect import behaviour, collect
     from uav_morl.scenario import Scenario
     from uav_morl.sim.world import world_for
 
@@ -160,7 +160,7 @@ def _cmd_collect(args: argparse.Namespace) -> int:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
-    from uav_morl.replay.rerun_replay import replay
+    from uav_morl.rerun.recording import replay
     from uav_morl.scenario import Scenario
 
     if not args.save and not args.spawn:
@@ -179,8 +179,8 @@ def _cmd_planner(args: argparse.Namespace) -> int:
     import csv
 
     from uav_morl.console import make_console
-    from uav_morl.learn.evaluation import evaluate_naive
-    from uav_morl.learn.figures import front_figure
+    from uav_morl.references.naive import evaluate_naive
+    from uav_morl.evaluation.figures import front_figure
     from uav_morl.references.planner import evaluate_planner
     from uav_morl.scenario import Scenario
     from uav_morl.sim.world import world_for
@@ -355,7 +355,7 @@ def build_parser() -> argparse.ArgumentParser:
     collect_.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")
     collect_.set_defaults(func=_cmd_collect)
 
-    from uav_morl.learn.compare import ALGORITHMS
+    from uav_morl.drivers.compare import ALGORITHMS
     compare_ = sub.add_parser("compare", help="MOSAC (4 H0), MOSAC-τ, Envelope and GPI-LS at one step budget: "
                                               "the paper's Fig. 1, Fig. 2 and Table I, with Naive and the planner")
     compare_.add_argument("--steps", type=int, default=20_000, help="environment steps per run")

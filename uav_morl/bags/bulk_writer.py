@@ -25,7 +25,7 @@ from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, S
 
 from msg_adapters.schema import ros2msg, ros_name
 from uav_morl.bags.writer import LIBRARY, UnbufferedFile, offered_qos_profiles
-from uav_morl.nodes.topics import TOPICS
+from msg_adapters.topics import TOPICS
 
 MAGIC = b"\x89MCAP0\r\n"
 _MESSAGE_HEADER = np.dtype([("opcode", "u1"), ("length", "<u8"), ("channel", "<u2"), ("sequence", "<u4"),

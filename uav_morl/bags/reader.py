@@ -15,7 +15,7 @@ from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 
 from msg_adapters.schema import ros_name
-from uav_morl.nodes.topics import TOPICS
+from msg_adapters.topics import TOPICS
 
 SHAPES = {ros_name(spec.type): spec.type for spec in TOPICS.values()}
 

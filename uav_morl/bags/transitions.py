@@ -16,7 +16,7 @@ import numpy as np
 from msg_adapters import conversions as cv
 from msg_adapters.transition import parse_transition
 from uav_morl.bags.reader import read_bag
-from uav_morl.nodes import topics as tp
+from msg_adapters import topics as tp
 from uav_morl.scenario import Scenario
 from uav_morl.sim.observation import observation_size, observe_into
 from uav_morl.sim.uav import NUM_ACTIONS, battery_to_destination

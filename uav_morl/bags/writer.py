@@ -13,7 +13,7 @@ from typing import Any
 from mcap.writer import CompressionType, Writer
 
 from msg_adapters.schema import ros2msg, ros_name
-from uav_morl.nodes.topics import TOPICS
+from msg_adapters.topics import TOPICS
 
 LIBRARY = "uav_morl"
 

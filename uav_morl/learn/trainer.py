@@ -21,8 +21,8 @@ from tqdm import tqdm
 
 from uav_morl.learn import checkpoint
 from uav_morl.learn.config import TRAINER_NODE, TrainConfig
-from uav_morl.learn.evaluation import evaluate_preference_policy
-from uav_morl.learn.figures import curves_figure
+from uav_morl.evaluation.fronts import evaluate_preference_policy
+from uav_morl.evaluation.figures import curves_figure
 from uav_morl.learn.mosac import Mosac
 from uav_morl.learn.networks import ServingOffsets
 from uav_morl.learn.replay import ReplayBuffer

@@ -11,7 +11,7 @@ import math
 import numpy as np
 
 from msg_adapters import conversions as cv
-from uav_morl.nodes import topics as tp
+from msg_adapters import topics as tp
 from uav_morl.nodes.node import Node
 from uav_morl.nodes.params import DeviceParams
 from uav_morl.scenario import Scenario

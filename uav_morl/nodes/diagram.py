@@ -9,7 +9,7 @@ from uav_morl.nodes.device_node import Devices
 from uav_morl.nodes.policy_node import PolicyServer
 from uav_morl.nodes.scheduler_node import Scheduler
 from uav_morl.nodes.sim_node import Simulator
-from uav_morl.nodes.topics import TOPICS
+from msg_adapters.topics import TOPICS
 
 NODE_CLASSES = (Simulator, Devices, Scheduler, PolicyServer)
 OUTSIDE = "anyone\n(uav-morl preference,\nros2 topic pub)"

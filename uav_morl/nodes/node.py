@@ -18,7 +18,7 @@ from typing import Any, Callable, Protocol
 from msg_adapters.builtin_interfaces import Time
 from msg_adapters.diagnostic_msgs import DiagnosticArray, DiagnosticStatus, KeyValue
 from msg_adapters.std_msgs import Header
-from uav_morl.nodes.topics import STATUS
+from msg_adapters.topics import STATUS
 
 
 class Bus(Protocol):

@@ -141,7 +141,7 @@ class RecorderParams(NodeParams):
     6–7 %."""
 
     def __post_init__(self):
-        from uav_morl.nodes.topics import TOPICS
+        from msg_adapters.topics import TOPICS
         unknown = [t for t in self.topics if t not in TOPICS]
         if unknown:
             self.fail("topics", f"names unknown topics {unknown}; the graph's are {list(TOPICS)}")

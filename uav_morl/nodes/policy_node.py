@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from msg_adapters import conversions as cv
-from uav_morl.nodes import topics as tp
+from msg_adapters import topics as tp
 from uav_morl.nodes.node import Node
 from uav_morl.nodes.params import PolicyParams
 from uav_morl.scenario import Scenario

@@ -12,7 +12,7 @@ file is readable up to its last complete chunk (:mod:`uav_morl.bags.writer`).
 import time
 
 from uav_morl.bags.writer import BagWriter
-from uav_morl.nodes import topics as tp
+from msg_adapters import topics as tp
 from uav_morl.nodes.node import Node
 from uav_morl.nodes.params import RecorderParams
 

@@ -1,7 +1,7 @@
 """The live Rerun view of a running graph (``uav-morl launch --rerun``): what ``uav-morl replay`` shows for a bag,
 as the missions fly — into a spawned viewer, or into an ``.rrd`` file (``save``)."""
 
-from uav_morl.nodes import topics as tp
+from msg_adapters import topics as tp
 from uav_morl.nodes.node import Node
 from uav_morl.nodes.params import RerunParams
 from uav_morl.scenario import Scenario
@@ -14,7 +14,7 @@ class RerunView(Node):
     lossless = True
 
     def __init__(self, params: RerunParams):
-        from uav_morl.replay.rerun_replay import RerunLogger, open_stream
+        from uav_morl.rerun.recording import RerunLogger, open_stream
         self.p = params
         self.rec = open_stream("live", save=params.save or None, spawn=not params.save)
         self.logger = RerunLogger(self.rec, Scenario.load(params.scenario_path))

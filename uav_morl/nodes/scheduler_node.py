@@ -8,7 +8,7 @@ SNR ≥ Σ among those with data left (:func:`uav_morl.sim.scheduler.grant`), wi
 import numpy as np
 
 from msg_adapters import conversions as cv
-from uav_morl.nodes import topics as tp
+from msg_adapters import topics as tp
 from uav_morl.nodes.node import Node
 from uav_morl.nodes.params import SchedulerParams
 from uav_morl.scenario import Scenario

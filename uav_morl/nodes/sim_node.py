@@ -23,7 +23,7 @@ from msg_adapters.geometry_msgs import Point, Pose, Vector3
 from msg_adapters.std_msgs import ColorRGBA
 from msg_adapters.transition import encoded_transition
 from msg_adapters.visualization_msgs import Marker, MarkerArray
-from uav_morl.nodes import topics as tp
+from msg_adapters import topics as tp
 from uav_morl.nodes.node import Node, status_dict
 from uav_morl.nodes.params import SimParams
 from uav_morl.scenario import Scenario

@@ -4,7 +4,7 @@ Both learners run at morl-baselines 1.3.0's DEFAULT hyperparameters (the library
 defaults; only ``log=False``, ``seed`` and ``device="cpu"`` are passed, plus for GPI-LS the two arguments its
 ``train()`` demands and ``checkpoints=False``). Every ``eval_every`` environment steps and at the end, the greedy
 policy — the agent's own ``eval(obs, w)``, one row at a time — is evaluated by DESIGN.md §4
-(:func:`~uav_morl.learn.evaluation.evaluate_preference_policy`: W_test, held-out placements, undiscounted
+(:func:`~uav_morl.evaluation.fronts.evaluate_preference_policy`: W_test, held-out placements, undiscounted
 returns), exactly as MOSAC is, so the fronts compare on equal terms.
 
 **Action masks.** The baselines do not know ``info["action_mask"]``: they may ask for a masked action, which the
@@ -78,9 +78,9 @@ import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
-from uav_morl.learn.evaluation import EVAL_SEED_BASE, BatchPolicy, FrontReport, evaluate_preference_policy
-from uav_morl.learn.metrics import REFERENCE_POINT
-from uav_morl.learn.report import write_front_csv
+from uav_morl.evaluation.fronts import EVAL_SEED_BASE, BatchPolicy, FrontReport, evaluate_preference_policy
+from uav_morl.evaluation.metrics import REFERENCE_POINT
+from uav_morl.evaluation.report import write_front_csv
 from uav_morl.sim.env import HarvestEnv
 from uav_morl.sim.world import World
 

@@ -16,8 +16,10 @@ from typing import Sequence
 
 import numpy as np
 
+from uav_morl.evaluation.fronts import EVAL_SEED_BASE, FrontReport, evaluation_seeds, front_report, run_first_episodes
 from uav_morl.sim.observation import DEVICE_FEATURES, UAV_FEATURES
 from uav_morl.sim.uav import EAST, HOVER, NORTH, SOUTH, WEST
+from uav_morl.sim.world import World
 
 _D = len(DEVICE_FEATURES)
 _U = len(UAV_FEATURES)
@@ -123,3 +125,17 @@ class NaivePolicy:
             if mask[a]:
                 return a
         return int(np.flatnonzero(mask)[0])
+
+
+def evaluate_naive(world: World, placements: int = 10, seed_base: int = EVAL_SEED_BASE) -> FrontReport:
+    """The Naive rule for N = 0..K on the same placements: K + 1 points."""
+    s = world.scenario
+    seeds = evaluation_seeds(placements, seed_base)
+    rules = [NaivePolicy.for_scenario(s, n) for n in range(s.num_devices + 1) for _ in seeds]
+    env_seeds = seeds * (s.num_devices + 1)
+
+    def act(obs, mask, running):
+        return np.array([rule.act(obs[e], mask[e]) if running[e] else 0 for e, rule in enumerate(rules)])
+
+    result = run_first_episodes(world, env_seeds, act)
+    return front_report(world, "Naive", None, result.reshape(s.num_devices + 1, placements, 4))

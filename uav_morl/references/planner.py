@@ -18,8 +18,8 @@ import time
 
 import numpy as np
 
-from uav_morl.learn.evaluation import FrontReport, evaluation_seeds, indicators, run_first_episodes, EVAL_SEED_BASE
-from uav_morl.learn.metrics import non_dominated, preference_grid
+from uav_morl.evaluation.fronts import FrontReport, evaluation_seeds, indicators, run_first_episodes, EVAL_SEED_BASE
+from uav_morl.evaluation.metrics import non_dominated, preference_grid
 from uav_morl.sim.observation import DEVICE_FEATURES, UAV_FEATURES
 from uav_morl.sim.serving import serving_lattice
 from uav_morl.sim.uav import toward_destination

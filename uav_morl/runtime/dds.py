@@ -30,7 +30,7 @@ from cyclonedds.util import duration
 from msg_adapters.conversions import MalformedMessage
 from msg_adapters.encoded import Encoded
 from uav_morl.nodes.node import Node
-from uav_morl.nodes.topics import TOPICS, reader_depth, writer_depth
+from msg_adapters.topics import TOPICS, reader_depth, writer_depth
 
 LOOPBACK_CONFIG = (
     "<CycloneDDS><Domain id=\"any\"><General><Interfaces><NetworkInterface name=\"lo\"/></Interfaces>"

@@ -12,7 +12,7 @@ from typing import Any, Callable
 from msg_adapters.conversions import MalformedMessage
 from msg_adapters.encoded import Encoded
 from uav_morl.nodes.node import Node
-from uav_morl.nodes.topics import TOPICS
+from msg_adapters.topics import TOPICS
 
 
 class LocalGraph:

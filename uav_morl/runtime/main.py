@@ -6,38 +6,14 @@ imported, Cyclone DDS otherwise; ``--runtime dds|rclpy`` overrides.
 """
 
 import argparse
-import os
 import signal
 import sys
 from pathlib import Path
 
 import yaml
 
-from uav_morl.nodes.params import DEFAULT_MISSION_FILE, PARAMS, load_node_params
-
-
-def build_node(name: str, params):
-    if name == "sim_node":
-        from uav_morl.nodes.sim_node import Simulator
-        return Simulator(params)
-    if name == "device_node":
-        from uav_morl.nodes.device_node import Devices
-        return Devices(params)
-    if name == "scheduler_node":
-        from uav_morl.nodes.scheduler_node import Scheduler
-        return Scheduler(params)
-    if name == "policy_node":
-        from uav_morl.nodes.policy_node import PolicyServer
-        return PolicyServer(params)
-    if name == "recorder_node":
-        from uav_morl.nodes.recorder_node import Recorder
-        if params.nice:
-            os.nice(params.nice)                 # the recorder is not on the lockstep chain: let the chain go first
-        return Recorder(params)
-    if name == "rerun_node":
-        from uav_morl.nodes.rerun_node import RerunView
-        return RerunView(params)
-    raise ValueError(f"unknown node {name!r}; one of {', '.join(PARAMS)}")
+from uav_morl.nodes.factory import build_node
+from uav_morl.nodes.params import DEFAULT_MISSION_FILE, load_node_params
 
 
 def rclpy_available() -> bool:

@@ -12,8 +12,9 @@ import importlib
 import traceback
 
 from msg_adapters.conversions import MalformedMessage
+from uav_morl.nodes.factory import build_node
 from uav_morl.nodes.params import PARAMS
-from uav_morl.nodes.topics import TOPICS, reader_depth, writer_depth
+from msg_adapters.topics import TOPICS, reader_depth, writer_depth
 
 
 def ros_message_class(idl_type: type):
@@ -27,7 +28,6 @@ def run_with_rclpy(name: str, argv: list[str]) -> int:
     from rclpy.node import Node as RosNode
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-    from uav_morl.runtime.main import build_node
 
     rclpy.init(args=[name] + argv)
     ros = RosNode(name)
@@ -46,7 +46,7 @@ def run_with_rclpy(name: str, argv: list[str]) -> int:
         base = str(PARAMS_DIR)
     node = build_node(name, cls(node=name, base_dir=base, **values))
 
-    def qos(topic, depth):                  # the DDS runtime's rule (uav_morl.nodes.topics), in rclpy's terms
+    def qos(topic, depth):                  # the DDS runtime's rule (msg_adapters.topics), in rclpy's terms
         latched = TOPICS[topic].latched
         return QoSProfile(history=HistoryPolicy.KEEP_ALL if depth is None else HistoryPolicy.KEEP_LAST,
                           depth=depth or 1, reliability=ReliabilityPolicy.RELIABLE,

@@ -13,7 +13,7 @@ from cyclonedds.core import InstanceState, ReadCondition, SampleState, ViewState
 from cyclonedds.util import duration
 
 from msg_adapters.conversions import parse_preference, preference_message
-from uav_morl.nodes.topics import PREFERENCE, TOPICS
+from msg_adapters.topics import PREFERENCE, TOPICS
 from uav_morl.runtime.dds import DdsParticipant, dds_topic_name, domain_id
 
 

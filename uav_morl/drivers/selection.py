@@ -30,8 +30,9 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from uav_morl.learn.evaluation import EVAL_SEED_BASE, evaluate_naive, evaluate_preference_policy
-from uav_morl.learn.metrics import covered
+from uav_morl.evaluation.fronts import EVAL_SEED_BASE, evaluate_preference_policy
+from uav_morl.references.naive import evaluate_naive
+from uav_morl.evaluation.metrics import covered
 from uav_morl.learn.policy import MosacPolicy
 from uav_morl.learn.trainer import snapshot_paths
 from uav_morl.sim.world import World

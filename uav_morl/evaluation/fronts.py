@@ -11,7 +11,7 @@ from typing import Callable
 
 import numpy as np
 
-from uav_morl.learn.metrics import expected_utility, hypervolume, max_utility, non_dominated, preference_grid, \
+from uav_morl.evaluation.metrics import expected_utility, hypervolume, max_utility, non_dominated, preference_grid, \
     sparsity
 from uav_morl.sim.batch import HarvestBatch
 from uav_morl.sim.world import World
@@ -91,26 +91,10 @@ def evaluate_preference_policy(world: World, act: BatchPolicy, name: str, placem
     env_weights = np.repeat(weights, placements, axis=0).astype(np.float32)   # env = (weight, placement)
     env_seeds = seeds * len(weights)
     result = run_first_episodes(world, env_seeds, lambda obs, mask, running: act(obs, mask, env_weights))
-    return _report(world, name, weights, result.reshape(len(weights), placements, 4))
+    return front_report(world, name, weights, result.reshape(len(weights), placements, 4))
 
 
-def evaluate_naive(world: World, placements: int = 10, seed_base: int = EVAL_SEED_BASE) -> FrontReport:
-    """The Naive rule for N = 0..K on the same placements: K + 1 points."""
-    from uav_morl.references.naive import NaivePolicy
-
-    s = world.scenario
-    seeds = evaluation_seeds(placements, seed_base)
-    rules = [NaivePolicy.for_scenario(s, n) for n in range(s.num_devices + 1) for _ in seeds]
-    env_seeds = seeds * (s.num_devices + 1)
-
-    def act(obs, mask, running):
-        return np.array([rule.act(obs[e], mask[e]) if running[e] else 0 for e, rule in enumerate(rules)])
-
-    result = run_first_episodes(world, env_seeds, act)
-    return _report(world, "Naive", None, result.reshape(s.num_devices + 1, placements, 4))
-
-
-def _report(world: World, name: str, weights, result: np.ndarray) -> FrontReport:
+def front_report(world: World, name: str, weights, result: np.ndarray) -> FrontReport:
     s = world.scenario
     data, battery = result[..., 0].mean(axis=1), result[..., 1].mean(axis=1)
     returns = np.stack([data / s.total_data, -battery / s.battery_capacity], axis=1)

@@ -18,7 +18,7 @@ from msg_adapters import conversions as cv
 from msg_adapters.transition import parse_transition
 from uav_morl.bags.reader import read_bag
 from uav_morl.bags.writer import BagWriter
-from uav_morl.nodes import topics as tp
+from msg_adapters import topics as tp
 from uav_morl.nodes.node import Node
 from uav_morl.runtime.launcher import NODES, Graph
 
@@ -109,10 +109,11 @@ def split_bag(bag: Path, out_dir: Path) -> list[Path]:
 def run_demo(out: str | Path, policy: str, seed: int, switch_slot: int, placements: int, console) -> int:
     from rich.table import Table
 
-    from uav_morl.learn.evaluation import evaluate_naive, evaluate_preference_policy
-    from uav_morl.learn.figures import front_figure
+    from uav_morl.evaluation.fronts import evaluate_preference_policy
+    from uav_morl.references.naive import evaluate_naive
+    from uav_morl.evaluation.figures import front_figure
     from uav_morl.learn.policy import MosacPolicy
-    from uav_morl.replay.rerun_replay import replay
+    from uav_morl.rerun.recording import replay
     from uav_morl.scenario import Scenario
     from uav_morl.sim.render import save_map
     from uav_morl.sim.world import world_for

@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from uav_morl.learn.evaluation import FrontReport  # noqa: E402
+from uav_morl.evaluation.fronts import FrontReport  # noqa: E402
 from uav_morl.sim.render import save_figure  # noqa: E402
 
 

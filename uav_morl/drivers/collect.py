@@ -23,7 +23,7 @@ from msg_adapters.geometry_msgs import PoseArray, PoseStamped
 from msg_adapters.sensor_msgs import BatteryState
 from msg_adapters.std_msgs import Float32MultiArray, Float64MultiArray
 from uav_morl.bags.bulk_writer import BulkBagWriter
-from uav_morl.nodes import topics as tp
+from msg_adapters import topics as tp
 from uav_morl.sim.batch import HarvestBatch
 from uav_morl.sim.uav import NUM_ACTIONS
 from uav_morl.sim.world import World

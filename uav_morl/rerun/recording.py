@@ -20,7 +20,7 @@ import numpy as np
 from msg_adapters import conversions as cv
 from msg_adapters.transition import parse_transition
 from uav_morl.bags.reader import read_bag
-from uav_morl.nodes import topics as tp
+from msg_adapters import topics as tp
 from uav_morl.scenario import Scenario
 from uav_morl.sim.city import CELL, City
 

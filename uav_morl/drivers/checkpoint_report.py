@@ -1,56 +1,26 @@
 """``uav-morl evaluate``: a checkpoint's metric table (greedy and stochastic, beside Naive), its front as CSV and
 PNG, and its trajectories for w = (0, 1), (0.8, 0.2), (1, 0) on the city map (the paper's Fig. 3)."""
 
-import csv
 import json
 import time
 from pathlib import Path
 
 import numpy as np
 from rich.console import Console
-from rich.table import Table
 
-from uav_morl.learn.evaluation import EVAL_SEED_BASE, FrontReport, evaluate_naive, evaluate_preference_policy
+from uav_morl.evaluation.fronts import EVAL_SEED_BASE, evaluate_preference_policy
+from uav_morl.evaluation.report import metric_table, write_front_csv
+from uav_morl.references.naive import evaluate_naive
 from uav_morl.console import make_console
-from uav_morl.learn.figures import front_figure
+from uav_morl.evaluation.figures import front_figure
 from uav_morl.learn.policy import MosacPolicy
-from uav_morl.rollout import fly
+from uav_morl.sim.rollout import fly
 from uav_morl.scenario import DEFAULT_SCENARIO_FILE, Scenario
 from uav_morl.sim.env import HarvestEnv
 from uav_morl.sim.render import save_map
 from uav_morl.sim.world import world_for
 
 FIGURE_PREFERENCES = ((0.0, 1.0), (0.8, 0.2), (1.0, 0.0))
-
-
-def metric_table(reports: list[FrontReport], title: str) -> Table:
-    table = Table(title=title)
-    for column in ("policy", "hypervolume", "EUM (paper)", "EU max-over-front", "sparsity", "front points",
-                   "data at w=(1,0)", "battery at w=(0,1)"):
-        table.add_column(column, justify="right")
-    for r in reports:
-        eum = f"{r.metrics['eum']:.4f}" if "eum" in r.metrics else "—"
-        if r.weights is not None:
-            data_end, battery_end = r.ends()
-            data_w10, battery_w01 = f"{data_end:.1%}", f"{battery_end:.1f}"
-        else:
-            data_w10, battery_w01 = f"{r.returns[:, 0].max():.1%} (N=K)", f"{r.battery[0]:.1f} (N=0)"
-        table.add_row(r.name, f"{r.metrics['hypervolume']:.4f}", eum, f"{r.metrics['eu_max']:.4f}",
-                      f"{r.metrics['sparsity']:.5f}", f"{int(r.metrics['front_size'])}", data_w10, battery_w01)
-    return table
-
-
-def write_front_csv(path: Path, reports: list[FrontReport]) -> None:
-    with open(path, "w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(["policy", "w_data", "w_energy", "data_fraction", "battery_fraction", "data_units",
-                         "battery_units", "arrived"])
-        for r in reports:
-            for i in range(len(r.returns)):
-                w = r.weights[i] if r.weights is not None else (np.nan, np.nan)
-                writer.writerow([r.name if r.weights is not None else f"{r.name} N={i}", f"{w[0]:.2f}",
-                                 f"{w[1]:.2f}", f"{r.returns[i, 0]:.6f}", f"{-r.returns[i, 1]:.6f}",
-                                 f"{r.data[i]:.2f}", f"{r.battery[i]:.2f}", f"{r.arrived[i]:.3f}"])
 
 
 def evaluate_checkpoint(checkpoint: str | Path, out: str | Path | None = None,

@@ -26,8 +26,10 @@ from typing import Callable
 import numpy as np
 
 from uav_morl.learn.config import TrainConfig
-from uav_morl.learn.evaluation import FrontReport, evaluate_naive, indicators
-from uav_morl.learn.metrics import preference_grid
+from uav_morl.evaluation.fronts import FrontReport, indicators
+from uav_morl.references.naive import evaluate_naive
+from uav_morl.evaluation.report import write_front_csv
+from uav_morl.evaluation.metrics import preference_grid
 
 MOSAC_CONFIGS = {"mosac-h01": "mosac_h01.yaml", "mosac-h03": "mosac_h03.yaml", "mosac-h05": "mosac_h05.yaml",
                  "mosac-h07": "mosac_h07.yaml", "mosac-tau": "mosac_tau.yaml"}
@@ -111,7 +113,7 @@ def compare(world, algorithms: list[str], steps: int, seeds: list[int], eval_eve
     table = summary_table(curves, averaged, references, steps)
     _write_table(out, table, steps, seeds, placements, time.perf_counter() - started)
     _write_fronts(out / "fronts.csv", list(averaged.values()) + references)
-    from uav_morl.learn.figures import comparison_curves_figure, comparison_fronts_figure
+    from uav_morl.evaluation.figures import comparison_curves_figure, comparison_fronts_figure
     comparison_curves_figure(out / "fig1_learning_curves.png", curves, LABELS,
                              title=f"{steps:,} steps, seeds {', '.join(map(str, seeds))}, {placements} placements")
     comparison_fronts_figure(out / "fig2_fronts.png", list(averaged.values()), references,
@@ -200,5 +202,4 @@ def _write_curves(path: Path, curves: list[dict]) -> None:
 
 
 def _write_fronts(path: Path, reports: list[FrontReport]) -> None:
-    from uav_morl.learn.report import write_front_csv
     write_front_csv(path, reports)
