@@ -20,3 +20,36 @@ def scenario() -> Scenario:
 @pytest.fixture(scope="session")
 def world(scenario):
     return world_for(scenario)
+
+
+# --- tiers ---------------------------------------------------------------------------------------------------------
+# `pytest -m fast` is what a developer runs on every change; `graph` (node graphs and bags, several processes),
+# `learning` (tests that train) and `artifact` (the shipped policy) are the slower tiers; the README's test command
+# runs them all. A test or module marks its own tier with `pytest.mark.<tier>`, or is placed here by path; every
+# test without a tier is `fast`.
+SLOW_TIERS = ("graph", "learning", "artifact")
+TIER_OF_PATH = {
+    "test_graph_dds.py": "graph",
+    "test_graph_rclpy.py": "graph",
+    "test_bags.py": "graph",
+    "test_replay.py::test_the_launcher_shows_a_live_rerun_view": "graph",
+    "test_cli.py::test_demo_flies_four_missions_over_the_graph_and_writes_bags_rerun_and_pictures": "graph",
+    "test_baselines.py": "learning",
+    "test_compare.py": "learning",
+    "test_mosac_recovers_front.py": "learning",
+    "test_mosac_losses.py::test_compiled_losses_give_the_update_of_the_eager_ones": "learning",
+    "test_trainer.py": "learning",
+    "test_selection.py": "learning",
+    "test_averaging.py": "learning",
+    "test_cli_learn.py": "learning",
+    "test_shipped_policy.py": "artifact",
+}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        path = item.nodeid.split("/")[-1]
+        if not any(item.get_closest_marker(tier) for tier in SLOW_TIERS):
+            tier = next((t for prefix, t in TIER_OF_PATH.items() if path == prefix or path.startswith(prefix + "::")
+                         or path.startswith(prefix + "[")), None)
+            item.add_marker(getattr(pytest.mark, tier) if tier else pytest.mark.fast)
