@@ -32,7 +32,7 @@ TIER_OF_PATH = {
     "test_graph_dds.py": "graph",
     "test_graph_rclpy.py": "graph",
     "test_bags.py": "graph",
-    "test_replay.py::test_the_launcher_shows_a_live_rerun_view": "graph",
+    "test_replay.py": "graph",
     "test_cli.py::test_demo_flies_four_missions_over_the_graph_and_writes_bags_rerun_and_pictures": "graph",
     "test_baselines.py": "learning",
     "test_compare.py": "learning",
