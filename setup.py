@@ -37,11 +37,15 @@ setup(
         "cyclonedds>=0.10.5",
         "mcap>=1.1",
         "rerun-sdk>=0.41,<0.42",
+        # the policy node's serving path for an exported policy (.onnx): no torch in that process
+        "onnxruntime>=1.17",
         # torch is installed first, pinned, by scripts/bootstrap.sh (a bare requirement pulls a CUDA build)
         "torch>=2.4",
     ],
     extras_require={
-        "test": ["pytest>=8", "hypothesis>=6.100", "rosbags>=0.10"],
+        "test": ["pytest>=8", "hypothesis>=6.100", "rosbags>=0.10", "onnx>=1.16"],
+        # uav-morl export --onnx (writing the model and its metadata; serving needs onnxruntime only)
+        "onnx": ["onnx>=1.16"],
         # the comparison runs (issue 4, benchmarks/bench_learn.py --envelope); pycddlib 2.1.6 needs libgmp-dev
         "baselines": ["morl-baselines==1.3.0"],
     },

@@ -125,6 +125,25 @@ def _cmd_average(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    from uav_morl.learn.onnx_export import ExportMismatch, export_onnx
+    from uav_morl.scenario import Scenario
+    from uav_morl.sim.world import world_for
+
+    try:
+        done = export_onnx(args.onnx, args.out, world_for(Scenario.load(args.params)), args.samples, args.seed)
+    except ExportMismatch as err:
+        print(err, file=sys.stderr)
+        return 1
+    except (ImportError, FileNotFoundError, ValueError) as err:   # no onnx package; no checkpoint, or not one
+                                                                  # for the scenario of --params
+        print(err, file=sys.stderr)
+        return 2
+    print(f"exported {args.onnx} to {done.path} ({done.path.stat().st_size / 1024:.0f} KiB, {done.seconds:.1f} s); "
+          f"checked against the torch policy: {done.agreement.summary()}")
+    return 0
+
+
 def _cmd_compare(args: argparse.Namespace) -> int:
     import torch
 
@@ -315,6 +334,17 @@ def build_parser() -> argparse.ArgumentParser:
     average.add_argument("--to", dest="last_step", type=int, default=None, help="last step (default: the run's last)")
     average.add_argument("--out", required=True, help="the averaged policy checkpoint to write")
     average.set_defaults(func=_cmd_average)
+
+    from uav_morl.learn.onnx_export import SAMPLE_SEED, SAMPLES
+    export = sub.add_parser("export", help="a policy checkpoint as an ONNX model for a policy server without torch, "
+                                           "checked against the torch policy on mission observations")
+    export.add_argument("--onnx", required=True, metavar="POLICY.pt", help="the checkpoint to export to ONNX")
+    export.add_argument("--out", required=True, metavar="POLICY.onnx", help="the ONNX model to write")
+    export.add_argument("--samples", type=int, default=SAMPLES,
+                        help="observations of missions flown by the policy that the export must decide alike on")
+    export.add_argument("--seed", type=int, default=SAMPLE_SEED, help="first placement seed of those missions")
+    export.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")
+    export.set_defaults(func=_cmd_export)
 
     demo = sub.add_parser("demo", help="fly missions and write their pictures (the README's main job)")
     demo.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")

@@ -2,13 +2,12 @@
 
 A checkpoint carries what a policy needs to be used safely elsewhere: the observation layout, K, the action
 and objective counts, the network widths and the scenario's fingerprint and parameters. Loading one against a
-different scenario fails with a message listing what differs.
+different scenario fails with a message listing what differs. Only saving and loading need torch: the metadata
+and its check serve a policy exported to ONNX (:mod:`uav_morl.learn.onnx_policy`) too, in a process without torch.
 """
 
 from pathlib import Path
 from typing import Any
-
-import torch
 
 from uav_morl.scenario import Scenario
 from uav_morl.sim.observation import observation_names
@@ -30,6 +29,8 @@ def policy_metadata(scenario: Scenario, hidden: list[int], algorithm: str, step:
 
 def save(path: str | Path, payload: dict[str, Any]) -> Path:
     """Write atomically (a killed run never leaves half a checkpoint)."""
+    import torch
+
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
@@ -39,6 +40,8 @@ def save(path: str | Path, payload: dict[str, Any]) -> Path:
 
 
 def load(path: str | Path) -> dict[str, Any]:
+    import torch
+
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"checkpoint not found: {path}")

@@ -1,7 +1,7 @@
 """The node factory: a node's name and its parameters (:mod:`uav_morl.nodes.params`) give the node's logic.
 
-Nodes are imported on demand so that a process builds only its own node: the policy server pulls in torch, the
-Rerun view the Rerun SDK, and neither is loaded by the simulator's process.
+Nodes are imported on demand so that a process builds only its own node: the policy server pulls in torch (or
+onnxruntime, for an ``.onnx`` policy), the Rerun view the Rerun SDK, and neither is loaded by the simulator's process.
 """
 
 import os

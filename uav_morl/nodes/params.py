@@ -103,7 +103,8 @@ class SchedulerParams(NodeParams):
 @dataclass(frozen=True)
 class PolicyParams(NodeParams):
     policy: str = "policies/mosac_tau/policy.pt"
-    """A MOSAC checkpoint, or ``naive`` for the Naive rule."""
+    """A MOSAC checkpoint (``.pt``, served with torch), its ONNX export (``.onnx``, with onnxruntime and without
+    torch), or ``naive`` for the Naive rule."""
     naive_devices: int = 6
     """N of the Naive rule (devices to visit) when ``policy`` is ``naive``."""
     greedy: bool = True

@@ -9,6 +9,9 @@ from ``/devices/buffers`` and infers from there on.
 It acts on the latest *valid* preference from ``/preference``; a malformed one (NaN, negative, wrong length,
 zero sum) is refused with a logged reason, counted on ``/mission/status``, and the previous one stays in force.
 Each command carries the preference it was decided with and the decision latency.
+
+The policy is a checkpoint (``.pt``, served with torch) or its ONNX export (``.onnx``, ``uav-morl export --onnx``,
+served with onnxruntime: the process then never imports torch); the file's extension chooses.
 """
 
 import time
@@ -30,12 +33,17 @@ def load_policy(params: PolicyParams, scenario: Scenario):
         from uav_morl.references.naive import NaivePolicy
         rule = NaivePolicy.for_scenario(scenario, params.naive_devices)
         return (lambda obs, mask, preference: rule.act(obs, mask)), rule.reset, f"Naive (N = {params.naive_devices})"
-    import torch
+    path = params.path(params.policy)
+    if path.suffix == ".onnx":                     # an export (uav-morl export --onnx): onnxruntime, no torch
+        from uav_morl.learn.onnx_policy import OnnxPolicy
+        policy, backend = OnnxPolicy.load(path, scenario, greedy=params.greedy, seed=params.seed), "onnxruntime"
+    else:
+        import torch
 
-    from uav_morl.learn.policy import MosacPolicy
-    torch.set_num_threads(1)                       # one decision at a time: threads only add latency
-    policy = MosacPolicy.load(params.path(params.policy), scenario, greedy=params.greedy, seed=params.seed)
-    return policy.act, (lambda: None), f"{policy.meta.get('algorithm', 'MOSAC')} ({params.path(params.policy).name})"
+        from uav_morl.learn.policy import MosacPolicy
+        torch.set_num_threads(1)                   # one decision at a time: threads only add latency
+        policy, backend = MosacPolicy.load(path, scenario, greedy=params.greedy, seed=params.seed), "torch"
+    return policy.act, (lambda: None), f"{policy.meta.get('algorithm', 'MOSAC')} ({path.name}, {backend})"
 
 
 class PolicyServer(Node):
