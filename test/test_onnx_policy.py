@@ -121,8 +121,8 @@ def test_the_model_carries_the_checkpoint_metadata_and_its_check(exported, shipp
 
 def test_sampled_actions_follow_pi_and_never_take_a_masked_one(exported, shipped, world):
     sample = mission_observations(shipped, world, 64, seed=7_000_000)
-    i = int(np.argmax((sample.mask == 0).any(axis=1)))                     # an observation with masked actions
-    obs, mask, w = (np.repeat(a[i:i + 1], 20_000, axis=0) for a in (sample.observation, sample.mask, sample.preference))
+    obs, w = (np.repeat(a[:1], 20_000, axis=0) for a in (sample.observation, sample.preference))
+    mask = np.repeat(np.array([[1, 0, 1, 1, 0]], np.uint8), 20_000, axis=0)
     policy = OnnxPolicy.load(exported[0], greedy=False, seed=1)
     actions = policy.act_batch(obs, mask, w)
     assert mask[0, actions].all()

@@ -7,10 +7,10 @@ Inputs ``observation`` (B, 4 + 6K) float32, ``preference`` (B, M) float32, ``mas
 ``probabilities`` (B, |A|) float32, exactly 0 where masked, and ``action`` (B,) int64, the greedy one. The
 checkpoint's metadata goes into ``metadata_props`` (:mod:`uav_morl.learn.onnx_policy` reads it back).
 
-The exporter is torch's TorchScript-based one (``dynamo=False``): it needs no onnxscript and exports this graph
-in about a second. Its ``argsort`` takes the ``stable`` flag for an ``out=`` argument and refuses it, so during
-the export ``aten::argsort`` is given as ONNX ``TopK`` over the whole axis, which breaks ties by the lower index:
-the stable order (two devices at the same distance keep their numbering, as in torch).
+The exporter is torch's TorchScript-based one (``dynamo=False``, deprecated since torch 2.9 but there in 2.13): the
+dynamo-based one needs onnxscript besides onnx. Its ``argsort`` takes the ``stable`` flag for an ``out=`` argument
+and refuses it, so during the export ``aten::argsort`` is given as ONNX ``TopK`` over the whole axis, which breaks
+ties by the lower index: the stable order (two devices at the same distance keep their numbering, as in torch).
 
 An export is written only once it decides as the torch policy does on observations of real missions — flown by
 the policy itself in the batched simulator, over many placements and preferences: the same greedy action on
