@@ -4,6 +4,7 @@ policy node through onnxruntime with torch never imported, and a missing, corrup
 one line naming it."""
 
 import contextlib
+import dataclasses
 import io
 import json
 import os
@@ -244,3 +245,15 @@ def test_the_export_command_refuses_a_missing_checkpoint(tmp_path, capsys):
     assert main(["export", "--onnx", str(tmp_path / "absent.pt"), "--out", str(tmp_path / "x.onnx")]) == 2
     assert f"checkpoint not found: {tmp_path / 'absent.pt'}" in capsys.readouterr().err
     assert not (tmp_path / "x.onnx").exists()
+
+
+def test_an_export_that_decides_otherwise_is_not_written(tmp_path, capsys, monkeypatch):
+    import uav_morl.learn.onnx_export as onnx_export
+
+    checked = onnx_export.agreement
+    monkeypatch.setattr(onnx_export, "agreement", lambda *args: dataclasses.replace(
+        checked(*args), greedy_same=499))                                   # one decision in 500 differs
+    out = tmp_path / "policy.onnx"
+    assert main(["export", "--onnx", str(SHIPPED), "--out", str(out), "--samples", "500"]) == 1
+    assert f"{out}: the export does not decide as {SHIPPED} does (" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
