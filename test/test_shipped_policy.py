@@ -20,18 +20,10 @@ def test_shipped_files_are_there():
         assert (SHIPPED / name).stat().st_size > 100, name
 
 
-REPRODUCTIONS = [0, 1, 2, 3, 4, 5, 6]    # 700K best.pt: seed 0 shipped in sessions 10–12; 1–2 session 10; 3–6 session 11
-CANDIDATES = [0, 4, 5, 6]                # session 13: the other seeds' averaged policies at 1M (the shipped one: 3)
-
-
-@pytest.mark.parametrize("folder", [SHIPPED, *(SHIPPED / "reproduction" / f"seed{s}" for s in REPRODUCTIONS),
-                                    *(SHIPPED / "reproduction_1m" / f"seed{s}" for s in CANDIDATES)],
-                         ids=["shipped", *(f"seed{s}" for s in REPRODUCTIONS), *(f"1m-seed{s}" for s in CANDIDATES)])
-def test_committed_evaluation_is_reproduced(world, folder):
-    """The evaluations committed beside the shipped policy, beside its 700K reproductions (seeds 0 to 6) and beside
-    the other candidates of its selection (seeds 0, 4, 5, 6 at 1M, averaged) are what they do."""
-    committed = json.loads((folder / "evaluation.json").read_text())
-    policy = MosacPolicy.load(folder / "policy.pt", world.scenario, greedy=True)
+def test_committed_evaluation_is_reproduced(world):
+    """The evaluation committed beside the shipped policy is what it does."""
+    committed = json.loads((SHIPPED / "evaluation.json").read_text())
+    policy = MosacPolicy.load(SHIPPED / "policy.pt", world.scenario, greedy=True)
     placements = committed["placements"]
     base = committed["seed_base"]
     greedy = evaluate_preference_policy(world, policy.act_batch, "greedy", placements=placements, seed_base=base)
@@ -43,7 +35,7 @@ def test_committed_evaluation_is_reproduced(world, folder):
 
 
 def test_shipped_policy_meets_the_targets_on_the_held_out_placements(world):
-    """Issue 3's targets on the 20 held-out placements the shipped policy is reported on (seeds 2e6+; its selection
+    """The shipped policy's targets on the 20 held-out placements it is reported on (seeds 2e6+; its selection
     used the 50 validation placements at 1e6+ only, docs/results/selection_1m/): ≥ 95 % of the data at w = (1, 0)
     (96.2 %), ≤ 34 battery units at w = (0, 1), and a greedy front that covers every Naive point."""
     policy = MosacPolicy.load(SHIPPED / "policy.pt", world.scenario, greedy=True)
@@ -59,12 +51,12 @@ def test_shipped_policy_meets_the_targets_on_the_held_out_placements(world):
 def test_shipped_policy_against_naive_on_placements_no_evaluation_used(world):
     """Quality, on 5 placements that neither checkpoint selection nor the committed evaluation saw (seeds 3e6+).
 
-    What the shipped policy (session 13: MOSAC-τ that learns from the planner's demonstrations, 1M steps, the
-    average of its snapshots in [700K, 1M]) achieves of issue 3's targets, checked so that a regression fails: at
+    What the shipped policy (MOSAC-τ that learns from the planner's demonstrations, 1M steps, the average of its
+    snapshots in [700K, 1M]) achieves of the targets, checked so that a regression fails: at
     w = (0, 1) it flies home for ≤ 34 battery units (the shortest path costs 32); its greedy front dominates every
     Naive point (N = 0..K: some front point collects at least as much for no more battery), and its hypervolume
-    clearly beats Naive's. At w = (1, 0) it collects ≥ 95 % of the data (96.7 % here; session 10's policy 93.8 %,
-    sessions 4–9's 78.5 %). Five placements are 30 devices: one more device missed is 3.3 points."""
+    clearly beats Naive's. At w = (1, 0) it collects ≥ 95 % of the data (96.7 % here). Five placements are 30
+    devices: one more device missed is 3.3 points."""
     policy = MosacPolicy.load(SHIPPED / "policy.pt", world.scenario, greedy=True)
     greedy = evaluate_preference_policy(world, policy.act_batch, "greedy", placements=5, seed_base=3_000_000)
     naive = evaluate_naive(world, placements=5, seed_base=3_000_000)

@@ -186,14 +186,13 @@ def test_config_validation(key, value, message):
 
 def test_shipped_configs_follow_the_paper():
     from pathlib import Path
-    folder = Path(__file__).parent.parent / "params" / "train"
+    root = Path(__file__).parent.parent
+    folder = root / "params" / "train"
     configs = {p.stem: TrainConfig.load(p) for p in sorted(folder.glob("*.yaml"))}
-    assert {"mosac_tau", "mosac_h01", "mosac_h03", "mosac_h05", "mosac_h07"} <= set(configs)
+    assert set(configs) == {"mosac_tau", "mosac_h01", "mosac_h03", "mosac_h05", "mosac_h07"}
     for cfg in configs.values():
         assert (folder / cfg.scenario).resolve().exists()
-        # the paper's 2 × 256 networks, but in the one experiment that asks whether width is what the data end lacks
-        assert cfg.hidden == ([512, 512] if cfg.name.endswith("-wide") else [256, 256])
-        assert cfg.num_preferences == 3 and 0 < cfg.updates_per_step <= 1.0
+        assert cfg.hidden == [256, 256] and cfg.num_preferences == 3 and 0 < cfg.updates_per_step <= 1.0
     tau = configs["mosac_tau"]
     assert (tau.entropy_start, tau.entropy_end, tau.temperature_start, tau.temperature_end) == (0.6, 0.3, 5.0, 1.5)
     assert tau.device_order == "nearest"
@@ -204,32 +203,10 @@ def test_shipped_configs_follow_the_paper():
         # the variants differ from MOSAC-τ in H, τ and the label only
         differ = {k for k, v in cfg.parameters().items() if tau.parameters()[k] != v}
         assert differ <= {"name", "entropy_start", "entropy_end", "temperature_start", "temperature_end"}
-    # the shipped config is the experiment its policy was trained with (session 10), under MOSAC-τ's name and with
-    # the budget the runs were extended to (session 13: 1M)
-    shipped = configs["mosac_tau_planned_sil_exact_q01_avg"]
-    assert {k for k, v in tau.parameters().items() if shipped.parameters()[k] != v} == {"name", "total_steps"}
+    # the shipped policy was trained with this config, at seed 3
+    shipped = TrainConfig.load(root / "params" / "policies" / "mosac_tau" / "config.yaml")
+    assert {k for k, v in tau.parameters().items() if shipped.parameters()[k] != v} == {"seed"}
     assert tau.total_steps == 1_000_000 and tau.actor_average > 0 and tau.guided_planned_random == 0
-    # what the experiments of sessions 3–9 changed one thing on: MOSAC-τ as it was shipped until session 10
-    previous = TrainConfig.load(folder / "previous" / "mosac_tau_session4.yaml")
-    assert (folder / "previous" / previous.scenario).resolve() == (folder / tau.scenario).resolve()
-    speed = {"precision", "compile_losses"}
-    imitation = {"self_imitation", "self_imitation_critic", "self_imitation_source", "self_imitation_own_preference",
-                 "demonstration", "demonstration_margin"}           # learning from past missions and the planner's tours: one change
-    for stem, cfg in configs.items():          # experiments beside them: one documented change
-        if stem.startswith("mosac_tau_"):
-            # on the previous MOSAC-τ, or on the experiment a config is named after (mosac_tau_planned_sil_exact on
-            # mosac_tau_planned_sil, on mosac_tau_planned): the longest such name
-            named = [b for b in configs if b.startswith("mosac_tau_") and stem.startswith(b + "_")]
-            base = configs[max(named, key=len)] if named else previous
-            differ = {k for k, v in cfg.parameters().items() if base.parameters()[k] != v} - {"name", "scenario"}
-            # on the config as it was when the experiment ran: before the shipped config read the devices nearest
-            # first
-            differ -= {"device_order"} if cfg.device_order == "fixed" else set()
-            differ -= {"threads"}              # how many cores a run takes is not part of the experiment
-            # self-imitation's and cloning's weights and source count as one change; the learner's speed settings
-            # come along with an experiment, or are the experiment
-            changes = [c for c in [differ & imitation, *({k} for k in differ - imitation - speed)] if c]
-            assert len(changes) == 1 or (not changes and differ == speed), (stem, differ)
 
 
 def test_self_imitation_from_planned_missions_only(scenario, world):
