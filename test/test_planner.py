@@ -4,7 +4,8 @@ import numpy as np
 
 from uav_morl.references.naive import evaluate_naive
 from uav_morl.evaluation.metrics import hypervolume
-from uav_morl.references.planner import evaluate_planner, placement_front, plans, serving_cells
+from uav_morl.references.planner import evaluate_planner, placement_front
+from uav_morl.references.plans import plans, serving_cells
 
 
 def test_plans_are_every_ordered_subset():

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from uav_morl.references.naive import NaivePolicy
-from uav_morl.references.planner import serving_cells
-from uav_morl.references.tour import TourPolicy, best_tour, fly_from, rank_tours, tours
+from uav_morl.references.plans import plans, serving_cells
+from uav_morl.references.tour import TourPolicy, best_tour, fly_from, rank_tours
 from uav_morl.sim.batch import HarvestBatch
 from uav_morl.sim.env import HarvestEnv
 
@@ -35,7 +35,7 @@ def test_the_model_ranks_the_shortest_route_first_at_the_data_end(world):
     big = 10_000.0                                                   # a battery that pays for any tour
     ranked = rank_tours(world, row["position"], big, row["remaining"], row["device_cell"], row["device_xy"],
                         (1.0, 0.0), points)
-    first = tours(s.num_devices)[ranked[0]]
+    first = plans(s.num_devices)[ranked[0]]
     assert sorted(first) == list(range(s.num_devices))
 
     def route(order):                                                # Manhattan lattice steps, by hand
@@ -79,7 +79,7 @@ def test_tour_rule_state_round_trip_and_pending_rule(world):
     assert pending.pending and TourPolicy.from_state(s, pending.state()).pending
     with pytest.raises(RuntimeError, match="before plan"):
         pending.act(obs, info["action_mask"])
-    with pytest.raises(ValueError, match="order must be distinct device indices"):
+    with pytest.raises(ValueError, match="a plan must be distinct device indices"):
         TourPolicy(s, [0, 0], points)
     rule = TourPolicy(s, best_tour(world, row, (1.0, 0.0), points), points)
     for _ in range(25):

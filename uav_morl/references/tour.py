@@ -15,7 +15,7 @@ serving point, hovering there while it uploads, then to p_F.
 The model of a tour k_1 … k_m from lattice point p with battery b and step n:
 
 * flight: the Manhattan lattice route p → q_{k_1} → … → q_{k_m} → p_F, where q_k is device k's serving point,
-  the lattice point with the best mean SNR to it (:func:`uav_morl.references.planner.serving_cells`; the UAV
+  the lattice point with the best mean SNR to it (:func:`uav_morl.references.plans.serving_cells`; the UAV
   flies over the buildings, so every lattice route is open), at ``move_cost`` per step;
 * upload: at q_k, ⌈D_k / R_k⌉ slots of ``hover_cost``, R_k the Shannon rate (eq. 6) of the mean SNR there; a
   device out of range even there yields nothing, so no best tour includes it;
@@ -25,29 +25,11 @@ Data collected on the way (devices in range while flying) is not counted, so the
 flown shortlist corrects it.
 """
 
-import itertools
-from functools import lru_cache
-
 import numpy as np
 
+from uav_morl.references.plans import PlanFollower, plan_table, plans, serving_cells
 from uav_morl.sim.channel import ChannelParams, path_gain_db, rate, snr_db
-from uav_morl.sim.observation import DEVICE_FEATURES, UAV_FEATURES
-from uav_morl.sim.uav import toward_destination
 from uav_morl.sim.world import World
-
-_U, _D = len(UAV_FEATURES), len(DEVICE_FEATURES)
-
-
-@lru_cache(maxsize=4)
-def _tours(num_devices: int) -> tuple[np.ndarray, np.ndarray]:
-    """Every ordered subset, the empty one first: (T, K) device indices padded with −1, and (T, K) membership."""
-    rows = [p for m in range(num_devices + 1) for p in itertools.permutations(range(num_devices), m)]
-    order = np.full((len(rows), num_devices), -1, np.int64)
-    member = np.zeros((len(rows), num_devices), np.bool_)
-    for t, p in enumerate(rows):
-        order[t, :len(p)] = p
-        member[t, list(p)] = True
-    return order, member
 
 
 def upload_slots(world: World, device_cell: np.ndarray, device_xy: np.ndarray, remaining: np.ndarray,
@@ -71,7 +53,7 @@ def upload_slots(world: World, device_cell: np.ndarray, device_xy: np.ndarray, r
 def rank_tours(world: World, position, battery: float, remaining: np.ndarray, device_cell: np.ndarray,
                device_xy: np.ndarray, preference, points: np.ndarray, step: int = 0,
                slack: float = 0.0) -> np.ndarray:
-    """Indices into :func:`tours` of the tours the model allows (battery + ``slack``), best first.
+    """Indices into :func:`~uav_morl.references.plans.plans` of the tours the model allows (battery + ``slack``), best first.
 
     ``position``: the UAV's lattice indices; ``remaining``: (K,) data left; ``preference``: w = (w_data,
     w_battery); ``points``: (K, 2) the devices' serving points. Equal scores: the cheaper tour first, then the
@@ -84,7 +66,7 @@ def rank_tours(world: World, position, battery: float, remaining: np.ndarray, de
         raise ValueError(f"preference must be two non-negative weights (data, battery), got {preference!r}")
     remaining = np.asarray(remaining, np.float64)
     k = len(remaining)
-    order, member = _tours(k)
+    order, member = plan_table(k)
     slots = upload_slots(world, device_cell, device_xy, remaining, points)
     useful = (remaining > 0) & np.isfinite(slots)
     allowed = ~(member & ~useful).any(axis=1)                     # tours of devices with data that can be reached
@@ -106,16 +88,9 @@ def rank_tours(world: World, position, battery: float, remaining: np.ndarray, de
     return candidates[ranked]
 
 
-def tours(num_devices: int) -> list[tuple[int, ...]]:
-    """Every ordered subset of the devices, the empty one first (the rows :func:`rank_tours` indexes)."""
-    order, _ = _tours(num_devices)
-    return [tuple(int(d) for d in row if d >= 0) for row in order]
-
-
 def fly_from(world: World, state: dict, plan_list: list[tuple[int, ...]], points: np.ndarray) -> np.ndarray:
     """Fly each plan closed-loop from one mission's state (``state``: :class:`BatchState` field → that env's
     row); returns (P, 2): data collected, battery spent. The episode's own shadowing is used: full knowledge."""
-    from uav_morl.references.planner import PlanExecutor
     from uav_morl.sim.batch import HarvestBatch
     from uav_morl.sim.transition import begin
 
@@ -125,13 +100,12 @@ def fly_from(world: World, state: dict, plan_list: list[tuple[int, ...]], points
     for name, value in state.items():
         getattr(batch.state, name)[...] = value
     begin(np.arange(n, dtype=np.int64), *batch.state.arrays(), world.los, world.physics, batch.obs, batch.mask)
-    executor = PlanExecutor(world, plan_list, np.asarray(points, np.int64))
-    executor.last_left = np.repeat(np.asarray(state["remaining"], np.float64)[None], n, axis=0)
+    follower = PlanFollower.for_plans(world.scenario, plan_list, points, left=state["remaining"])
     obs, mask = batch.obs.copy(), batch.mask.copy()
     result = np.zeros((n, 2))
     running = np.ones(n, np.bool_)
     while running.any():
-        obs, _, _, _, info = batch.step(executor.act(obs, mask, running))
+        obs, _, _, _, info = batch.step(follower.act(obs, mask, running))
         mask = info["action_mask"]
         for row, e in enumerate(info.get("episode_done", [])):
             if running[e]:
@@ -148,8 +122,6 @@ def best_tour(world: World, state: dict, preference, points: np.ndarray | None =
     ``remaining``, ``step``, ``device_cell``, ``device_xy``, ``shadowing``, ``snr_db``, ``los``);
     ``points``: the serving points (computed when not given).
     """
-    from uav_morl.references.planner import serving_cells
-
     s = world.scenario
     if int(shortlist) != shortlist or shortlist <= 0:
         raise ValueError(f"shortlist must be a positive integer, got {shortlist!r}")
@@ -157,7 +129,7 @@ def best_tour(world: World, state: dict, preference, points: np.ndarray | None =
     ranked = rank_tours(world, state["position"], float(state["battery"]), state["remaining"],
                         state["device_cell"], state["device_xy"], preference, points, int(state["step"]),
                         slack=s.hover_cost * s.max_steps / 4)
-    everything = tours(s.num_devices)
+    everything = plans(s.num_devices)
     plan_list = [everything[t] for t in ranked[:int(shortlist)]]
     if () not in plan_list:
         plan_list.append(())
@@ -168,69 +140,40 @@ def best_tour(world: World, state: dict, preference, points: np.ndarray | None =
 
 
 class TourPolicy:
-    """Flies one tour closed-loop on observations: to each device's point in turn, hovering there while the
-    device uploads (a device that uploads nothing for ``patience`` slots there is given up; one already empty
-    is passed over), then to p_F. A move the mask forbids becomes the safety controller's move towards p_F.
+    """Flies one tour closed-loop on observations (a one-row :class:`~uav_morl.references.plans.PlanFollower`).
 
     Made without a tour it is *pending*: the trainer plans it (:meth:`plan`) at the mission's first slot it flies,
     so only missions the rule actually flies pay for planning. Per-mission state (:meth:`state`,
     :meth:`from_state`) goes into the trainer's checkpoints."""
 
     def __init__(self, scenario, order=None, points=None, patience: int = 2):
-        self.s, self.patience = scenario, patience
-        self.fi, self.fj = scenario.destination_index
-        self.scale = scenario.length_scale
-        self.order: list[int] | None = None
-        self.points: np.ndarray | None = None
-        self.index, self.waited = 0, 0
-        self.last_left = np.full(scenario.num_devices, float(scenario.initial_data))
+        self.s = scenario
+        self.follower = PlanFollower(scenario, 1, patience)
+        self.pending = True
         if order is not None:
             self.plan(order, points)
 
-    @property
-    def pending(self) -> bool:
-        return self.order is None
-
     def plan(self, order, points) -> None:
-        k = self.s.num_devices
-        order = [int(d) for d in order]
-        if len(set(order)) != len(order) or any(not 0 <= d < k for d in order):
-            raise ValueError(f"order must be distinct device indices in 0..{k - 1}, got {order}")
-        points = np.asarray(points, np.int64)
-        if points.shape != (k, 2):
-            raise ValueError(f"points must be ({k}, 2) lattice indices, got shape {points.shape}")
-        self.order, self.points = order, points
+        self.follower.assign(0, order, points, self.follower.last_left[0].copy())
+        self.pending = False
 
     def state(self) -> dict:
-        return {"kind": "tour", "order": self.order, "points": None if self.points is None else self.points.tolist(),
-                "index": self.index, "waited": self.waited, "last_left": self.last_left.tolist(),
-                "patience": self.patience}
+        state = self.follower.row_state(0)
+        if self.pending:
+            state.update(order=None, points=None)
+        return {"kind": "tour", **state}
 
     @classmethod
     def from_state(cls, scenario, state: dict) -> "TourPolicy":
-        rule = cls(scenario, state["order"], state["points"], int(state["patience"]))
-        rule.index, rule.waited = int(state["index"]), int(state["waited"])
-        rule.last_left = np.asarray(state["last_left"], np.float64)
+        rule = cls(scenario, patience=int(state["patience"]))
+        if state["order"] is not None:
+            rule.follower.load_row_state(0, state)
+            rule.pending = False
+        else:
+            rule.follower.last_left[0] = np.asarray(state["last_left"], np.float64)
         return rule
 
     def act(self, obs: np.ndarray, mask: np.ndarray) -> int:
         if self.pending:
             raise RuntimeError("TourPolicy.act before plan(): the tour of this mission has not been planned")
-        s = self.s
-        left = np.asarray(obs[_U:], np.float64).reshape(s.num_devices, _D)[:, 3] * s.initial_data
-        i = int(np.rint((self.fi * s.step_length - obs[2] * self.scale) / s.step_length))
-        j = int(np.rint((self.fj * s.step_length - obs[3] * self.scale) / s.step_length))
-        while self.index < len(self.order) and left[self.order[self.index]] <= 0:   # emptied on the way
-            self.index, self.waited = self.index + 1, 0
-        if self.index < len(self.order):
-            d = self.order[self.index]
-            if (i, j) == tuple(self.points[d]):
-                self.waited = 0 if left[d] < self.last_left[d] else self.waited + 1
-                if self.waited > self.patience:          # out of range even here: give it up
-                    self.index, self.waited = self.index + 1, 0
-        self.last_left = left
-        gi, gj = tuple(self.points[self.order[self.index]]) if self.index < len(self.order) else (self.fi, self.fj)
-        a = toward_destination(i, j, int(gi), int(gj))            # HOVER when there
-        if mask[a] == 0:
-            a = toward_destination(i, j, self.fi, self.fj)
-        return int(a)
+        return int(self.follower.act(np.asarray(obs)[None], np.asarray(mask)[None], np.ones(1, np.bool_))[0])
