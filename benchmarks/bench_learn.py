@@ -68,7 +68,8 @@ class NaiveMosac:
     def _q(self, n1, n2, x):
         return torch.stack([n1(x), n2(x)]).view(2, x.shape[0], self.m, self.a)
 
-    def update(self, obs, action, reward, next_obs, not_done, mask, next_mask, entropy_fraction):
+    def update(self, batch, entropy_fraction):
+        obs, action, reward, next_obs, not_done, mask, next_mask = batch[:7]
         j = self.hp.num_preferences
         w = sample_preferences(obs.shape[0] * j, self.m, self.g)
         obs, action, reward, next_obs, not_done, mask, next_mask = (
@@ -129,7 +130,7 @@ def timed(fn, seconds: float, warmup: int = 3) -> float:
 
 
 def bench_updates(agent, buffer: ReplayBuffer, batch: int, seconds: float) -> float:
-    return timed(lambda: agent.update(*buffer.sample(batch), entropy_fraction=0.5), seconds)
+    return timed(lambda: agent.update(buffer.sample(batch), entropy_fraction=0.5), seconds)
 
 
 def bench_paper_loop(world, agent: Mosac, buffer: ReplayBuffer, batch: int, seconds: float) -> float:
@@ -144,7 +145,7 @@ def bench_paper_loop(world, agent: Mosac, buffer: ReplayBuffer, batch: int, seco
         nobs, r, term, _, inf = env.step(a)
         buffer.add(state["obs"], a, r, inf["final_obs"], term, state["mask"], inf["final_mask"])
         state["obs"], state["mask"] = nobs, inf["action_mask"]
-        agent.update(*buffer.sample(batch), entropy_fraction=0.5)
+        agent.update(buffer.sample(batch), entropy_fraction=0.5)
     return timed(step, seconds)
 
 
@@ -185,7 +186,7 @@ def update_flops(agent: Mosac, buffer: ReplayBuffer, batch: int) -> float:
 
     counter = FlopCounterMode(display=False)
     with counter:
-        agent.update(*buffer.sample(batch), entropy_fraction=0.5)
+        agent.update(buffer.sample(batch), entropy_fraction=0.5)
     return float(counter.get_total_flops())
 
 
@@ -237,7 +238,7 @@ def main() -> None:
             torch.set_num_threads(threads)
             agent = Mosac(obs_dim, 5, 2, params)
             t0 = time.perf_counter()
-            agent.update(*buffer.sample(args.batch), entropy_fraction=0.5)
+            agent.update(buffer.sample(args.batch), entropy_fraction=0.5)
             if params.compile_losses and threads == 1:
                 print(f"  compile_losses ({label}): first update took {time.perf_counter() - t0:.1f} s")
             updates[label, threads] = bench_updates(agent, buffer, args.batch, args.seconds)

@@ -237,7 +237,7 @@ def test_offline_training_from_bags_uses_the_intact_ones_and_reports_the_damaged
     assert trainer.progress.updates == int(cfg.total_steps * cfg.updates_per_step)
     assert (tmp_path / "run" / "policy.pt").exists() and (tmp_path / "run" / "metrics.csv").exists()
     # bags hold no trainer streams: targets that need them are refused, naming the parameter
-    for key, value in (("n_step", 3), ("self_imitation", 1.0)):
+    for key, value in (("self_imitation", 1.0),):
         with pytest.raises(ValueError, match=key):
             OfflineTrainer(TrainConfig(**{**TINY, "warmup_steps": 100, key: value}), world.scenario,
                            tmp_path / f"refused_{key}", bags)

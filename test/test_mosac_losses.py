@@ -8,6 +8,7 @@ import torch
 from uav_morl.learn.config import TrainConfig
 from uav_morl.learn.mosac import (Mosac, MosacHyperparameters, actor_loss, alpha_loss, critic_loss,
                                   masked_policy, sample_preferences, soft_target, target_entropy)
+from uav_morl.learn.replay import Batch
 
 
 def test_masked_policy_zeroes_invalid_actions():
@@ -79,31 +80,6 @@ def test_target_entropy_follows_the_valid_actions():
     assert target_entropy(mask, 0.6).tolist() == pytest.approx([0.6 * math.log(5), 0.6 * math.log(2), 0.0])
 
 
-def test_without_entropy_backup_the_critics_target_is_the_plain_bootstrap():
-    """``entropy_backup: false``: y = r + γ·π(s')ᵀQ̄(s'), eq. (20) with α = 0 in the target only; the default keeps
-    eq. (20) with the learnt α. Checked through the loss_q an update reports, computed before any step."""
-    import copy
-    torch.manual_seed(3)
-    b, j = 6, 3
-    batch = (torch.randn(b, 6), torch.randint(0, 5, (b,)), torch.rand(b, 2), torch.randn(b, 6), torch.ones(b),
-             torch.ones(b, 5, dtype=torch.bool), torch.ones(b, 5, dtype=torch.bool))
-    losses = {}
-    for backup in (True, False):
-        agent = Mosac(6, 5, 2, MosacHyperparameters(hidden=[16], initial_alpha=0.5, entropy_backup=backup), seed=0)
-        twin = copy.deepcopy(agent)
-        w = sample_preferences(b * j, 2, copy.deepcopy(twin.generator))
-        obs, action, reward, next_obs, not_done = (t.repeat_interleave(j, dim=0) for t in batch[:5])
-        with torch.no_grad():
-            next_pi, next_log_pi = masked_policy(twin.actor(next_obs, w), torch.ones(b * j, 5, dtype=torch.bool))
-            alpha = torch.tensor(0.5 if backup else 0.0)
-            y = soft_target(reward, not_done, next_pi, next_log_pi, twin.target_critic(next_obs, w), w, alpha,
-                            twin.hp.gamma)
-            expected = critic_loss(twin.critic(obs, w), action, y)
-        losses[backup] = float(agent.update(*batch, 0.3)["loss_q"])
-        assert losses[backup] == pytest.approx(float(expected), rel=1e-5)
-    assert losses[True] != pytest.approx(losses[False], rel=1e-3)
-
-
 def test_preferences_are_uniform_on_the_simplex():
     w = sample_preferences(20000, 2, torch.Generator().manual_seed(0))
     assert torch.allclose(w.sum(1), torch.ones(20000)) and (w >= 0).all()
@@ -131,7 +107,7 @@ def test_update_moves_parameters_and_targets_slowly():
              torch.ones(b, 5, dtype=torch.bool), torch.ones(b, 5, dtype=torch.bool))
     before = [p.clone() for p in agent.critic.parameters()]
     target_before = [p.clone() for p in agent.target_critic.parameters()]
-    out = agent.update(*batch, entropy_fraction=0.5)
+    out = agent.update(Batch(*batch), entropy_fraction=0.5)
     assert {"loss_q", "loss_pi", "alpha", "entropy"} <= set(out)
     for p0, p, t0, t in zip(before, agent.critic.parameters(), target_before, agent.target_critic.parameters()):
         assert not torch.equal(p0, p)
@@ -147,8 +123,8 @@ def test_averaged_actor_is_a_polyak_average_that_leaves_training_unchanged():
     assert plain.deployed_actor is plain.actor and not hasattr(plain, "average_actor")
     expected = [p.clone() for p in averaged.actor.parameters()]        # φ̄₀ = φ₀
     for _ in range(3):
-        plain.update(*batch, entropy_fraction=0.5)
-        averaged.update(*batch, entropy_fraction=0.5)
+        plain.update(Batch(*batch), entropy_fraction=0.5)
+        averaged.update(Batch(*batch), entropy_fraction=0.5)
         expected = [e + 0.25 * (p - e) for e, p in zip(expected, averaged.actor.parameters())]
     for p, q in zip(plain.actor.parameters(), averaged.actor.parameters()):     # the online actor learns the same
         assert torch.equal(p, q)
@@ -212,132 +188,14 @@ def test_self_imitation_update_needs_returns_and_reports_its_terms():
     batch = (torch.randn(b, 3), torch.zeros(b, dtype=torch.int64), torch.rand(b, 2), torch.randn(b, 3),
              torch.ones(b), torch.ones(b, 5, dtype=torch.bool), torch.ones(b, 5, dtype=torch.bool))
     with pytest.raises(ValueError, match="returns"):
-        agent.update(*batch, 0.3)
+        agent.update(Batch(*batch), 0.3)
     before = [p.detach().clone() for p in agent.actor.parameters()]
-    out = agent.update(*batch, 0.3, torch.full((b, 2), 50.0), torch.ones(b, dtype=torch.bool))
+    out = agent.update(Batch(*batch, torch.full((b, 2), 50.0), torch.ones(b, dtype=torch.bool)), 0.3)
     assert float(out["sil_active"]) == 1.0 and float(out["sil_actor"]) > 0 and float(out["sil_critic"]) > 0
     assert any(not torch.equal(a, p) for a, p in zip(before, agent.actor.parameters()))
     # with every return invalid the imitation terms vanish
-    out = agent.update(*batch, 0.3, torch.full((b, 2), 50.0), torch.zeros(b, dtype=torch.bool))
+    out = agent.update(Batch(*batch, torch.full((b, 2), 50.0), torch.zeros(b, dtype=torch.bool)), 0.3)
     assert float(out["sil_active"]) == 0.0 and float(out["sil_critic"]) == 0.0
-
-
-def test_self_imitation_at_the_missions_own_preferences():
-    """``self_imitation_own_preference``: the self-imitation terms see the J·B sampled rows and, besides, the B rows
-    at their missions' own preferences; eqs. (19)–(24) see the sampled rows only."""
-    import copy
-    from uav_morl.learn.mosac import self_imitation_losses
-    hp = MosacHyperparameters(hidden=[8], self_imitation=1.0, self_imitation_critic=0.01,
-                              self_imitation_own_preference=True)
-    agent = Mosac(3, 5, 2, hp, seed=0)
-    b, j = 4, hp.num_preferences
-    torch.manual_seed(1)
-    batch = (torch.randn(b, 3), torch.tensor([0, 1, 2, 3]), torch.rand(b, 2), torch.randn(b, 3),
-             torch.ones(b), torch.ones(b, 5, dtype=torch.bool), torch.ones(b, 5, dtype=torch.bool))
-    ret, valid = torch.rand(b, 2), torch.tensor([True, True, False, True])
-    own = torch.tensor([[1.0, 0.0], [0.0, 1.0], [0.5, 0.5], [0.9, 0.1]])
-    with pytest.raises(ValueError, match="own preferences"):
-        agent.update(*batch, 0.3, ret, valid)
-    twin = copy.deepcopy(agent)
-    w = sample_preferences(b * j, 2, copy.deepcopy(agent.generator))
-    out = agent.update(*batch, 0.3, ret, valid, own)
-    obs = torch.cat([batch[0].repeat_interleave(j, 0), batch[0]])
-    w_all = torch.cat([w, own])
-    with torch.no_grad():
-        q, logits = twin.critic(obs, w_all), twin.actor(obs, w_all)
-        pi, log_pi = masked_policy(logits, torch.ones(len(obs), 5, dtype=torch.bool))
-        actor, critic, active = self_imitation_losses(
-            q, pi, log_pi, torch.cat([batch[1].repeat_interleave(j, 0), batch[1]]),
-            torch.cat([ret.repeat_interleave(j, 0), ret]), torch.cat([valid.repeat_interleave(j, 0), valid]),
-            w_all, twin.log_alpha.exp())
-    assert float(out["sil_actor"]) == pytest.approx(float(actor), rel=1e-5)
-    assert float(out["sil_critic"]) == pytest.approx(float(critic), rel=1e-5)
-    assert float(out["sil_active"]) == pytest.approx(float(active))
-    # and without the own-preference rows the same update reports other terms
-    plain = copy.deepcopy(twin)
-    plain.hp = MosacHyperparameters(hidden=[8], self_imitation=1.0, self_imitation_critic=0.01)
-    other = plain.update(*batch, 0.3, ret, valid)
-    assert float(other["sil_critic"]) != pytest.approx(float(critic), rel=1e-5)
-    assert float(other["loss_q"]) == pytest.approx(float(out["loss_q"]), rel=1e-6)   # eq. (19) unchanged
-
-
-def _own_rows_batch():
-    """Four transitions of a 3-number observation with their returns, validity and own preferences."""
-    b = 4
-    torch.manual_seed(2)
-    batch = (torch.randn(b, 3), torch.tensor([0, 1, 2, 3]), torch.rand(b, 2), torch.randn(b, 3),
-             torch.ones(b), torch.ones(b, 5, dtype=torch.bool), torch.ones(b, 5, dtype=torch.bool))
-    ret, valid = torch.rand(b, 2), torch.tensor([True, False, True, True])
-    own = torch.tensor([[1.0, 0.0], [0.0, 1.0], [0.5, 0.5], [0.9, 0.1]])
-    return batch, ret, valid, own
-
-
-def test_demonstration_loss_by_hand_and_in_the_update():
-    """β_D: −log π of the own-preference rows' actions at their own preferences, averaged over the valid rows only;
-    it joins the actor's loss, and it needs the own-preference rows."""
-    import copy
-    from uav_morl.learn.mosac import demonstration_loss
-    log_pi = torch.log(torch.tensor([[0.5, 0.25, 0.25], [0.1, 0.8, 0.1], [0.2, 0.2, 0.6]]))
-    action, valid = torch.tensor([0, 1, 0]), torch.tensor([True, True, False])
-    assert float(demonstration_loss(log_pi, action, valid)) == pytest.approx(-(math.log(0.5) + math.log(0.8)) / 2)
-    assert float(demonstration_loss(log_pi, action, torch.zeros(3, dtype=torch.bool))) == 0.0
-
-    hp = MosacHyperparameters(hidden=[8], self_imitation=0.2, self_imitation_critic=0.1,
-                              self_imitation_own_preference=True, demonstration=0.5)
-    agent = Mosac(3, 5, 2, hp, seed=0)
-    batch, ret, valid, own = _own_rows_batch()
-    twin = copy.deepcopy(agent)
-    out = agent.update(*batch, 0.3, ret, valid, own)
-    with torch.no_grad():
-        _, log_pi_own = masked_policy(twin.actor(batch[0], own), batch[5])
-    assert float(out["demo_nll"]) == pytest.approx(float(demonstration_loss(log_pi_own, batch[1], valid)), rel=1e-5)
-    # the term is in the actor's loss: the same update without it reports a loss_pi lower by β_D · demo_nll
-    plain = copy.deepcopy(twin)
-    plain.hp = MosacHyperparameters(hidden=[8], self_imitation=0.2, self_imitation_critic=0.1,
-                                    self_imitation_own_preference=True)
-    other = plain.update(*batch, 0.3, ret, valid, own)
-    assert "demo_nll" not in other
-    assert float(out["loss_pi"]) - float(other["loss_pi"]) == pytest.approx(0.5 * float(out["demo_nll"]), rel=1e-4)
-    lonely = Mosac(3, 5, 2, MosacHyperparameters(hidden=[8], self_imitation=0.2, demonstration=0.5), seed=0)
-    with pytest.raises(ValueError, match="demonstration needs the own-preference rows"):
-        lonely.update(*batch, 0.3, ret, valid)
-
-
-def test_demonstration_margin_loss_by_hand_and_in_the_update():
-    """β_D with a margin m: max over the valid actions of l_b + m·1(b ≠ a), less l_a, averaged over the valid rows;
-    0 for a row whose demonstrated action already leads by m, masked actions never count, and in the update it
-    replaces −log π in the actor's loss."""
-    import copy
-    from uav_morl.learn.mosac import demonstration_margin_loss
-    logits = torch.tensor([[2.0, 0.5, 0.0], [0.0, 1.0, 0.8], [0.0, 0.0, 9.0], [3.0, 0.0, 1.0]])
-    mask = torch.tensor([[True, True, True], [True, True, True], [True, True, False], [True, True, True]])
-    action = torch.tensor([0, 1, 0, 1])
-    valid = torch.tensor([True, True, True, False])
-    # row 0 leads by 1.5 ≥ m: 0; row 1: max(0 + 1, 1.0, 0.8 + 1) − 1.0 = 0.8; row 2: the 9.0 is masked, max(0, 0 + 1)
-    # − 0 = 1; row 3 is not valid
-    assert float(demonstration_margin_loss(logits, mask, action, valid, 1.0)) == pytest.approx((0.0 + 0.8 + 1.0) / 3)
-    assert float(demonstration_margin_loss(logits, mask, action, torch.zeros(4, dtype=torch.bool), 1.0)) == 0.0
-    # with a small enough margin every valid row's demonstrated action already leads: nothing to pull
-    lead = torch.tensor([[2.0, 0.5, 0.0], [0.0, 1.0, 0.8]])
-    assert float(demonstration_margin_loss(lead, torch.ones(2, 3, dtype=torch.bool), torch.tensor([0, 1]),
-                                           torch.ones(2, dtype=torch.bool), 0.1)) == 0.0
-
-    hp = MosacHyperparameters(hidden=[8], self_imitation=0.2, self_imitation_critic=0.1,
-                              self_imitation_own_preference=True, demonstration=0.5, demonstration_margin=0.8)
-    agent = Mosac(3, 5, 2, hp, seed=0)
-    batch, ret, ok, own = _own_rows_batch()
-    twin = copy.deepcopy(agent)
-    out = agent.update(*batch, 0.3, ret, ok, own)
-    with torch.no_grad():
-        expected = demonstration_margin_loss(twin.actor(batch[0], own), batch[5], batch[1], ok, 0.8)
-    assert float(expected) > 0
-    assert float(out["demo_margin"]) == pytest.approx(float(expected), rel=1e-5)
-    assert "demo_nll" not in out
-    plain = copy.deepcopy(twin)
-    plain.hp = MosacHyperparameters(hidden=[8], self_imitation=0.2, self_imitation_critic=0.1,
-                                    self_imitation_own_preference=True)
-    other = plain.update(*batch, 0.3, ret, ok, own)
-    assert float(out["loss_pi"]) - float(other["loss_pi"]) == pytest.approx(0.5 * float(expected), rel=1e-4)
 
 
 def test_nearest_first_makes_the_networks_blind_to_the_devices_numbering():
@@ -377,7 +235,7 @@ def test_bf16_precision_runs_the_products_in_bf16_and_keeps_the_learner_float32(
     assert q.dtype == logits.dtype == torch.float32                   # what the losses see is float32
     q32 = agents["float32"].critic(obs, w)
     assert torch.allclose(q, q32, atol=0.05) and not torch.equal(q, q32)   # same networks, bf16 rounding
-    outs = {p: a.update(*batch, 0.3) for p, a in agents.items()}
+    outs = {p: a.update(Batch(*batch), 0.3) for p, a in agents.items()}
     assert abs(float(outs["bfloat16"]["loss_q"]) - float(outs["float32"]["loss_q"])) < 0.02 * float(
         outs["float32"]["loss_q"])
     for param in agents["bfloat16"].parameters():                    # weights and their Adam state stay float32
@@ -426,7 +284,7 @@ def test_one_backward_of_the_summed_losses_is_the_three_pass_update():
         mask[:, 0] = True
         batch = (torch.randn(b, 10), torch.zeros(b, dtype=torch.int64), torch.rand(b, 2), torch.randn(b, 10),
                  (torch.rand(b) < 0.9).float(), mask, torch.ones(b, 5, dtype=torch.bool))
-        agent.update(*batch, 0.4)
+        agent.update(Batch(*batch), 0.4)
         _three_pass_update(reference, *batch, 0.4)
     for (name, p), q in zip(agent.state_dict().items(), reference.state_dict().values()):
         assert torch.allclose(p, q, rtol=1e-6, atol=1e-7), name
@@ -439,7 +297,7 @@ def test_compiled_losses_give_the_update_of_the_eager_ones():
     batch = (torch.randn(b, 10), torch.randint(0, 5, (b,)), torch.rand(b, 2), torch.randn(b, 10), torch.ones(b),
              torch.ones(b, 5, dtype=torch.bool), torch.ones(b, 5, dtype=torch.bool))
     agents = [Mosac(10, 5, 2, MosacHyperparameters(hidden=[32, 32], compile_losses=c), seed=5) for c in (False, True)]
-    outs = [a.update(*batch, 0.3) for a in agents]
+    outs = [a.update(Batch(*batch), 0.3) for a in agents]
     assert outs[0].keys() == outs[1].keys()
     assert math.isclose(float(outs[0]["loss_q"]), float(outs[1]["loss_q"]), rel_tol=1e-5)
     for p, q in zip(agents[0].parameters(), agents[1].parameters()):

@@ -71,7 +71,7 @@ def test_mosac_recovers_the_corridor_front(precision, compiled):
             if done:
                 break
     for _ in range(2_500):
-        agent.update(*buffer.sample(64), entropy_fraction=0.1)
+        agent.update(buffer.sample(64), entropy_fraction=0.1)
     true_front = np.array([[treasure(i), -STEP_COST * i] for i in range(CELLS)])
     found = np.array([rollout(agent, w) for w in preference_grid()])
     reference = np.array([0.0, -1.0])

@@ -36,26 +36,6 @@ def test_naive_visits_its_target_first(world, scenario):
     assert policy.done == [nearest] and policy.target is None
 
 
-def test_a_tour_visits_its_order_first(world, scenario):
-    """Given an order, the rule flies a tour: here the farthest device first, which Naive would take last."""
-    env = HarvestEnv(world=world)
-    obs, info = env.reset(seed=5)
-    devices = env.device_positions()
-    farthest = int(np.argmax(np.hypot(*(devices - np.array(scenario.start)).T)))
-    others = [k for k in range(scenario.num_devices) if k != farthest]
-    policy = NaivePolicy.for_scenario(scenario, 2, order=[farthest, others[0]])
-    state = policy.state()
-    while env.remaining_data()[farthest] > 0:
-        obs, _, terminated, _, info = env.step(policy.act(obs, info["action_mask"]))
-        assert policy.target == farthest
-        assert not terminated, "arrived before emptying the first device of the order"
-    policy.act(obs, info["action_mask"])
-    assert policy.done == [farthest] and policy.target in (others[0], None)
-    restored = NaivePolicy.for_scenario(scenario, 0)
-    restored.load_state(state)
-    assert restored.order == [farthest, others[0]] and restored.num_targets == 2
-
-
 def test_naive_front_report(world):
     report = evaluate_naive(world, placements=3)
     assert report.returns.shape == (world.scenario.num_devices + 1, 2)
@@ -67,5 +47,3 @@ def test_naive_front_report(world):
 def test_bad_target_count(scenario):
     with pytest.raises(ValueError, match="num_targets must lie in 0..6, got 7"):
         NaivePolicy.for_scenario(scenario, 7)
-    with pytest.raises(ValueError, match=r"order must be 2 distinct device indices in 0..5, got \[3, 3\]"):
-        NaivePolicy.for_scenario(scenario, 2, order=[3, 3])

@@ -37,7 +37,8 @@ def test_sampled_returns_match_their_rows_and_overwritten_rows_lose_theirs():
     assert buffer.ret[:, 0].tolist() == [3, 30, 3, 30, 2, 20] and buffer.ret_valid.all()
     _add(buffer, [[7, 0], [7, 0]], [False, False], [False, False])    # wraps onto rows 0 and 1
     assert buffer.ret_valid.tolist() == [False, False, True, True, True, True]
-    *_, ret, valid = buffer.sample(64)
+    sample = buffer.sample(64)
+    ret, valid = sample.ret, sample.ret_valid
     assert ret.shape == (64, 2) and valid.shape == (64,)
     assert set(ret[valid, 0].tolist()) <= {3.0, 30.0, 2.0, 20.0}
 
@@ -91,19 +92,3 @@ def test_a_mission_with_a_row_added_as_not_eligible_gets_no_returns_and_eligibil
         assert buf.ret[[0, 2, 4], 0].tolist() == [3.0, 2.0, 1.0]
         add(buf, [True, True], [True, True])                 # a new mission of stream 1 is eligible again
         assert buf.ret_valid[6:8].tolist() == [True, True]
-
-
-def test_missions_preferences_are_kept_beside_their_returns():
-    with pytest.raises(ValueError, match="needs returns=True"):
-        ReplayBuffer(8, 1, 5, 2, streams=2, preferences=True)
-    buffer = ReplayBuffer(8, 1, 5, 2, streams=2, gamma=1.0, returns=True, preferences=True)
-    row = (np.zeros((2, 1)), np.zeros(2, np.int64), np.ones((2, 2)), np.zeros((2, 1)), np.array([True, False]),
-           np.ones((2, 5), bool), np.ones((2, 5), bool))
-    with pytest.raises(ValueError, match=r"add\(..., preference=\) is required"):
-        buffer.add(*row)
-    buffer.add(*row, preference=np.array([[1.0, 0.0], [0.25, 0.75]]))
-    buffer.add(*row, preference=np.array([[0.5, 0.5], [0.25, 0.75]]))
-    assert buffer.ret_preference[:4].tolist() == [[1.0, 0.0], [0.25, 0.75], [0.5, 0.5], [0.25, 0.75]]
-    *_, ret, valid, preference = buffer.sample(32)
-    stored = {tuple(r) for r in buffer.ret_preference[:4].tolist()}
-    assert preference.shape == (32, 2) and all(tuple(r) in stored for r in preference.tolist())

@@ -18,18 +18,14 @@ TINY = dict(name="tiny", total_steps=400, num_envs=2, warmup_steps=100, updates_
             entropy_end=0.3, entropy_decay_steps=300)
 
 
-@pytest.mark.parametrize("n_step, imitation, tours, planned, source, own, average",
-                         [(1, 0.0, 0.0, 0.0, "all", False, 0.0), (3, 0.0, 0.0, 0.0, "all", False, 0.0),
-                          (1, 1.0, 0.0, 0.0, "all", False, 0.0), (1, 0.0, 0.5, 0.0, "all", False, 0.0),
-                          (1, 0.0, 0.0, 0.5, "all", False, 0.0), (1, 1.0, 0.0, 1.0, "planned", False, 0.0),
-                          (1, 1.0, 0.0, 1.0, "planned", True, 0.0), (1, 1.0, 0.0, 1.0, "planned", False, 0.05)])
-def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imitation, tours, planned, source, own,
-                                         average):
-    guidance = dict(guided_missions=0.5, guided_random_order=tours, guided_planned=planned,
-                    warmup_policy="naive") if tours or planned else {}
-    cfg = TrainConfig(**TINY, n_step=n_step, self_imitation=imitation, self_imitation_critic=imitation / 10,
-                      self_imitation_source=source, self_imitation_own_preference=own, actor_average=average,
-                      demonstration=0.5 if own else 0.0, **guidance)
+@pytest.mark.parametrize("imitation, guided, planned, source, average",
+                         [(0.0, 0.0, 0.0, "all", 0.0), (1.0, 0.0, 0.0, "all", 0.0), (0.0, 0.5, 0.0, "all", 0.0),
+                          (0.0, 0.5, 0.5, "all", 0.0), (1.0, 0.5, 1.0, "planned", 0.0),
+                          (1.0, 0.5, 1.0, "planned", 0.05)])
+def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, imitation, guided, planned, source, average):
+    cfg = TrainConfig(**dict(TINY, warmup_steps=20), self_imitation=imitation, self_imitation_critic=imitation / 10,
+                      self_imitation_source=source, actor_average=average, guided_missions=guided,
+                      guided_planned=planned)
     straight = Trainer(cfg, scenario, tmp_path / "straight", world=world)
     straight.run(show_progress=False)
 
@@ -47,11 +43,6 @@ def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imit
     if imitation:
         assert torch.equal(straight.buffer.ret, second.buffer.ret) and straight.buffer.ret_valid.any()
         assert "sil_active" in straight.last_losses
-    if own:                                     # each row keeps its mission's preference, a point of the simplex
-        assert float(straight.last_losses["demo_nll"]) > 0 and "demo_nll" in rows_a[-1]
-        kept = second.buffer.ret_preference[:second.buffer.size]
-        assert torch.equal(straight.buffer.ret_preference, second.buffer.ret_preference)
-        assert torch.allclose(kept.sum(dim=1), torch.ones(len(kept))) and len(torch.unique(kept[:, 0])) > 2
     assert np.array_equal(straight.obs, second.obs)
     assert straight.progress.planned == second.progress.planned and (straight.progress.planned > 0) == (planned > 0)
     assert 0 <= rows_a[-1]["greedy_data_at_data_end"] <= 1
@@ -78,38 +69,6 @@ def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imit
 
 def rows_of(run):
     return [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
-
-
-def test_behaviour_preferences_crowd_the_corners_below_concentration_one(scenario, world):
-    """Dirichlet(1) is uniform on the simplex: P(max weight > 0.9) = 0.2; Dirichlet(0.3) puts ≈ 0.55 there."""
-    def corner_share(concentration):
-        trainer = Trainer(TrainConfig(**TINY, behaviour_concentration=concentration), scenario, "unused", world=world)
-        w = trainer._draw_preferences(20_000)
-        assert np.allclose(w.sum(axis=1), 1) and (w >= 0).all() and w.dtype == np.float32
-        return (w.max(axis=1) > 0.9).mean()
-    assert abs(corner_share(1.0) - 0.2) < 0.02
-    assert 0.5 < corner_share(0.3) < 0.6
-
-
-def test_planned_missions_at_the_data_end(scenario, world):
-    """``planned_data_end``: that share of the planner's missions is flown for w_data in [0.9, 1]; the others keep
-    their D_W draw."""
-    cfg = TrainConfig(**dict(TINY, num_envs=8, warmup_steps=100_000, total_steps=100_000), warmup_policy="naive",
-                      guided_missions=1.0, guided_planned=0.5, planned_data_end=1.0)
-    trainer = Trainer(cfg, scenario, "unused", world=world)
-    rules, planned, others = list(trainer.warmup_rules), [], []
-    while len(planned) < 12 or len(others) < 12:
-        trainer.collect_and_update()
-        for e, rule in enumerate(trainer.warmup_rules):
-            if rule is not rules[e]:                    # a new mission in scenario e
-                rules[e] = rule
-                (planned if isinstance(rule, TourPolicy) else others).append(float(trainer.preference[e, 0]))
-    assert min(planned) >= 0.9 and len(set(planned)) == len(planned)      # at the data end, each its own draw
-    assert min(others) < 0.9                                              # the Naive family's missions: D_W
-    with pytest.raises(ConfigError, match="'planned_data_end' = 0.5 needs planned missions"):
-        TrainConfig(planned_data_end=0.5)
-    with pytest.raises(ConfigError, match="'planned_data_end' must lie in \\[0, 1\\], got 2"):
-        TrainConfig(planned_data_end=2, guided_missions=0.5, guided_planned=1.0)
 
 
 def test_resume_with_another_config_is_refused(tmp_path, scenario, world):
@@ -155,26 +114,19 @@ def test_unsafe_or_corrupt_checkpoints_are_refused(tmp_path):
 
 @pytest.mark.parametrize("key, value, message", [
     ("batch_size", 0, "'batch_size' must be a positive integer, got 0"),
-    ("gamma", 1.5, "'gamma' must lie in [0, 1], got 1.5"),
-    ("entropy_start", 1.5, "'entropy_start' must be a fraction of H_max in [0, 1], got 1.5"),
+    ("gamma", 1.5, "'gamma' must be a number in [0, 1], got 1.5"),
+    ("entropy_start", 1.5, "'entropy_start' must be a number in [0, 1], got 1.5"),
     ("hidden", [], "'hidden' must be a list of positive widths"),
     ("critic_lr", -1.0, "'critic_lr' must be a positive number, got -1.0"),
     ("device_order", "sorted", "'device_order' must be one of fixed, nearest, got 'sorted'"),
     ("precision", "float16", "'precision' must be one of float32, bfloat16, got 'float16'"),
-    ("guided_random_order", 1.5, "'guided_random_order' must lie in [0, 1], got 1.5"),
-    ("guided_planned", -0.1, "'guided_planned' must lie in [0, 1], got -0.1"),
-    ("self_imitation_source", "best", "'self_imitation_source' must be 'all' or 'planned', got 'best'"),
-    ("behaviour_concentration", 0.0, "'behaviour_concentration' must be a positive number, got 0.0"),
-    ("behaviour_concentration", float("inf"), "'behaviour_concentration' must be a positive number, got inf"),
+    ("guided_planned", -0.1, "'guided_planned' must be a number in [0, 1], got -0.1"),
+    ("self_imitation_source", "best", "'self_imitation_source' must be one of all, planned, got 'best'"),
     ("self_imitation", -0.5, "'self_imitation' must be a non-negative number, got -0.5"),
     ("self_imitation_critic", float("nan"), "'self_imitation_critic' must be a non-negative number, got nan"),
-    ("demonstration", 0.5, "'demonstration' = 0.5 clones the planner's tours at their own preferences: it needs"),
-    ("demonstration", -1.0, "'demonstration' must be a non-negative number, got -1.0"),
-    ("demonstration_margin", -0.5, "'demonstration_margin' must be a non-negative number, got -0.5"),
-    ("demonstration_margin", 1.0, "'demonstration_margin' = 1.0 shapes the demonstration term, which is off"),
-    ("actor_average", 1.0, "'actor_average' must lie in [0, 1), got 1.0"),
-    ("actor_average", -0.01, "'actor_average' must lie in [0, 1), got -0.01"),
-    ("actor_average", "1e-4", "'actor_average' must lie in [0, 1), got '1e-4'"),
+    ("actor_average", 1.0, "'actor_average' must be a number in [0, 1), got 1.0"),
+    ("actor_average", -0.01, "'actor_average' must be a number in [0, 1), got -0.01"),
+    ("actor_average", "1e-4", "'actor_average' must be a number in [0, 1), got '1e-4'"),
 ])
 def test_config_validation(key, value, message):
     with pytest.raises(ConfigError) as err:
@@ -256,5 +208,5 @@ def test_planned_missions_fly_the_tour_as_planned(scenario, world, planned_rando
         assert same == total                            # the tour's every action, none random
     else:
         assert same < total                             # random actions among the tour's
-    with pytest.raises(ConfigError, match="'guided_planned_random' must lie in \\[0, 1\\], got 1.5"):
+    with pytest.raises(ConfigError, match="'guided_planned_random' must be a number in \\[0, 1\\], got 1.5"):
         TrainConfig(guided_planned_random=1.5)

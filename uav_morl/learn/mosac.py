@@ -7,11 +7,10 @@ The four equations the learner is made of are the four functions below, named af
 * :func:`actor_loss` — J_π(φ), eq. (22);
 * :func:`alpha_loss` — J(α), eq. (24).
 
-Not in the paper, off by default: :func:`self_imitation_losses`, self-imitation learning (Oh et al., ICML 2018)
-in the preference-conditioned soft setting — the actor imitates, and the critic is bounded below by, the
-decisions of past missions whose scalarised return w·G beat the critics' value (see the function); and
-:func:`demonstration_loss`, behaviour cloning of the planner's tours at the preferences they were planned for
-(or :func:`demonstration_margin_loss`, the same demonstrations by a margin in the actor's logits).
+Not in the paper, off by default (on in the shipped config): :func:`self_imitation_losses`, self-imitation
+learning (Oh et al., ICML 2018) in the preference-conditioned soft setting — the actor imitates, and the critic is
+bounded below by, the decisions of past missions whose scalarised return w·G beat the critics' value (see the
+function).
 
 Choices the paper leaves open, and why:
 
@@ -52,7 +51,8 @@ from dataclasses import dataclass, field
 import torch
 from torch import nn
 
-from uav_morl.learn.networks import Actor, ServingOffsets, TwinCritic
+from uav_morl.learn.networks import Actor, TwinCritic
+from uav_morl.learn.replay import Batch
 
 MASKED_LOGIT = -1e9
 PRECISIONS = ("float32", "bfloat16")
@@ -90,38 +90,6 @@ class MosacHyperparameters:
     """β_π, weight of the self-imitation actor term (0: the paper's MOSAC; see :func:`self_imitation_losses`)."""
     self_imitation_critic: float = 0.0
     """β_Q, weight of the self-imitation lower bound on the critics."""
-    self_imitation_own_preference: bool = False
-    """Self-imitation also at each row's own mission preference w_m (the one its mission was flown for), not only
-    at the J sampled ones: B more rows for the self-imitation terms (eqs. 19–24 still see the J sampled
-    preferences only). A tour planned for w_m is a demonstration for w_m; at sampled preferences it beats the
-    critics' value only by chance, and seldom near the simplex's corners, where J uniform draws seldom fall."""
-
-    entropy_backup: bool = True
-    """Eq. (20) as the paper writes it: the critics' target adds −α log π(s') for every slot still to fly, so Q is
-    the *soft* value. False: the target bootstraps π(s')ᵀQ̄(s') alone, so Q is the value of the returns themselves
-    and α log π acts in the actor's loss (eq. 22) only; self-imitation then compares w·G with that value
-    (π(s)ᵀQ(s)). Not in the paper. Why: at w = (1, 0) a soft value grows with every slot a mission lasts — the
-    entropy bonus pays for hovering, which the data objective does not charge for — and self-imitation compares a
-    demonstration's plain return with a value that includes the bonus. Session 12, seeds 3 and 4: no better than the
-    paper's target over 75 placements (README)."""
-    serving_points: bool = False
-    """Actor and critics also read, per device, the offset from the UAV to the device's serving point, looked up in
-    the city map (:class:`uav_morl.learn.networks.ServingOffsets`; not in the paper: the paper's agent knows where
-    the devices are but not where it would see them in LoS). The agent then needs ``serving``. Session 12, seeds 3
-    and 4: less idling near devices, the data end level (README)."""
-    demonstration: float = 0.0
-    """β_D, weight of behaviour cloning of the planner's demonstrations (0: off): E[−log π(a|s, w_m)] over the
-    own-preference rows whose return is valid — with ``self_imitation_source: planned``, the rows of missions flown
-    by the planner's tour, each at the preference w_m it was planned for. Unlike the self-imitation actor term it
-    does not wait for a demonstration to beat the critics' value (see :func:`demonstration_loss`); needs
-    ``self_imitation_own_preference``."""
-    demonstration_margin: float = 0.0
-    """m, with β_D > 0: 0 clones by −log π (:func:`demonstration_loss`); m > 0 makes the demonstration term the
-    large-margin loss of DQfD (Hester et al., AAAI 2018) on the actor's logits instead,
-    max_b [l_b + m·1(b ≠ a)] − l_a (:func:`demonstration_margin_loss`). It is 0 once the demonstrated action's logit
-    leads every other valid one by m, so it makes the greedy choice the planner's without sharpening π beyond
-    that; −log π keeps sharpening, and α rises to hold the entropy target (session 10). Session 12: α rose all the
-    same (README)."""
     actor_average: float = 0.0
     """ρ̄, Polyak rate of an averaged copy of the actor, φ̄ ← φ̄ + ρ̄(φ − φ̄) after every update (0: off, the paper).
     With it, what is evaluated, selected as best and shipped is the averaged actor φ̄; the behaviour policy and
@@ -204,31 +172,6 @@ def self_imitation_losses(q: torch.Tensor, pi: torch.Tensor, log_pi: torch.Tenso
     return actor, critic, (advantage > 0).float().mean()
 
 
-def demonstration_loss(log_pi: torch.Tensor, action: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
-    """Behaviour cloning, E[−log π(a|s, w)] over the rows with ``valid`` True (0 when there are none).
-
-    For the planner's tours at their own preference: the planner knows the placement and the episode's channel, so
-    its first decisions (which device first, e.g. one behind p_I before the others on the way) are right where the
-    critics cannot yet tell the two ways apart — there w·G need not beat V(s, w), and self-imitation is silent."""
-    valid = valid.float()
-    log_pi_a = log_pi.gather(-1, action.view(-1, 1)).squeeze(-1)
-    return -(valid * log_pi_a).sum() / valid.sum().clamp(min=1.0)
-
-
-def demonstration_margin_loss(logits: torch.Tensor, mask: torch.Tensor, action: torch.Tensor, valid: torch.Tensor,
-                              margin: float) -> torch.Tensor:
-    """Large-margin behaviour cloning (DQfD's J_E on the actor's logits l): E[max_b (l_b + m·1(b ≠ a)) − l_a] over
-    the rows with ``valid`` True, over the valid actions b only (0 when there are none). A row whose demonstrated
-    action a already leads every other valid action by m adds nothing: the greedy policy is pulled to the
-    demonstration, π's entropy is left to α."""
-    valid = valid.float()
-    masked = logits.float().masked_fill(~mask, MASKED_LOGIT)
-    l_a = masked.gather(-1, action.view(-1, 1)).squeeze(-1)
-    others = torch.ones_like(masked).scatter_(-1, action.view(-1, 1), 0.0)
-    hinge = (masked + margin * others).max(dim=-1).values - l_a                  # ≥ 0 (b = a gives 0)
-    return (valid * hinge).sum() / valid.sum().clamp(min=1.0)
-
-
 def target_entropy(mask: torch.Tensor, fraction: float | torch.Tensor) -> torch.Tensor:
     """H0 per state: ``fraction`` of the largest entropy its valid actions allow, log(n_valid)."""
     return fraction * torch.log(mask.sum(dim=-1).clamp(min=1).to(torch.float32))
@@ -245,23 +188,20 @@ class Mosac(nn.Module):
     """Actor, twin critics with Polyak targets, α, and their optimizers; :meth:`update` is Alg. 1 steps 13–18."""
 
     def __init__(self, obs_dim: int, num_actions: int, num_objectives: int = 2,
-                 hp: MosacHyperparameters | None = None, seed: int = 0, serving: ServingOffsets | None = None):
+                 hp: MosacHyperparameters | None = None, seed: int = 0):
         super().__init__()
         self.hp = hp or MosacHyperparameters()
-        if self.hp.serving_points and serving is None:
-            raise ValueError("serving_points needs the city's serving points: pass serving=ServingOffsets.for_world()")
-        serving = serving if self.hp.serving_points else None
         if self.hp.precision not in PRECISIONS:
             raise ValueError(f"precision must be one of {PRECISIONS}, got {self.hp.precision!r}")
         if not 0 <= self.hp.actor_average < 1:
             raise ValueError(f"actor_average must lie in [0, 1), got {self.hp.actor_average!r}")
         self.obs_dim, self.num_actions, self.num_objectives = obs_dim, num_actions, num_objectives
         torch.manual_seed(seed)
-        self.actor = Actor(obs_dim, num_objectives, num_actions, self.hp.hidden, self.hp.device_order, serving)
+        self.actor = Actor(obs_dim, num_objectives, num_actions, self.hp.hidden, self.hp.device_order)
         self.critic = TwinCritic(obs_dim, num_objectives, num_actions, self.hp.hidden, self.hp.critic_layer_norm,
-                                 self.hp.device_order, serving)
+                                 self.hp.device_order)
         self.target_critic = TwinCritic(obs_dim, num_objectives, num_actions, self.hp.hidden,
-                                        self.hp.critic_layer_norm, self.hp.device_order, serving)
+                                        self.hp.critic_layer_norm, self.hp.device_order)
         self.target_critic.load_state_dict(self.critic.state_dict())            # Alg. 1 step 3
         self.target_critic.requires_grad_(False)
         self.log_alpha = nn.Parameter(torch.tensor(math.log(self.hp.initial_alpha)))
@@ -294,100 +234,56 @@ class Mosac(nn.Module):
     def alpha(self) -> float:
         return float(self.log_alpha.detach().exp())
 
-    def update(self, obs, action, reward, next_obs, not_done, mask, next_mask, entropy_fraction: float,
-               ret: torch.Tensor | None = None, ret_valid: torch.Tensor | None = None,
-               ret_preference: torch.Tensor | None = None) -> dict:
-        """One gradient step on a batch of B transitions, each paired with J sampled preferences.
+    def update(self, batch: Batch, entropy_fraction: float) -> dict:
+        """Alg. 1 steps 13–18: one gradient step on B transitions, each paired with J preferences w ~ D_W.
 
-        ``ret``/``ret_valid`` (the missions' vector returns-to-go, :class:`ReplayBuffer` with ``returns``) are
-        needed when self-imitation is on, ignored otherwise; ``ret_preference`` (the missions' own preferences,
-        ``ReplayBuffer(preferences=True)``) with ``self_imitation_own_preference``.
+        With self-imitation on, ``batch`` must carry the missions' returns-to-go (``ReplayBuffer(returns=True)``).
         """
-        j = self.hp.num_preferences
-        imitate = self.hp.imitates
-        if imitate and ret is None:
+        if self.hp.imitates and batch.ret is None:
             raise ValueError("self-imitation needs the missions' returns: sample from a ReplayBuffer(returns=True)")
-        own = None
-        if imitate and self.hp.self_imitation_own_preference:
-            if ret_preference is None:
-                raise ValueError("self-imitation at the missions' own preferences needs them: sample from a "
-                                 "ReplayBuffer(returns=True, preferences=True)")
-            own = (obs, action, mask, ret, ret_valid, ret_preference)
-        if self.hp.demonstration > 0 and own is None:
-            raise ValueError("demonstration needs the own-preference rows: set self_imitation_own_preference "
-                             "(with self-imitation on)")
-        w = sample_preferences(obs.shape[0] * j, self.num_objectives, self.generator)
-        obs, action, reward, next_obs, not_done, mask, next_mask = (
-            t.repeat_interleave(j, dim=0) for t in (obs, action, reward, next_obs, not_done, mask, next_mask))
-        if imitate:
-            ret, ret_valid = ret.repeat_interleave(j, dim=0), ret_valid.repeat_interleave(j, dim=0)
-        else:
-            ret = ret_valid = None
-        total, report = self._losses(obs, action, reward, next_obs, not_done, mask, next_mask, w,
-                                     torch.as_tensor(float(entropy_fraction)), ret, ret_valid, own)
+        if not self.hp.imitates:
+            batch = batch._replace(ret=None, ret_valid=None)
+        j = self.hp.num_preferences
+        w = sample_preferences(len(batch.obs) * j, self.num_objectives, self.generator)        # step 14
+        total, report = self._losses(batch.repeat(j), w, torch.as_tensor(float(entropy_fraction)))
         # The three losses share no parameters (the actor's sees the critics detached, α's sees π detached, the
         # target is computed without gradients), so one backward pass of their sum gives each network exactly its
         # own loss's gradient; every loss was computed before any step, as in the three-pass form.
         for optimizer in (self.critic_opt, self.actor_opt, self.alpha_opt):
             optimizer.zero_grad(set_to_none=True)
         total.backward()
-        for optimizer in (self.critic_opt, self.actor_opt, self.alpha_opt):
+        for optimizer in (self.critic_opt, self.actor_opt, self.alpha_opt):                  # steps 15–17
             optimizer.step()
         with torch.no_grad():
-            torch._foreach_lerp_(self._target, self._online, self.hp.polyak)      # Alg. 1 step 18
-            if self.hp.actor_average > 0:                                         # φ̄ ← φ̄ + ρ̄(φ − φ̄)
+            torch._foreach_lerp_(self._target, self._online, self.hp.polyak)                  # step 18
+            if self.hp.actor_average > 0:                                                     # φ̄ ← φ̄ + ρ̄(φ − φ̄)
                 torch._foreach_lerp_(self._average_params, self._actor_params, self.hp.actor_average)
         return report
 
-    def _losses(self, obs, action, reward, next_obs, not_done, mask, next_mask, w, entropy_fraction, ret, ret_valid,
-                own=None):
-        """Eqs. (20), (19), (22), (24) on a batch already paired with its preferences: (their sum, a report).
-
-        ``own``: (obs, action, mask, ret, ret_valid, preference) of the B rows at their missions' own preferences,
-        for the self-imitation terms only (``self_imitation_own_preference``); they join the online networks'
-        forward pass. With ``compile_losses`` this is the function torch.compile turns into one graph (forward and
-        backward)."""
+    def _losses(self, batch: Batch, w: torch.Tensor, entropy_fraction: torch.Tensor):
+        """Eqs. (20), (19), (22), (24) on a batch already paired with its preferences ``w``, and the self-imitation
+        terms when the batch carries returns: (their sum, a report). With ``compile_losses`` this is the function
+        torch.compile turns into one graph (forward and backward)."""
         alpha = self.log_alpha.exp().detach()
         with torch.no_grad():
             with self.autocast():
-                next_logits, target_q = self.actor(next_obs, w), self.target_critic(next_obs, w)
-            next_pi, next_log_pi = masked_policy(next_logits, next_mask)
-            backup = alpha if self.hp.entropy_backup else torch.zeros_like(alpha)      # see entropy_backup
-            y = soft_target(reward, not_done, next_pi, next_log_pi, target_q, w, backup, self.hp.gamma)
-        rows = obs.shape[0]
-        if own is not None:                       # the own-preference rows ride along in one forward pass
-            obs_all, w_all = torch.cat([obs, own[0]]), torch.cat([w, own[5]])
-        else:
-            obs_all, w_all = obs, w
+                next_logits, target_q = self.actor(batch.next_obs, w), self.target_critic(batch.next_obs, w)
+            next_pi, next_log_pi = masked_policy(next_logits, batch.next_mask)
+            y = soft_target(batch.reward, batch.not_done, next_pi, next_log_pi, target_q, w, alpha, self.hp.gamma)
         with self.autocast():
-            q_all, logits_all = self.critic(obs_all, w_all), self.actor(obs_all, w_all)
-        q, logits = q_all[:, :rows], logits_all[:rows]
-        loss_q = critic_loss(q, action, y)
-        pi, log_pi = masked_policy(logits, mask)
+            q, logits = self.critic(batch.obs, w), self.actor(batch.obs, w)
+        pi, log_pi = masked_policy(logits, batch.mask)
+        loss_q = critic_loss(q, batch.action, y)
         loss_pi = actor_loss(pi, log_pi, q.detach(), w, alpha)
-        loss_alpha = alpha_loss(pi.detach(), log_pi.detach(), self.log_alpha, target_entropy(mask, entropy_fraction))
-        entropy = -(pi.detach() * log_pi.detach()).sum(-1).mean()
-        report = {"loss_q": loss_q.detach(), "alpha": alpha, "entropy": entropy}
-        if ret is not None:
-            if own is None:
-                sil_pi, sil_q, active = self_imitation_losses(q, pi, log_pi, action, ret, ret_valid, w, backup)
-            else:
-                pi_all, log_pi_all = masked_policy(logits_all, torch.cat([mask, own[2]]))
-                sil_pi, sil_q, active = self_imitation_losses(
-                    q_all, pi_all, log_pi_all, torch.cat([action, own[1]]), torch.cat([ret, own[3]]),
-                    torch.cat([ret_valid, own[4]]), w_all, backup)
-                if self.hp.demonstration > 0:          # the own-preference rows' actions, cloned where valid
-                    if self.hp.demonstration_margin > 0:                   # by a margin in the logits
-                        demo = demonstration_margin_loss(logits_all[rows:], own[2], own[1], own[4],
-                                                         self.hp.demonstration_margin)
-                        report["demo_margin"] = demo.detach()
-                    else:                                                  # by −log π
-                        demo = demonstration_loss(log_pi_all[rows:], own[1], own[4])
-                        report["demo_nll"] = demo.detach()
-                    loss_pi = loss_pi + self.hp.demonstration * demo
-            report.update(sil_actor=sil_pi.detach(), sil_critic=sil_q.detach(), sil_active=active)
+        loss_alpha = alpha_loss(pi.detach(), log_pi.detach(), self.log_alpha,
+                                target_entropy(batch.mask, entropy_fraction))
+        report = {"loss_q": loss_q.detach(), "alpha": alpha, "entropy": -(pi.detach() * log_pi.detach()).sum(-1).mean()}
+        if batch.ret is not None:
+            sil_pi, sil_q, active = self_imitation_losses(q, pi, log_pi, batch.action, batch.ret, batch.ret_valid, w,
+                                                          alpha)
             loss_q = loss_q + self.hp.self_imitation_critic * sil_q
             loss_pi = loss_pi + self.hp.self_imitation * sil_pi
+            report.update(sil_actor=sil_pi.detach(), sil_critic=sil_q.detach(), sil_active=active)
         report["loss_pi"] = loss_pi.detach()
         return loss_q + loss_pi + loss_alpha, report
 

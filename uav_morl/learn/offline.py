@@ -31,9 +31,6 @@ def bag_files(source: str | Path) -> list[Path]:
 class OfflineTrainer(Trainer):
     def __init__(self, config: TrainConfig, scenario: Scenario, out, bags: str | Path, log=print,
                  snapshots: bool = False):
-        if config.n_step != 1:
-            raise ValueError(f"training parameter 'n_step' = {config.n_step}: offline training uses one-step "
-                             f"targets (bags hold missions one after another, not the trainer's parallel streams)")
         if config.imitates:
             raise ValueError(f"training parameters 'self_imitation' = {config.self_imitation} and "
                              f"'self_imitation_critic' = {config.self_imitation_critic}: offline training has no "

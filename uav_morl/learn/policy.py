@@ -11,7 +11,7 @@ import torch
 
 from uav_morl.learn import checkpoint
 from uav_morl.learn.mosac import MASKED_LOGIT, masked_policy
-from uav_morl.learn.networks import Actor, ServingOffsets
+from uav_morl.learn.networks import Actor
 from uav_morl.scenario import Scenario
 
 
@@ -32,10 +32,12 @@ class MosacPolicy:
             raise ValueError(f"{path}: not a uav_morl policy checkpoint (no 'meta'/'actor' entries)")
         if scenario is not None:
             checkpoint.check_compatible(meta, scenario, path)
+        if meta.get("serving_points", False):
+            raise ValueError(f"{path}: its actor reads the devices' serving points (serving_points: true), an input "
+                             f"these networks do not have")
         obs_dim = len(meta["observation_layout"])
-        serving = ServingOffsets.like(payload["actor"]) if meta.get("serving_points", False) else None
         actor = Actor(obs_dim, meta["num_objectives"], meta["num_actions"], meta["hidden"],
-                      meta.get("device_order", "fixed"), serving)
+                      meta.get("device_order", "fixed"))
         actor.load_state_dict(payload["actor"])
         return cls(actor, meta, greedy, seed)
 

@@ -20,13 +20,13 @@ import yaml
 from tqdm import tqdm
 
 from uav_morl.learn import checkpoint
-from uav_morl.learn.config import TRAINER_NODE, TrainConfig
+from uav_morl.learn.config import TRAINER_NODE, TrainConfig, without_retired
 from uav_morl.evaluation.fronts import evaluate_preference_policy
 from uav_morl.evaluation.figures import curves_figure
 from uav_morl.learn.mosac import Mosac
-from uav_morl.learn.networks import ServingOffsets
 from uav_morl.learn.replay import ReplayBuffer
 from uav_morl.references.naive import NaivePolicy
+from uav_morl.references.tour import NAIVE_RANDOM
 from uav_morl.references.planner import serving_cells
 from uav_morl.references.tour import TourPolicy, best_tour
 from uav_morl.scenario import Scenario
@@ -74,12 +74,9 @@ class Trainer:
         self.world = world if world is not None else world_for(scenario)
         torch.set_num_threads(config.threads)
         obs_dim = observation_size(scenario.num_devices)
-        serving = ServingOffsets.for_world(self.world) if config.serving_points else None
-        self.agent = Mosac(obs_dim, NUM_ACTIONS, 2, config.hyperparameters(), seed=config.seed, serving=serving)
+        self.agent = Mosac(obs_dim, NUM_ACTIONS, 2, config.hyperparameters(), seed=config.seed)
         self.buffer = ReplayBuffer(config.buffer_size, obs_dim, NUM_ACTIONS, 2, seed=config.seed + 1,
-                                   n_step=config.n_step, gamma=config.gamma, streams=config.num_envs,
-                                   returns=config.imitates,
-                                   preferences=config.imitates and config.self_imitation_own_preference)
+                                   gamma=config.gamma, streams=config.num_envs, returns=config.imitates)
         self.batch = HarvestBatch(config.num_envs, world=self.world, exploring_starts=config.exploring_starts)
         self.rng = np.random.default_rng(config.seed + 2)            # warm-up actions, behaviour preferences
         self.act_generator = torch.Generator().manual_seed(config.seed + 3)
@@ -97,28 +94,15 @@ class Trainer:
 
     # --- Alg. 1 -------------------------------------------------------------------------------------------
     def _draw_preferences(self, n: int) -> np.ndarray:
-        """Behaviour preferences, Dirichlet(``behaviour_concentration``): normalised Gamma draws (exponential at 1,
-        the uniform D_W; that stream is kept so earlier runs resume exactly)."""
-        c = self.cfg.behaviour_concentration
-        e = self.rng.exponential(size=(n, 2)) if c == 1 else self.rng.gamma(c, size=(n, 2))
+        """Behaviour preferences w ~ D_W, uniform on the simplex: normalised exponential draws (Alg. 1 step 5)."""
+        e = self.rng.exponential(size=(n, 2))
         return (e / e.sum(axis=1, keepdims=True)).astype(np.float32)
 
     def _new_rule(self) -> NaivePolicy | TourPolicy:
         k = self.scenario.num_devices
         if self.cfg.guided_planned > 0 and self.rng.random() < self.cfg.guided_planned:
             return TourPolicy(self.scenario)              # planned at the mission's first ruled slot (_ruled)
-        if self.cfg.guided_random_order > 0 and self.rng.random() < self.cfg.guided_random_order:
-            tour = self.rng.permutation(k)[:int(self.rng.integers(k + 1))]     # N random devices, random order
-            return NaivePolicy.for_scenario(self.scenario, len(tour), order=[int(d) for d in tour])
         return NaivePolicy.for_scenario(self.scenario, int(self.rng.integers(k + 1)))
-
-    def _to_data_end(self, e: int) -> None:
-        """``planned_data_end``: this planned mission is flown, and planned, for w_data ~ U[0.9, 1] (two draws always,
-        so the stream does not depend on the outcome)."""
-        chosen, u = self.rng.random(), self.rng.random()
-        if chosen < self.cfg.planned_data_end:
-            w_data = 1.0 - 0.1 * u
-            self.preference[e] = (w_data, 1.0 - w_data)
 
     def _behaviour(self) -> np.ndarray:
         p = self.progress
@@ -126,9 +110,7 @@ class Trainer:
         scores = self.rng.random(self.mask.shape) * self.mask
         uniform = scores.argmax(axis=1)
         if p.step < self.cfg.warmup_steps:
-            if self.cfg.warmup_policy == "uniform":
-                return uniform
-            return self._ruled(uniform, np.ones(self.cfg.num_envs, np.bool_))
+            return uniform
         actions = self.agent.act(torch.from_numpy(self.obs), torch.from_numpy(self.preference),
                                  torch.from_numpy(self.mask).bool(), temperature=self.cfg.temperature(p.step),
                                  generator=self.act_generator).numpy()
@@ -151,7 +133,7 @@ class Trainer:
                 self.progress.planned += 1
             ruled[e] = self.warmup_rules[e].act(self.obs[e], self.mask[e])
             self.toured[e] = isinstance(rule, TourPolicy)
-        chance = np.where(self.toured, self.cfg.guided_planned_random, self.cfg.warmup_random)
+        chance = np.where(self.toured, self.cfg.guided_planned_random, NAIVE_RANDOM)
         explore = self.rng.random(len(ruled)) < chance       # one draw per row whatever the chances (exact resume)
         return np.where(explore, uniform, ruled)
 
@@ -165,7 +147,7 @@ class Trainer:
         # guided_planned_random > 0)
         eligible = self.toured if cfg.self_imitation_source == "planned" else None
         self.buffer.add(self.obs, actions, reward, info["final_obs"], terminated, self.mask, info["final_mask"],
-                        ends=terminated | truncated, eligible=eligible, preference=self.preference)
+                        ends=terminated | truncated, eligible=eligible)
         self.obs, self.mask = obs, info["action_mask"]
         if "episode_done" in info:
             done = info["episode_done"]
@@ -174,8 +156,6 @@ class Trainer:
                 self.warmup_rules[e] = self._new_rule()
                 if cfg.guided_missions > 0:
                     self.guided[e] = self.rng.random() < cfg.guided_missions
-                if cfg.planned_data_end > 0 and self.guided[e] and isinstance(self.warmup_rules[e], TourPolicy):
-                    self._to_data_end(e)
             # the policy's own missions from p_I only (not exploring starts, not guided)
             self.train_episodes += [(float(r[0]), float(r[1])) for e, r, x in
                                     zip(done, info["episode"], info["episode_exploring"])
@@ -192,8 +172,7 @@ class Trainer:
         p.update_credit += steps * cfg.updates_per_step
         fraction = cfg.entropy_fraction(p.step)
         while p.update_credit >= 1.0:
-            batch = self.buffer.sample(cfg.batch_size)
-            self.last_losses = self.agent.update(*batch[:7], fraction, *batch[7:])
+            self.last_losses = self.agent.update(self.buffer.sample(cfg.batch_size), fraction)
             p.update_credit -= 1.0
             p.updates += 1
 
@@ -214,7 +193,6 @@ class Trainer:
         meta = checkpoint.policy_metadata(self.scenario, self.cfg.hidden, self.cfg.name, self.progress.step)
         meta["config"] = self.cfg.parameters()
         meta["device_order"] = self.cfg.device_order          # how the actor reads the devices (MosacPolicy.load)
-        meta["serving_points"] = self.cfg.serving_points      # and whether it reads their serving points
         payload = {"meta": meta, "actor": self.agent.deployed_actor.state_dict(),
                    "critic": self.agent.critic.state_dict()}
         if self.cfg.actor_average > 0:      # the averaged actor ships; the online one rides along for diagnosis
@@ -311,8 +289,7 @@ class Trainer:
                "temperature": self.cfg.temperature(p.step), "entropy_target": self.cfg.entropy_fraction(p.step),
                "alpha": self.agent.alpha, "loss_q": float(self.last_losses.get("loss_q", float("nan"))),
                "loss_pi": float(self.last_losses.get("loss_pi", float("nan"))),
-               **{k: float(self.last_losses[k]) for k in ("sil_active", "sil_actor", "sil_critic", "demo_nll",
-                                                                   "demo_margin")
+               **{k: float(self.last_losses[k]) for k in ("sil_active", "sil_actor", "sil_critic")
                   if k in self.last_losses},
                "train_data": float(recent[:, 0].mean()), "train_battery": float(recent[:, 1].mean())}
         row["train_s"] = round(p.wall_s - p.eval_s, 2)      # wall-clock of training alone, up to this evaluation
@@ -384,9 +361,9 @@ def resume_or_start(config: TrainConfig, scenario: Scenario, out: str | Path, re
     if resume and state_path.exists():
         state = checkpoint.load(state_path)
         # a run may be extended (a larger total_steps); any other change would make the resumed run a different one
-        defaults = TrainConfig().parameters()   # keys added since the run started take their defaults
-        changed = [k for k, v in config.parameters().items()
-                   if state["config"].get(k, defaults[k]) != v and k != "total_steps"]
+        defaults = TrainConfig().parameters()   # keys the run's state does not name take their defaults
+        saved = without_retired(state["config"])
+        changed = [k for k, v in config.parameters().items() if saved.get(k, defaults[k]) != v and k != "total_steps"]
         if changed:
             raise ValueError(f"{state_path}: the run was started with another config (differs in: "
                              f"{', '.join(changed)}); use a new --out or --no-resume")

@@ -6,13 +6,7 @@ lattice point above the target and hovers while the target is reachable (ρ = 1)
 stays out of range for ``patience`` slots at that point (an NLoS device under a tall building) is given up and
 still counts as one of the N. After N devices it flies to p_F by the shortest route. Any move it wants that
 the mask forbids is replaced by the safety controller's move towards p_F.
-
-Given an ``order`` (device indices), the same rule flies a tour instead: those devices in that order (one with
-no data left is passed over), then p_F. The trainer's guided missions use random tours
-(``guided_random_order``); the Naive baseline is the nearest-first rule.
 """
-
-from typing import Sequence
 
 import numpy as np
 
@@ -29,17 +23,10 @@ class NaivePolicy:
     """Stateful per episode: call :meth:`reset` at each new episode."""
 
     def __init__(self, num_targets: int, num_devices: int, step_length: float, length_scale: float,
-                 patience: int = 3, order: Sequence[int] | None = None):
+                 patience: int = 3):
         if num_targets < 0 or num_targets > num_devices:
             raise ValueError(f"num_targets must lie in 0..{num_devices}, got {num_targets}")
-        if order is not None:
-            order = [int(k) for k in order]
-            if len(order) != num_targets or len(set(order)) != len(order) or \
-                    any(not 0 <= k < num_devices for k in order):
-                raise ValueError(f"order must be {num_targets} distinct device indices in 0..{num_devices - 1}, "
-                                 f"got {order}")
         self.num_targets = num_targets
-        self.order = order
         self.num_devices = num_devices
         self.step = step_length
         self.scale = length_scale
@@ -47,10 +34,8 @@ class NaivePolicy:
         self.reset()
 
     @classmethod
-    def for_scenario(cls, scenario, num_targets: int, patience: int = 3,
-                     order: Sequence[int] | None = None) -> "NaivePolicy":
-        return cls(num_targets, scenario.num_devices, scenario.step_length, scenario.length_scale,
-                   patience, order)
+    def for_scenario(cls, scenario, num_targets: int, patience: int = 3) -> "NaivePolicy":
+        return cls(num_targets, scenario.num_devices, scenario.step_length, scenario.length_scale, patience)
 
     def reset(self) -> None:
         self.done: list[int] = []
@@ -60,12 +45,13 @@ class NaivePolicy:
     def state(self) -> dict:
         """The per-episode memory, for checkpoints."""
         return {"num_targets": self.num_targets, "done": list(self.done),
-                "target": -1 if self.target is None else int(self.target), "waited": self.waited,
-                "order": None if self.order is None else list(self.order)}
+                "target": -1 if self.target is None else int(self.target), "waited": self.waited}
 
     def load_state(self, state: dict) -> None:
+        if state.get("order") is not None:
+            raise ValueError(f"a Naive rule's state with an order of devices ({state['order']}): the rule takes the "
+                             f"nearest device first, it flies no given order")
         self.num_targets = int(state["num_targets"])
-        self.order = None if state.get("order") is None else [int(k) for k in state["order"]]
         self.done = [int(k) for k in state["done"]]
         self.target = None if state["target"] < 0 else int(state["target"])
         self.waited = int(state["waited"])
@@ -77,15 +63,10 @@ class NaivePolicy:
         reachable = devices[:, 5] > 0.5
         if self.target is not None and not left[self.target]:
             self._finish()
-        if self.target is None and len(self.done) < self.num_targets:
-            if self.order is None:      # Naive: the nearest device with data left
-                candidates = [k for k in range(self.num_devices) if left[k] and k not in self.done]
-                if candidates:
-                    self.target = min(candidates, key=lambda k: float(np.hypot(*offset[k])))
-            else:                       # a tour: the next device of the order that still holds data
-                candidates = [k for k in self.order if left[k] and k not in self.done]
-                if candidates:
-                    self.target = candidates[0]
+        if self.target is None and len(self.done) < self.num_targets:      # the nearest device with data left
+            candidates = [k for k in range(self.num_devices) if left[k] and k not in self.done]
+            if candidates:
+                self.target = min(candidates, key=lambda k: float(np.hypot(*offset[k])))
         if self.target is None:
             return self._masked(self._toward(obs[2] * self.scale, obs[3] * self.scale), obs, mask)
         k = self.target

@@ -31,6 +31,9 @@ from uav_morl.references.plans import PlanFollower, plan_table, plans, serving_c
 from uav_morl.sim.channel import ChannelParams, path_gain_db, rate, snr_db
 from uav_morl.sim.world import World
 
+#: Probability of a uniformly random valid action in a guided mission flown by the Naive family.
+NAIVE_RANDOM = 0.2
+
 
 def upload_slots(world: World, device_cell: np.ndarray, device_xy: np.ndarray, remaining: np.ndarray,
                  points: np.ndarray) -> np.ndarray:

@@ -3,9 +3,7 @@
 The mean channel (eq. 4 without shadowing) depends on the 3-D distance and on whether the segment is LoS, and LoS
 depends on the city only, so a device's serving point is a property of its cell: the LoS lattice point nearest
 to it, or the nearest point at all when none is LoS. The full-knowledge planner hovers there
-(:func:`uav_morl.references.planner.serving_cells`), and a policy may read it from the city map the UAV carries
-(:class:`uav_morl.learn.networks.ServingOffsets`, ``serving_points: true``). Ties go to the nearest point, then to
-the lowest lattice index.
+(:func:`uav_morl.references.plans.serving_cells`). Ties go to the nearest point, then to the lowest lattice index.
 """
 
 import numpy as np
@@ -34,13 +32,3 @@ def serving_lattice(world: World, cells: np.ndarray, chunk: int = 2048) -> np.nd
         u = np.where(best, d, np.inf).argmin(axis=1)
         out[start:start + chunk] = np.stack([u // nj, u % nj], axis=1)
     return out
-
-
-def serving_table(world: World) -> np.ndarray:
-    """(nx, ny, 2) float32: the serving point (x, y in metres) of a device on each ground cell of the city; NaN on
-    buildings, where no device stands."""
-    s = world.scenario
-    table = np.full((*world.free_index.shape, 2), np.nan, np.float32)
-    lattice = serving_lattice(world, np.arange(len(world.free_cells)))
-    table[world.free_cells[:, 0], world.free_cells[:, 1]] = lattice * s.step_length
-    return table
