@@ -302,3 +302,26 @@ def test_compiled_losses_give_the_update_of_the_eager_ones():
     assert math.isclose(float(outs[0]["loss_q"]), float(outs[1]["loss_q"]), rel_tol=1e-5)
     for p, q in zip(agents[0].parameters(), agents[1].parameters()):
         assert torch.allclose(p, q, rtol=1e-5, atol=1e-6)
+
+
+def test_the_initial_weights_come_from_the_seed_and_global_torch_state_is_left_alone():
+    """The networks are initialised from a generator seeded with ``seed`` (nn.Linear's default rule): the same seed
+    gives the same weights whatever torch's global generator holds, and building the agent draws nothing from it
+    and changes no thread count."""
+    torch.manual_seed(123)
+    state, threads = torch.random.get_rng_state(), torch.get_num_threads()
+    hp = MosacHyperparameters(hidden=[16, 8], critic_layer_norm=True, actor_average=0.1)
+    a = Mosac(10, 5, 2, hp, seed=7)
+    assert torch.equal(torch.random.get_rng_state(), state) and torch.get_num_threads() == threads
+    torch.manual_seed(456)
+    b, c = Mosac(10, 5, 2, hp, seed=7), Mosac(10, 5, 2, hp, seed=8)
+    for (name, p), q, r in zip(a.state_dict().items(), b.state_dict().values(), c.state_dict().values()):
+        assert torch.equal(p, q), name
+        if name.endswith("weight") and "norms" not in name:
+            assert not torch.equal(p, r), name
+    for p, q in zip(a.critic.parameters(), a.target_critic.parameters()):     # θ̄ = θ at the start
+        assert torch.equal(p, q)
+    # nn.Linear's default rule, from a generator: the weights are the ones torch's own init draws after a global seed
+    torch.manual_seed(7)
+    reference = torch.nn.Linear(12, 16)
+    assert torch.equal(a.actor.net[0].weight, reference.weight) and torch.equal(a.actor.net[0].bias, reference.bias)

@@ -196,14 +196,11 @@ class Mosac(nn.Module):
         if not 0 <= self.hp.actor_average < 1:
             raise ValueError(f"actor_average must lie in [0, 1), got {self.hp.actor_average!r}")
         self.obs_dim, self.num_actions, self.num_objectives = obs_dim, num_actions, num_objectives
-        torch.manual_seed(seed)
-        self.actor = Actor(obs_dim, num_objectives, num_actions, self.hp.hidden, self.hp.device_order)
+        init = torch.Generator().manual_seed(seed)                              # the initial weights: φ, then θ
+        self.actor = Actor(obs_dim, num_objectives, num_actions, self.hp.hidden, self.hp.device_order, init)
         self.critic = TwinCritic(obs_dim, num_objectives, num_actions, self.hp.hidden, self.hp.critic_layer_norm,
-                                 self.hp.device_order)
-        self.target_critic = TwinCritic(obs_dim, num_objectives, num_actions, self.hp.hidden,
-                                        self.hp.critic_layer_norm, self.hp.device_order)
-        self.target_critic.load_state_dict(self.critic.state_dict())            # Alg. 1 step 3
-        self.target_critic.requires_grad_(False)
+                                 self.hp.device_order, init)
+        self.target_critic = copy.deepcopy(self.critic).requires_grad_(False)   # θ̄ = θ, Alg. 1 step 3
         self.log_alpha = nn.Parameter(torch.tensor(math.log(self.hp.initial_alpha)))
         # fused Adam: one kernel per optimizer step instead of a dozen elementwise passes per tensor
         self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=self.hp.critic_lr, fused=True)

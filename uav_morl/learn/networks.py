@@ -3,6 +3,9 @@
 Both take the observation concatenated with the preference. The twin critics are one module with stacked
 weights, evaluated by a batched matrix product (``torch.baddbmm``): one kernel per layer for both critics
 instead of two, and one optimizer and one Polyak update over three tensors instead of six.
+
+Initial weights are drawn from a ``torch.Generator`` passed in (never torch's global one), layer by layer in the
+order the modules are built, with ``nn.Linear``'s default rule: U(−1/√fan_in, 1/√fan_in) for weights and biases.
 """
 
 import math
@@ -40,27 +43,45 @@ def _check_order(device_order: str) -> None:
         raise ValueError(f"device_order must be one of {DEVICE_ORDERS}, got {device_order!r}")
 
 
+def _generator(generator: torch.Generator | None) -> torch.Generator:
+    """The generator initial weights are drawn from: ``generator``, or one seeded with 0."""
+    return generator if generator is not None else torch.Generator().manual_seed(0)
+
+
+def linear(in_features: int, out_features: int, generator: torch.Generator) -> nn.Linear:
+    """``nn.Linear(in_features, out_features)`` with its default initialisation drawn from ``generator``: the
+    weight by ``kaiming_uniform_(a=√5)``, then the bias from U(−1/√in, 1/√in) (``nn.Linear.reset_parameters``)."""
+    layer = nn.utils.skip_init(nn.Linear, in_features, out_features)
+    nn.init.kaiming_uniform_(layer.weight, a=math.sqrt(5), generator=generator)
+    bound = 1 / math.sqrt(in_features)
+    nn.init.uniform_(layer.bias, -bound, bound, generator=generator)
+    return layer
+
+
 class EnsembleLinear(nn.Module):
     """``members`` independent affine maps applied to a (members, batch, in) tensor."""
 
-    def __init__(self, members: int, in_features: int, out_features: int):
+    def __init__(self, members: int, in_features: int, out_features: int, generator: torch.Generator | None = None):
         super().__init__()
+        generator = _generator(generator)
         self.weight = nn.Parameter(torch.empty(members, in_features, out_features))
         self.bias = nn.Parameter(torch.empty(members, 1, out_features))
         bound = 1.0 / math.sqrt(in_features)   # nn.Linear's default initialisation, member by member
-        nn.init.uniform_(self.weight, -bound, bound)
-        nn.init.uniform_(self.bias, -bound, bound)
+        nn.init.uniform_(self.weight, -bound, bound, generator=generator)
+        nn.init.uniform_(self.bias, -bound, bound, generator=generator)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return torch.baddbmm(self.bias, x, self.weight)
 
 
-def mlp(in_features: int, hidden: list[int], out_features: int) -> nn.Sequential:
+def mlp(in_features: int, hidden: list[int], out_features: int,
+        generator: torch.Generator | None = None) -> nn.Sequential:
+    generator = _generator(generator)
     layers: list[nn.Module] = []
     for width in hidden:
-        layers += [nn.Linear(in_features, width), nn.ReLU()]
+        layers += [linear(in_features, width, generator), nn.ReLU()]
         in_features = width
-    layers.append(nn.Linear(in_features, out_features))
+    layers.append(linear(in_features, out_features, generator))
     return nn.Sequential(*layers)
 
 
@@ -68,11 +89,11 @@ class Actor(nn.Module):
     """Logits l(s, w) over the actions; masking and the temperature are applied by the caller."""
 
     def __init__(self, obs_dim: int, num_objectives: int, num_actions: int, hidden: list[int],
-                 device_order: str = "fixed"):
+                 device_order: str = "fixed", generator: torch.Generator | None = None):
         super().__init__()
         _check_order(device_order)
         self.device_order = device_order
-        self.net = mlp(obs_dim + num_objectives, hidden, num_actions)
+        self.net = mlp(obs_dim + num_objectives, hidden, num_actions, generator)
 
     def forward(self, obs: torch.Tensor, preference: torch.Tensor) -> torch.Tensor:
         obs = network_input(obs, self.device_order)
@@ -100,15 +121,16 @@ class TwinCritic(nn.Module):
     """
 
     def __init__(self, obs_dim: int, num_objectives: int, num_actions: int, hidden: list[int],
-                 layer_norm: bool = False, device_order: str = "fixed"):
+                 layer_norm: bool = False, device_order: str = "fixed", generator: torch.Generator | None = None):
         super().__init__()
         _check_order(device_order)
+        generator = _generator(generator)
         self.device_order = device_order
         self.num_objectives, self.num_actions = num_objectives, num_actions
         sizes = [obs_dim + num_objectives] + list(hidden)
-        self.hidden = nn.ModuleList(EnsembleLinear(2, a, b) for a, b in zip(sizes[:-1], sizes[1:]))
+        self.hidden = nn.ModuleList(EnsembleLinear(2, a, b, generator) for a, b in zip(sizes[:-1], sizes[1:]))
         self.norms = nn.ModuleList(EnsembleLayerNorm(2, b) for b in sizes[1:]) if layer_norm else None
-        self.out = EnsembleLinear(2, sizes[-1], num_objectives * num_actions)
+        self.out = EnsembleLinear(2, sizes[-1], num_objectives * num_actions, generator)
 
     def forward(self, obs: torch.Tensor, preference: torch.Tensor) -> torch.Tensor:
         obs = network_input(obs, self.device_order)

@@ -30,10 +30,7 @@ def load_policy(params: PolicyParams, scenario: Scenario):
         from uav_morl.references.naive import NaivePolicy
         rule = NaivePolicy.for_scenario(scenario, params.naive_devices)
         return (lambda obs, mask, preference: rule.act(obs, mask)), rule.reset, f"Naive (N = {params.naive_devices})"
-    import torch
-
     from uav_morl.learn.policy import MosacPolicy
-    torch.set_num_threads(1)                       # one decision at a time: threads only add latency
     policy = MosacPolicy.load(params.path(params.policy), scenario, greedy=params.greedy, seed=params.seed)
     return policy.act, (lambda: None), f"{policy.meta.get('algorithm', 'MOSAC')} ({params.path(params.policy).name})"
 

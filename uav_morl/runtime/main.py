@@ -37,6 +37,9 @@ def parse_overrides(items: list[str]) -> dict:
 
 def run_node(name: str, argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    if name == "policy_node":               # one decision at a time: more torch threads would only add latency
+        import torch
+        torch.set_num_threads(1)
     if "--ros-args" in argv:                              # ros2 run / ros2 launch: rclpy owns the arguments
         from uav_morl.runtime.ros import run_with_rclpy
         return run_with_rclpy(name, argv)
