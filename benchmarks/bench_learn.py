@@ -36,12 +36,12 @@ import numpy as np
 import torch
 from torch import nn
 
+from uav_morl.drivers.training import trainer_for
 from uav_morl.learn.config import TrainConfig
 from uav_morl.learn.mosac import (Mosac, MosacHyperparameters, actor_loss, alpha_loss, critic_loss, masked_policy,
                                   sample_preferences, soft_target, target_entropy)
 from uav_morl.learn.networks import mlp
 from uav_morl.learn.replay import ReplayBuffer
-from uav_morl.learn.trainer import Trainer
 from uav_morl.scenario import Scenario
 from uav_morl.sim.batch import HarvestBatch
 from uav_morl.sim.world import world_for
@@ -152,7 +152,7 @@ def bench_paper_loop(world, agent: Mosac, buffer: ReplayBuffer, batch: int, seco
 def bench_shipped(scenario, world, seconds: float) -> tuple[float, float, TrainConfig]:
     cfg = TrainConfig.load(ROOT / "params" / "train" / "mosac_tau.yaml")
     cfg = TrainConfig.from_mapping({**cfg.parameters(), "warmup_steps": 2000})
-    trainer = Trainer(cfg, scenario, "/nonexistent-bench-output", world=world)
+    trainer = trainer_for(cfg, scenario, "/nonexistent-bench-output", resume=False, world=world)
     while trainer.progress.step < cfg.warmup_steps + 100:
         trainer.collect_and_update()
     s0, u0 = trainer.progress.step, trainer.progress.updates

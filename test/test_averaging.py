@@ -7,21 +7,19 @@ import torch
 from uav_morl.cli import main
 from uav_morl.learn import checkpoint
 from uav_morl.drivers.averaging import average_snapshots, window
-from uav_morl.learn.config import TrainConfig
 from uav_morl.learn.policy import MosacPolicy
 from uav_morl.learn.trainer import Trainer, resume_or_start, snapshot_paths, snapshot_step
 
-TINY = dict(name="tiny", total_steps=300, num_envs=2, warmup_steps=60, updates_per_step=0.5, batch_size=16,
-            buffer_size=1000, hidden=[16], eval_every=100, eval_placements=1, checkpoint_every=100, threads=1,
-            actor_average=0.05)
+SMALL = dict(total_steps=300, warmup_steps=60, eval_every=100, checkpoint_every=100, actor_average=0.05)
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory, scenario, world):
+def run(tmp_path_factory, scenario, world, tiny_config):
     """A run with snapshots at 100, 200, 300, then extended to 400 (``--total-steps``) by a resume."""
     out = tmp_path_factory.mktemp("averaged") / "run"
-    Trainer(TrainConfig(**TINY), scenario, out, world=world, snapshots=True).run(show_progress=False)
-    resume_or_start(TrainConfig(**dict(TINY, total_steps=400)), scenario, out, snapshots=True).run(show_progress=False)
+    Trainer(tiny_config(**SMALL), scenario, out, world=world, snapshots=True).run(show_progress=False)
+    resume_or_start(tiny_config(**dict(SMALL, total_steps=400)), scenario, out, snapshots=True,
+                    world=world).run(show_progress=False)
     return out
 
 
@@ -57,7 +55,7 @@ def world_batch(world):
     return HarvestBatch(4, world=world).reset(seed=[1, 2, 3, 4])
 
 
-def test_bad_windows_and_mixed_runs_are_refused(run, tmp_path, scenario, world, capsys):
+def test_bad_windows_and_mixed_runs_are_refused(run, tmp_path, scenario, world, tiny_config, capsys):
     assert main(["average", str(run), "--from", "500", "--out", str(tmp_path / "x.pt")]) == 2
     assert "no snapshot between steps 500 and the end (its snapshots span 100–400)" in capsys.readouterr().err
     with pytest.raises(ValueError, match="last step 100 is before its first step 200"):
@@ -65,7 +63,7 @@ def test_bad_windows_and_mixed_runs_are_refused(run, tmp_path, scenario, world, 
     with pytest.raises(ValueError, match="has no snapshots"):
         window(tmp_path, 0)
     other = tmp_path / "other"                     # another run: a different seed
-    Trainer(TrainConfig(**dict(TINY, seed=1, total_steps=100)), scenario, other, world=world,
+    Trainer(tiny_config(**dict(SMALL, seed=1, total_steps=100)), scenario, other, world=world,
             snapshots=True).run(show_progress=False)
     with pytest.raises(ValueError, match="not a snapshot of the same run .*differs in: config, config.seed\\)"):
         average_snapshots([snapshot_paths(run)[0], snapshot_paths(other)[0]])

@@ -214,11 +214,8 @@ def test_a_malformed_transition_record_is_refused_counted_and_its_mission_left_o
     assert np.array_equal(got.arrays()["obs"], whole.arrays()["obs"][-len(got):])
 
 
-def test_offline_training_from_bags_uses_the_intact_ones_and_reports_the_damaged(tmp_path, world):
-    from test_trainer import TINY
-
+def test_offline_training_from_bags_uses_the_intact_ones_and_reports_the_damaged(tmp_path, world, tiny_config):
     from uav_morl.drivers.collect import behaviour, collect
-    from uav_morl.learn.config import TrainConfig
     from uav_morl.learn.offline import OfflineTrainer
     bags = tmp_path / "bags"
     for seed in (1, 2):
@@ -227,7 +224,7 @@ def test_offline_training_from_bags_uses_the_intact_ones_and_reports_the_damaged
     whole = (bags / "collect_2.mcap").read_bytes()
     (bags / "collect_2.mcap").write_bytes(whole[: len(whole) * 2 // 3])           # a truncated bag
     log = []
-    cfg = TrainConfig(**{**TINY, "warmup_steps": 0})
+    cfg = tiny_config(warmup_steps=0)
     trainer = OfflineTrainer(cfg, world.scenario, tmp_path / "run", bags, log=log.append)
     assert any("collect_2.mcap: damaged at byte" in line for line in log)
     intact = trainer.source["transitions"]
@@ -236,11 +233,10 @@ def test_offline_training_from_bags_uses_the_intact_ones_and_reports_the_damaged
     trainer.run(show_progress=False)
     assert trainer.progress.updates == int(cfg.total_steps * cfg.updates_per_step)
     assert (tmp_path / "run" / "policy.pt").exists() and (tmp_path / "run" / "metrics.csv").exists()
-    # bags hold no trainer streams: targets that need them are refused, naming the parameter
-    for key, value in (("self_imitation", 1.0),):
+    # bags hold no trainer streams and offline training flies no missions: what needs them is refused, by name
+    for key, value in (("self_imitation", 1.0), ("guided_missions", 0.5)):
         with pytest.raises(ValueError, match=key):
-            OfflineTrainer(TrainConfig(**{**TINY, "warmup_steps": 100, key: value}), world.scenario,
-                           tmp_path / f"refused_{key}", bags)
+            OfflineTrainer(tiny_config(**{key: value}), world.scenario, tmp_path / f"refused_{key}", bags)
 
 
 def test_a_bag_recorded_from_the_graph_gives_back_the_environments_transitions(tmp_path, scenario):

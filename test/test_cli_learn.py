@@ -6,14 +6,11 @@ import yaml
 
 from uav_morl.cli import main
 
-TINY = {"name": "tiny", "scenario": "PLACEHOLDER", "total_steps": 300, "num_envs": 2, "warmup_steps": 100,
-        "updates_per_step": 0.25, "batch_size": 16, "buffer_size": 1000, "hidden": [16], "eval_every": 300,
-        "eval_placements": 1, "checkpoint_every": 300, "threads": 1}
 
-
-def test_train_then_evaluate(tmp_path, scenario, capsys):
+def test_train_then_evaluate(tmp_path, scenario, tiny_config, capsys):
     config = tmp_path / "tiny.yaml"
-    body = dict(TINY, scenario=str(scenario.base_dir) + "/scenario.yaml")
+    body = tiny_config(scenario=str(scenario.base_dir) + "/scenario.yaml", total_steps=300, updates_per_step=0.25,
+                       eval_every=300, checkpoint_every=300).parameters()
     config.write_text(yaml.safe_dump({"mosac_trainer": {"ros__parameters": body}}))
     out = tmp_path / "run"
     assert main(["train", "--config", str(config), "--out", str(out), "--quiet"]) == 0

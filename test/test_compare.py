@@ -4,12 +4,31 @@ The end-to-end run is the CI smoke version of the comparison (a tiny budget, one
 and the sanity of the figures, not the learners' quality."""
 
 import csv
+import dataclasses
 import json
+from pathlib import Path
 
 import pytest
+import yaml
 
 from uav_morl.drivers.compare import budget_config, compare
-from uav_morl.learn.config import TrainConfig
+from uav_morl.learn.config import TRAINER_NODE, TrainConfig
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture
+def fast_params(tmp_path):
+    """A params folder holding the shipped MOSAC configs in float32, with eager losses and 2 × 32 networks: every
+    code path of the comparison's runs (guided planned missions, self-imitation, the averaged actor), fast on any
+    CPU."""
+    folder = tmp_path / "params" / "train"
+    folder.mkdir(parents=True)
+    for path in sorted((ROOT / "params" / "train").glob("*.yaml")):
+        fast = dataclasses.replace(TrainConfig.load(path), precision="float32", compile_losses=False, hidden=[32, 32],
+                                   batch_size=32)
+        (folder / path.name).write_text(yaml.safe_dump({TRAINER_NODE: {"ros__parameters": fast.parameters()}}))
+    return folder.parent
 
 
 def test_budget_config_scales_the_schedules_to_the_budget():
@@ -32,16 +51,17 @@ def test_compare_refuses_bad_arguments(tmp_path, world, kwargs, match):
         compare(world, **{**args, **kwargs}, out=tmp_path, params_dir="params", log=lambda *a: None)
 
 
-def test_compare_smoke_trains_every_kind_of_algorithm_and_writes_the_paper_figures(tmp_path, world):
+def test_compare_smoke_trains_every_kind_of_algorithm_and_writes_the_paper_figures(tmp_path, world, fast_params):
     pytest.importorskip("morl_baselines", reason="the comparison needs `pip install .[baselines]` "
                                                   "(scripts/test.sh installs it)")
     algorithms = ["mosac-tau", "mosac-h01", "envelope", "gpi-ls"]
-    summary = compare(world, algorithms, steps=480, seeds=[0], eval_every=240, placements=1, out=tmp_path,
-                      params_dir="params", log=lambda *a: None, show_progress=False)
+    out = tmp_path / "out"
+    summary = compare(world, algorithms, steps=480, seeds=[0], eval_every=240, placements=1, out=out,
+                      params_dir=fast_params, log=lambda *a: None, show_progress=False)
     for name in ("curves.csv", "table.csv", "table.md", "fronts.csv", "fig1_learning_curves.png",
                  "fig2_fronts.png", "summary.json"):
-        assert (tmp_path / name).stat().st_size > 0, name
-    curves = list(csv.DictReader(open(tmp_path / "curves.csv")))
+        assert (out / name).stat().st_size > 0, name
+    curves = list(csv.DictReader(open(out / "curves.csv")))
     for name in algorithms:
         rows = [r for r in curves if r["algorithm"] == name]
         assert [int(r["step"]) for r in rows] == [240, 480], name
@@ -54,6 +74,6 @@ def test_compare_smoke_trains_every_kind_of_algorithm_and_writes_the_paper_figur
     assert table["planner"]["planner_gap"] == 1.0 and 0.5 < table["naive"]["planner_gap"] < 1.0
     assert table["mosac-tau"]["speed_vs_mosac_tau"] == 1.0
     assert all(table[a]["steps_per_s"] > 0 for a in algorithms)
-    assert json.loads((tmp_path / "summary.json").read_text())["steps"] == 480
-    md = (tmp_path / "table.md").read_text()
+    assert json.loads((out / "summary.json").read_text())["steps"] == 480
+    md = (out / "table.md").read_text()
     assert "| Envelope |" in md and "| GPI-LS |" in md and "| Planner (reference) |" in md

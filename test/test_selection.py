@@ -9,7 +9,6 @@ import pytest
 import torch
 
 from uav_morl.cli import main
-from uav_morl.learn.config import TrainConfig
 from uav_morl.evaluation.fronts import evaluate_preference_policy
 from uav_morl.references.naive import evaluate_naive
 from uav_morl.evaluation.metrics import covered
@@ -17,18 +16,16 @@ from uav_morl.learn.policy import MosacPolicy
 from uav_morl.drivers.selection import Candidate, Targets, judge, ranked, snapshots_of, write_selection
 from uav_morl.learn.trainer import Trainer, snapshot_path
 
-from test_trainer import TINY
-
-SMALL = {**TINY, "name": "small", "total_steps": 600, "eval_every": 200, "checkpoint_every": 600,
-         "actor_average": 0.05}            # test_trainer's tiny run, evaluated three times, with an averaged actor
+SMALL = dict(name="small", total_steps=600, eval_every=200, checkpoint_every=600,
+             actor_average=0.05)            # the tiny run, evaluated three times, with an averaged actor
 
 
 @pytest.fixture(scope="module")
-def snapshot_run(tmp_path_factory, scenario, world):
+def snapshot_run(tmp_path_factory, scenario, world, tiny_config):
     out = tmp_path_factory.mktemp("runs")
-    plain = Trainer(TrainConfig(**SMALL), scenario, out / "plain", world=world)
+    plain = Trainer(tiny_config(**SMALL), scenario, out / "plain", world=world)
     plain.run(show_progress=False)
-    kept = Trainer(TrainConfig(**SMALL), scenario, out / "kept", world=world, snapshots=True)
+    kept = Trainer(tiny_config(**SMALL), scenario, out / "kept", world=world, snapshots=True)
     kept.run(show_progress=False)
     return plain, kept
 

@@ -1,39 +1,42 @@
-"""Trainer: checkpoints load safely and refuse another scenario; an interrupted run resumes bit for bit."""
+"""Trainer: checkpoints load safely and refuse another scenario; an interrupted run resumes bit for bit; guided
+missions fly the demonstrator's actions; configs are validated by name."""
 
+import copy
 import json
 
 import numpy as np
 import pytest
 import torch
 
+from uav_morl.drivers.training import trainer_for
 from uav_morl.learn import checkpoint
-from uav_morl.learn.config import ConfigError, TrainConfig
+from uav_morl.learn.config import RETIRED, ConfigError, TrainConfig
 from uav_morl.learn.policy import MosacPolicy
 from uav_morl.learn.trainer import Trainer, resume_or_start
-from uav_morl.references.tour import TourPolicy
-
-TINY = dict(name="tiny", total_steps=400, num_envs=2, warmup_steps=100, updates_per_step=0.5, batch_size=16,
-            buffer_size=1000, hidden=[16], eval_every=400, eval_placements=1, checkpoint_every=200, threads=1,
-            temperature_start=3.0, temperature_end=1.0, temperature_decay_steps=300, entropy_start=0.6,
-            entropy_end=0.3, entropy_decay_steps=300)
+from uav_morl.references.demonstrator import NAIVE_RANDOM
 
 
 @pytest.mark.parametrize("imitation, guided, planned, source, average",
-                         [(0.0, 0.0, 0.0, "all", 0.0), (1.0, 0.0, 0.0, "all", 0.0), (0.0, 0.5, 0.0, "all", 0.0),
-                          (0.0, 0.5, 0.5, "all", 0.0), (1.0, 0.5, 1.0, "planned", 0.0),
-                          (1.0, 0.5, 1.0, "planned", 0.05)])
-def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, imitation, guided, planned, source, average):
-    cfg = TrainConfig(**dict(TINY, warmup_steps=20), self_imitation=imitation, self_imitation_critic=imitation / 10,
+                         [(0.0, 0.0, 0.0, "all", 0.0), (1.0, 0.0, 0.0, "all", 0.0), (0.0, 1.0, 0.0, "all", 0.0),
+                          (0.0, 1.0, 0.5, "all", 0.0), (1.0, 1.0, 1.0, "planned", 0.0),
+                          (1.0, 1.0, 1.0, "planned", 0.05)])
+def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, tiny_config, imitation, guided, planned, source,
+                                         average):
+    cfg = tiny_config(warmup_steps=20, self_imitation=imitation, self_imitation_critic=imitation / 10,
                       self_imitation_source=source, actor_average=average, guided_missions=guided,
                       guided_planned=planned)
-    straight = Trainer(cfg, scenario, tmp_path / "straight", world=world)
+    straight = trainer_for(cfg, scenario, tmp_path / "straight", world=world)
+    flown = []                                 # the rows a planned tour flew, step by step
+    collect = straight.collect_and_update
+    straight.collect_and_update = lambda: collect() or flown.append(straight.planned.copy())
     straight.run(show_progress=False)
 
-    first = Trainer(cfg, scenario, tmp_path / "split", world=world)
+    first = trainer_for(cfg, scenario, tmp_path / "split", world=world)
     first.run(show_progress=False, stop_after=200)
     assert first.progress.step == 200
-    second = resume_or_start(cfg, scenario, tmp_path / "split")
+    second = trainer_for(cfg, scenario, tmp_path / "split", world=world)
     assert second.progress.step == 200 and second.progress.updates == first.progress.updates
+    assert second.demonstrator.state() == first.demonstrator.state()
     second.run(show_progress=False)
 
     for a, b in zip(straight.agent.state_dict().values(), second.agent.state_dict().values()):
@@ -44,7 +47,8 @@ def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, imitation, g
         assert torch.equal(straight.buffer.ret, second.buffer.ret) and straight.buffer.ret_valid.any()
         assert "sil_active" in straight.last_losses
     assert np.array_equal(straight.obs, second.obs)
-    assert straight.progress.planned == second.progress.planned and (straight.progress.planned > 0) == (planned > 0)
+    assert straight.demonstrator.state() == second.demonstrator.state()
+    assert np.any(flown) == (guided * planned > 0)
     assert 0 <= rows_a[-1]["greedy_data_at_data_end"] <= 1
     assert rows_a[-1]["greedy_battery_at_energy_end"] >= scenario.shortest_path_cost
     keys = [k for k in rows_a[-1] if k.startswith(("greedy", "stochastic"))]
@@ -71,17 +75,17 @@ def rows_of(run):
     return [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
 
 
-def test_resume_with_another_config_is_refused(tmp_path, scenario, world):
-    cfg = TrainConfig(**TINY)
+def test_resume_with_another_config_is_refused(tmp_path, scenario, world, tiny_config):
+    cfg = tiny_config()
     Trainer(cfg, scenario, tmp_path / "run", world=world).run(show_progress=False, stop_after=100)
-    other = TrainConfig(**{**TINY, "batch_size": 32})
+    other = tiny_config(batch_size=32)
     with pytest.raises(ValueError, match="differs in: batch_size"):
         resume_or_start(other, scenario, tmp_path / "run")
 
 
 @pytest.mark.parametrize("device_order", ["fixed", "nearest"])
-def test_policy_checkpoint_round_trip_and_mismatch(tmp_path, scenario, world, device_order):
-    cfg = TrainConfig(**TINY, device_order=device_order)
+def test_policy_checkpoint_round_trip_and_mismatch(tmp_path, scenario, world, tiny_config, device_order):
+    cfg = tiny_config(device_order=device_order)
     trainer = Trainer(cfg, scenario, tmp_path / "run", world=world)
     trainer.run(show_progress=False, stop_after=200)
     policy = MosacPolicy.load(tmp_path / "run" / "policy.pt", scenario)
@@ -127,11 +131,19 @@ def test_unsafe_or_corrupt_checkpoints_are_refused(tmp_path):
     ("actor_average", 1.0, "'actor_average' must be a number in [0, 1), got 1.0"),
     ("actor_average", -0.01, "'actor_average' must be a number in [0, 1), got -0.01"),
     ("actor_average", "1e-4", "'actor_average' must be a number in [0, 1), got '1e-4'"),
+    ("polyak", 0.0, "'polyak' must be a number in (0, 1], got 0.0"),
+    ("warmup_steps", -1, "'warmup_steps' must be a non-negative integer, got -1"),
+    ("threads", True, "'threads' must be a positive integer, got True"),
+    ("critic_layer_norm", "yes", "'critic_layer_norm' must be true or false, got 'yes'"),
+    ("exploring_starts", "half", "'exploring_starts' must be a number in [0, 1], got 'half'"),
+    ("name", 7, "'name' must be a string, got 7"),
+    ("seed", 999_999, "'seed' = 999999 would reach the evaluation seeds"),
+    ("hidden", [1] * 98 + [0], "'hidden' must be a list of positive widths, got [" + "1, " * 18 + "1,...\n"),
 ])
 def test_config_validation(key, value, message):
     with pytest.raises(ConfigError) as err:
         TrainConfig(**{key: value})
-    assert message in str(err.value)
+    assert message in str(err.value) + "\n"
     with pytest.raises(ConfigError, match="unknown training parameter 'batchsize'"):
         TrainConfig.from_mapping({"batchsize": 3})
 
@@ -161,52 +173,105 @@ def test_shipped_configs_follow_the_paper():
     assert tau.total_steps == 1_000_000 and tau.actor_average > 0 and tau.guided_planned_random == 0
 
 
-def test_self_imitation_from_planned_missions_only(scenario, world):
+def test_self_imitation_from_planned_missions_only(scenario, world, tiny_config):
     """``self_imitation_source: planned``: the returns-to-go are those of missions the planner's tour flew, only."""
     with pytest.raises(ConfigError, match="'self_imitation_source' = 'planned' needs planned missions"):
-        TrainConfig(**TINY, self_imitation=0.5, self_imitation_source="planned", guided_missions=0.5)
-    base = dict(TINY, total_steps=600, self_imitation=0.5, guided_missions=0.5, guided_planned=0.5,
-                warmup_policy="naive")
+        tiny_config(self_imitation=0.5, self_imitation_source="planned", guided_missions=0.5)
     valid = {}
     for source in ("all", "planned"):
-        trainer = Trainer(TrainConfig(**base, self_imitation_source=source), scenario, "unused", world=world)
-        toured = []
-        while trainer.progress.step < 600:
+        cfg = tiny_config(num_envs=4, total_steps=1200, buffer_size=2000, warmup_steps=40, self_imitation=0.5,
+                          guided_missions=1.0, guided_planned=0.5, self_imitation_source=source)
+        trainer = trainer_for(cfg, scenario, "unused", resume=False, world=world)
+        planned = []
+        while trainer.progress.step < cfg.total_steps:
             trainer.collect_and_update()
-            toured.append(trainer.toured.copy())
-        assert trainer.buffer.size == 600                               # nothing overwritten yet
-        toured = np.concatenate(toured)                                 # row i = step i // 2 of stream i % 2
+            planned.append(trainer.planned.copy())
+        assert trainer.buffer.size == 1200                              # nothing overwritten yet
+        planned = np.concatenate(planned)                               # row i = step i // 4 of stream i % 4
         valid[source] = trainer.buffer.ret_valid[:trainer.buffer.size].numpy()
         if source == "planned":
-            assert valid[source].any() and toured[valid[source]].all()     # every valid row was flown by a tour
-    assert valid["all"].sum() > valid["planned"].sum()               # Naive's arrived missions count under "all"
+            assert valid[source].any() and planned[valid[source]].all()     # every valid row was flown by a tour
+        else:
+            assert (valid[source] & ~planned).any()                     # the Naive family's and π's arrivals count
+    assert valid["all"].sum() > valid["planned"].sum()
 
 
-@pytest.mark.parametrize("planned_random", [0.0, 0.5])
-def test_planned_missions_fly_the_tour_as_planned(scenario, world, planned_random):
-    """``guided_planned_random``: a planned mission takes a random action with that chance, not ``warmup_random``'s
-    (at 0, every action is the tour's own), not ``warmup_random``'s (1 here)."""
-    import copy
-    cfg = TrainConfig(**dict(TINY, warmup_steps=1000), warmup_policy="naive", guided_missions=0.5,
-                      guided_planned=1.0, warmup_random=1.0, guided_planned_random=planned_random)
-    trainer = Trainer(cfg, scenario, "unused", world=world)
+def test_guided_missions_need_a_demonstrator(scenario, world, tiny_config):
+    with pytest.raises(ValueError, match="'guided_missions' = 0.5 needs a demonstrator"):
+        Trainer(tiny_config(guided_missions=0.5), scenario, "unused", world=world)
+
+
+@pytest.mark.parametrize("planned, planned_random, chance", [(1.0, 0.0, 0.0), (1.0, 0.5, 0.5),
+                                                             (0.0, 0.9, NAIVE_RANDOM)])
+def test_guided_missions_fly_the_demonstrators_actions_and_random_ones_at_its_rate(scenario, world, tiny_config,
+                                                                                   planned, planned_random, chance):
+    """In a guided mission the trainer flies the demonstrator's action, replaced by a uniformly random valid one with
+    the probability the mission's rule has: ``guided_planned_random`` for the planner's tours (0: every action the
+    tour's own), 0.2 for the Naive family's; the random choice and the replacement are the trainer's generator's next
+    draws. Checked action by action against a copy of the demonstrator and of the generator."""
+    cfg = tiny_config(num_envs=4, warmup_steps=0, guided_missions=1.0, guided_planned=planned,
+                      guided_planned_random=planned_random)
+    trainer = trainer_for(cfg, scenario, "unused", resume=False, world=world)
+    trainer.guided[:] = True                   # the missions in flight are guided too
     flown = []
     step = trainer.batch.step
     trainer.batch.step = lambda actions: flown.append(actions.copy()) or step(actions)
-    trainer.collect_and_update()                        # plans every mission's tour at its first slot
-    same = total = 0
-    for _ in range(200):
-        rules = copy.deepcopy(trainer.warmup_rules)
-        planned = [e for e, rule in enumerate(rules) if not rule.pending]
-        expected = {e: rules[e].act(trainer.obs[e], trainer.mask[e]) for e in planned}
+    shared = {id(world): world, id(scenario): scenario}
+    replaced = total = 0
+    for _ in range(120):
+        twin, rng = copy.deepcopy(trainer.demonstrator, dict(shared)), copy.deepcopy(trainer.rng)
+        mask = trainer.mask.copy()
+        uniform = (rng.random(mask.shape) * mask).argmax(axis=1)          # the trainer's draws, in its order
+        guided = trainer.guided.copy()
+        own, toured, chances = twin.act(guided, trainer.obs, mask, trainer.batch.state, trainer.preference)
+        explore = rng.random(len(uniform)) < chances
         trainer.collect_and_update()
-        for e in planned:
-            total += 1
-            same += int(flown[-1][e] == expected[e])
+        expected = np.where(explore, uniform, own)
+        assert np.array_equal(flown[-1][guided], expected[guided])
+        assert np.array_equal(trainer.planned, toured & guided) and (toured[guided] == (planned > 0)).all()
+        assert mask[np.arange(len(mask)), flown[-1]].all()
+        assert np.allclose(chances[guided], chance)
+        replaced += int((explore & guided).sum())
+        total += int(guided.sum())
     assert total > 300
-    if planned_random == 0:
-        assert same == total                            # the tour's every action, none random
-    else:
-        assert same < total                             # random actions among the tour's
-    with pytest.raises(ConfigError, match="'guided_planned_random' must be a number in \\[0, 1\\], got 1.5"):
-        TrainConfig(guided_planned_random=1.5)
+    assert abs(replaced / total - chance) < 0.1
+
+
+def test_retired_options_load_at_their_no_op_values_only(tmp_path, scenario, world, tiny_config):
+    """A config or a trainer state naming an option the trainer no longer has is read without it when it holds the
+    value that made it a no-op, and refused, naming it, at any other value."""
+    cfg = TrainConfig.from_mapping({**tiny_config().parameters(), **RETIRED})
+    assert cfg == tiny_config()
+    with pytest.raises(ConfigError, match="'n_step' = 3 is not an option any more: the trainer runs as with "
+                                          "n_step = 1"):
+        TrainConfig.from_mapping({"n_step": 3})
+    with pytest.raises(ConfigError, match="'serving_points' = True is not an option any more"):
+        TrainConfig.from_mapping({"serving_points": True})
+    with pytest.raises(ConfigError, match="'entropy_backup' = 0 is not an option"):      # 0 is not false here
+        TrainConfig.from_mapping({"entropy_backup": 0})
+    run = tmp_path / "run"
+    trainer_for(tiny_config(), scenario, run, world=world).run(show_progress=False, stop_after=100)
+    state = checkpoint.load(run / "trainer_state.pt")
+    state["config"] = {**state["config"], "warmup_policy": "naive"}
+    checkpoint.save(run / "trainer_state.pt", state)
+    with pytest.raises(ConfigError, match="'warmup_policy' = 'naive' is not an option any more"):
+        trainer_for(tiny_config(), scenario, run, world=world)
+    state["config"]["warmup_policy"] = "uniform"
+    checkpoint.save(run / "trainer_state.pt", state)
+    assert trainer_for(tiny_config(), scenario, run, world=world).progress.step == 100
+
+
+def test_the_shipped_policy_loads_and_its_config_names_no_retired_option():
+    from pathlib import Path
+    folder = Path(__file__).parent.parent / "params" / "policies" / "mosac_tau"
+    import yaml
+    written = yaml.safe_load((folder / "config.yaml").read_text())["mosac_trainer"]["ros__parameters"]
+    assert not set(written) & set(RETIRED)
+    meta = checkpoint.load(folder / "policy.pt")["meta"]
+    assert TrainConfig.from_mapping(meta["config"]).parameters() == TrainConfig.load(folder / "config.yaml").parameters()
+
+
+def test_the_trainer_leaves_the_thread_count_to_its_driver(scenario, world, tiny_config):
+    threads = torch.get_num_threads()
+    Trainer(tiny_config(threads=threads + 1), scenario, "unused", world=world)
+    assert torch.get_num_threads() == threads

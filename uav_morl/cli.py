@@ -54,8 +54,8 @@ def _scenario_of_config(config_path: Path, cfg):
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
+    from uav_morl.drivers.training import train
     from uav_morl.learn.config import TrainConfig
-    from uav_morl.learn.trainer import resume_or_start
 
     config_path = Path(args.config)
     cfg = TrainConfig.load(config_path)
@@ -64,22 +64,18 @@ def _cmd_train(args: argparse.Namespace) -> int:
     if overrides:       # the run folder's config.yaml records the parameters as run
         cfg = TrainConfig.from_mapping({**cfg.parameters(), **overrides})
     scenario = _scenario_of_config(config_path, cfg)
+    if args.from_bags and (Path(args.out) / "metrics.csv").exists():
+        print(f"{args.out} already holds a run; offline training does not resume (the replay is rebuilt from "
+              f"the bags): use a new --out", file=sys.stderr)
+        return 2
+    trainer = train(cfg, scenario, args.out, resume=not args.no_resume, snapshots=args.snapshots,
+                    bags=args.from_bags, show_progress=not args.quiet)
+    out = Path(args.out)
     if args.from_bags:
-        from uav_morl.learn.offline import OfflineTrainer
-        if (Path(args.out) / "metrics.csv").exists():
-            print(f"{args.out} already holds a run; offline training does not resume (the replay is rebuilt from "
-                  f"the bags): use a new --out", file=sys.stderr)
-            return 2
-        trainer = OfflineTrainer(cfg, scenario, args.out, args.from_bags, snapshots=args.snapshots)
-        out = trainer.run(show_progress=not args.quiet)
         print(f"trained {cfg.name} offline from {trainer.source['transitions']:,} transitions to "
               f"{trainer.progress.updates:,} updates ({trainer.progress.wall_s / 60:.1f} min); policy: "
               f"{out / 'policy.pt'}, metrics: {out / 'metrics.csv'}")
         return 0
-    trainer = resume_or_start(cfg, scenario, args.out, resume=not args.no_resume, snapshots=args.snapshots)
-    if trainer.progress.step:
-        print(f"resuming {args.out} at step {trainer.progress.step:,}")
-    out = trainer.run(show_progress=not args.quiet)
     print(f"trained {cfg.name} to {trainer.progress.step:,} steps ({trainer.progress.updates:,} updates, "
           f"{trainer.progress.wall_s / 60:.1f} min); policy: {out / 'policy.pt'}, metrics: {out / 'metrics.csv'}")
     return 0

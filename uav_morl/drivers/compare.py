@@ -54,10 +54,10 @@ def budget_config(config: TrainConfig, steps: int, seed: int, eval_every: int, p
 
 def train_mosac(name: str, world, steps: int, seed: int, eval_every: int, placements: int, out: Path,
                 params_dir: Path, show_progress: bool = True) -> tuple[list[dict], FrontReport]:
-    from uav_morl.learn.trainer import Trainer
+    from uav_morl.drivers.training import trainer_for
     config = budget_config(TrainConfig.load(params_dir / "train" / MOSAC_CONFIGS[name]), steps, seed, eval_every,
                            placements)
-    trainer = Trainer(config, world.scenario, out, world=world)
+    trainer = trainer_for(config, world.scenario, out, resume=False, world=world)
     trainer.run(show_progress=show_progress)
     rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
     # the trainer always evaluates at total_steps: its last greedy front is the run's final one

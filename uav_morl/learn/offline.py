@@ -11,8 +11,6 @@ whole.
 
 from pathlib import Path
 
-import torch
-
 from uav_morl.bags.transitions import transitions_from_bags
 from uav_morl.learn.config import TrainConfig
 from uav_morl.learn.replay import ReplayBuffer
@@ -31,6 +29,9 @@ def bag_files(source: str | Path) -> list[Path]:
 class OfflineTrainer(Trainer):
     def __init__(self, config: TrainConfig, scenario: Scenario, out, bags: str | Path, log=print,
                  snapshots: bool = False):
+        if config.guided_missions > 0:
+            raise ValueError(f"training parameter 'guided_missions' = {config.guided_missions}: offline training "
+                             f"flies no missions; set it to 0")
         if config.imitates:
             raise ValueError(f"training parameters 'self_imitation' = {config.self_imitation} and "
                              f"'self_imitation_critic' = {config.self_imitation_critic}: offline training has no "
@@ -67,10 +68,3 @@ class OfflineTrainer(Trainer):
         state = super().state_dict()
         state["offline_source"] = self.source
         return state
-
-
-def train_from_bags(config: TrainConfig, scenario: Scenario, out, bags, log=print) -> OfflineTrainer:
-    torch.set_num_threads(config.threads)
-    trainer = OfflineTrainer(config, scenario, out, bags, log=log)
-    trainer.run()
-    return trainer

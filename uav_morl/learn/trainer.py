@@ -19,16 +19,13 @@ import torch
 import yaml
 from tqdm import tqdm
 
+from uav_morl.evaluation.figures import curves_figure
+from uav_morl.evaluation.fronts import evaluate_preference_policy
 from uav_morl.learn import checkpoint
 from uav_morl.learn.config import TRAINER_NODE, TrainConfig, without_retired
-from uav_morl.evaluation.fronts import evaluate_preference_policy
-from uav_morl.evaluation.figures import curves_figure
+from uav_morl.learn.demonstrator import Demonstrator
 from uav_morl.learn.mosac import Mosac
 from uav_morl.learn.replay import ReplayBuffer
-from uav_morl.references.naive import NaivePolicy
-from uav_morl.references.tour import NAIVE_RANDOM
-from uav_morl.references.planner import serving_cells
-from uav_morl.references.tour import TourPolicy, best_tour
 from uav_morl.scenario import Scenario
 from uav_morl.sim.batch import HarvestBatch
 from uav_morl.sim.observation import observation_size
@@ -49,7 +46,6 @@ class Progress:
     wall_s: float = 0.0
     eval_s: float = 0.0          # of wall_s, the time spent evaluating (training time = wall_s − eval_s)
     best_hv: float = -1.0
-    planned: int = 0             # missions whose tour the planner chose (guided_planned)
 
 
 def agent_policy(agent: Mosac, greedy: bool, generator: torch.Generator | None = None):
@@ -65,14 +61,22 @@ def agent_policy(agent: Mosac, greedy: bool, generator: torch.Generator | None =
 
 
 class Trainer:
-    def __init__(self, config: TrainConfig, scenario: Scenario, out: str | Path, world: World | None = None,
-                 snapshots: bool = False):
+    """One training run: the agent, its replay, the batched scenarios, the generators and the run folder ``out``.
+
+    ``demonstrator`` flies the guided missions (``guided_missions`` > 0 needs one; see
+    :class:`uav_morl.learn.demonstrator.Demonstrator`). With ``snapshots`` the deployed policy of every evaluation
+    is kept as ``snapshots/step_NNNNNNN.pt`` for ``uav-morl select`` and ``uav-morl average`` (bookkeeping only: it
+    draws no random numbers, so a run with snapshots trains bit for bit the same).
+    """
+
+    def __init__(self, config: TrainConfig, scenario: Scenario, out: str | Path,
+                 demonstrator: Demonstrator | None = None, world: World | None = None, snapshots: bool = False):
+        if config.guided_missions > 0 and demonstrator is None:
+            raise ValueError(f"training parameter 'guided_missions' = {config.guided_missions!r} needs a demonstrator "
+                             f"to fly them (uav_morl.drivers.training.demonstrator_for)")
         self.cfg, self.scenario, self.out = config, scenario, Path(out)
-        # keep the deployed policy of every evaluation as snapshots/step_NNNNNNN.pt, for `uav-morl select`
-        # (bookkeeping only: it draws no random numbers, so a run with snapshots trains bit for bit the same)
-        self.snapshots = snapshots
+        self.demonstrator, self.snapshots = demonstrator, snapshots
         self.world = world if world is not None else world_for(scenario)
-        torch.set_num_threads(config.threads)
         obs_dim = observation_size(scenario.num_devices)
         self.agent = Mosac(obs_dim, NUM_ACTIONS, 2, config.hyperparameters(), seed=config.seed)
         self.buffer = ReplayBuffer(config.buffer_size, obs_dim, NUM_ACTIONS, 2, seed=config.seed + 1,
@@ -84,9 +88,9 @@ class Trainer:
         self.obs, info = self.batch.reset(seed=config.seed * config.num_envs)
         self.mask = info["action_mask"]
         self.preference = self._draw_preferences(config.num_envs)
-        self.warmup_rules = [self._new_rule() for _ in range(config.num_envs)]
-        self.toured = np.zeros(config.num_envs, np.bool_)     # rows the planner's tour acted on last (_behaviour)
-        self.guided = np.zeros(config.num_envs, np.bool_)     # missions flown by the Naive family (guided_missions)
+        self._start_missions(range(config.num_envs))
+        self.guided = np.zeros(config.num_envs, np.bool_)     # missions flown by the demonstrator (guided_missions)
+        self.planned = np.zeros(config.num_envs, np.bool_)    # rows a planned tour flew at the last step
         self.progress = Progress()
         self.last_losses: dict[str, torch.Tensor] = {}
         self.train_episodes: list[tuple[float, float]] = []
@@ -98,44 +102,35 @@ class Trainer:
         e = self.rng.exponential(size=(n, 2))
         return (e / e.sum(axis=1, keepdims=True)).astype(np.float32)
 
-    def _new_rule(self) -> NaivePolicy | TourPolicy:
-        k = self.scenario.num_devices
-        if self.cfg.guided_planned > 0 and self.rng.random() < self.cfg.guided_planned:
-            return TourPolicy(self.scenario)              # planned at the mission's first ruled slot (_ruled)
-        return NaivePolicy.for_scenario(self.scenario, int(self.rng.integers(k + 1)))
+    def _start_missions(self, envs) -> None:
+        """New missions in the scenarios ``envs``: the demonstrator draws the rule that would fly each."""
+        if self.demonstrator is not None:
+            for e in envs:
+                self.demonstrator.start(int(e), self.rng)
 
     def _behaviour(self) -> np.ndarray:
+        """Alg. 1 step 8: a ~ π^τ(·|s, w); uniformly random valid actions during the warm-up, the demonstrator's in
+        the guided missions."""
         p = self.progress
-        self.toured[:] = False                                   # set by _ruled where the planner's tour acts
-        scores = self.rng.random(self.mask.shape) * self.mask
-        uniform = scores.argmax(axis=1)
+        self.planned[:] = False
+        uniform = (self.rng.random(self.mask.shape) * self.mask).argmax(axis=1)
         if p.step < self.cfg.warmup_steps:
             return uniform
         actions = self.agent.act(torch.from_numpy(self.obs), torch.from_numpy(self.preference),
                                  torch.from_numpy(self.mask).bool(), temperature=self.cfg.temperature(p.step),
                                  generator=self.act_generator).numpy()
         if self.guided.any():
-            actions = np.where(self.guided, self._ruled(uniform, self.guided), actions)
+            actions = np.where(self.guided, self._guided(uniform), actions)
         return actions
 
-    def _ruled(self, uniform: np.ndarray, which: np.ndarray) -> np.ndarray:
-        """The Naive family's actions (N drawn per mission; with ``guided_random_order``, some of them random tours;
-        with ``guided_planned``, some the planner's tour for the mission's preference) where ``which``, each
-        replaced by a uniformly random valid one with probability ``warmup_random`` (``guided_planned_random`` in a
-        planned mission): missions that arrive early, at every trade-off."""
-        ruled = uniform.copy()
-        for e in np.flatnonzero(which):
-            rule = self.warmup_rules[e]
-            if isinstance(rule, TourPolicy) and rule.pending:       # the planner's tour for this mission's w
-                row = {name: getattr(self.batch.state, name)[e] for name in HarvestBatch.STATE_FIELDS}
-                points = serving_cells(self.world, row["device_cell"])
-                rule.plan(best_tour(self.world, row, self.preference[e], points), points)
-                self.progress.planned += 1
-            ruled[e] = self.warmup_rules[e].act(self.obs[e], self.mask[e])
-            self.toured[e] = isinstance(rule, TourPolicy)
-        chance = np.where(self.toured, self.cfg.guided_planned_random, NAIVE_RANDOM)
-        explore = self.rng.random(len(ruled)) < chance       # one draw per row whatever the chances (exact resume)
-        return np.where(explore, uniform, ruled)
+    def _guided(self, uniform: np.ndarray) -> np.ndarray:
+        """The demonstrator's actions in the guided missions, each replaced by a uniformly random valid one with the
+        probability it gives (one draw per scenario whatever the probabilities, so the stream is the same)."""
+        actions, planned, chance = self.demonstrator.act(self.guided, self.obs, self.mask, self.batch.state,
+                                                         self.preference)
+        self.planned = planned & self.guided
+        explore = self.rng.random(len(uniform)) < chance
+        return np.where(explore | ~self.guided, uniform, actions)
 
     def collect_and_update(self) -> None:
         """One step of every scenario (Alg. 1 steps 7–11), then the updates it pays for (steps 12–18)."""
@@ -143,9 +138,9 @@ class Trainer:
         actions = self._behaviour()
         guided_before = self.guided.copy()
         obs, reward, terminated, truncated, info = self.batch.step(actions)
-        # self_imitation_source: planned — only missions flown by the planner's tour (its random actions included at
+        # self_imitation_source: planned — only missions flown by a planned tour (its random actions included at
         # guided_planned_random > 0)
-        eligible = self.toured if cfg.self_imitation_source == "planned" else None
+        eligible = self.planned if cfg.self_imitation_source == "planned" else None
         self.buffer.add(self.obs, actions, reward, info["final_obs"], terminated, self.mask, info["final_mask"],
                         ends=terminated | truncated, eligible=eligible)
         self.obs, self.mask = obs, info["action_mask"]
@@ -153,7 +148,7 @@ class Trainer:
             done = info["episode_done"]
             self.preference[done] = self._draw_preferences(len(done))      # Alg. 1 step 5, per scenario
             for e in done:
-                self.warmup_rules[e] = self._new_rule()
+                self._start_missions([e])
                 if cfg.guided_missions > 0:
                     self.guided[e] = self.rng.random() < cfg.guided_missions
             # the policy's own missions from p_I only (not exploring starts, not guided)
@@ -214,7 +209,7 @@ class Trainer:
             "preference": torch.from_numpy(self.preference.copy()),
             "progress": vars(self.progress).copy(),
             "train_episodes": [list(e) for e in self.train_episodes],
-            "warmup_rules": [rule.state() for rule in self.warmup_rules],
+            "warmup_rules": self.demonstrator.state() if self.demonstrator is not None else [],   # its missions' rules
             "guided": torch.from_numpy(self.guided.copy()),
             "config": self.cfg.parameters(),
             "scenario_fingerprint": self.scenario.fingerprint(),
@@ -235,16 +230,11 @@ class Trainer:
         self.rng.bit_generator.state = state["rng"]
         self.obs, self.mask = self.batch.obs.copy(), self.batch.mask.copy()
         self.preference = state["preference"].numpy().copy()
-        self.progress = Progress(**state["progress"])
+        self.progress = Progress(**{k: v for k, v in state["progress"].items() if k in Progress.__dataclass_fields__})
         self.train_episodes = [tuple(e) for e in state["train_episodes"]]
-        if "guided" in state:
-            self.guided = state["guided"].numpy().copy()
-        for e, saved in enumerate(state.get("warmup_rules", [])):
-            if saved.get("kind") == "tour":
-                self.warmup_rules[e] = TourPolicy.from_state(self.scenario, saved)
-            else:
-                self.warmup_rules[e] = NaivePolicy.for_scenario(self.scenario, 0)
-                self.warmup_rules[e].load_state(saved)
+        self.guided = state["guided"].numpy().copy()
+        if self.demonstrator is not None and state["warmup_rules"]:
+            self.demonstrator.load_state(state["warmup_rules"])
 
     def save(self) -> None:
         checkpoint.save(self.out / "policy.pt", self.policy_payload())
@@ -354,9 +344,11 @@ def _arrays(value):
     return value
 
 
-def resume_or_start(config: TrainConfig, scenario: Scenario, out: str | Path, resume: bool = True,
-                    snapshots: bool = False) -> Trainer:
-    trainer = Trainer(config, scenario, out, snapshots=snapshots)
+def resume_or_start(config: TrainConfig, scenario: Scenario, out: str | Path,
+                    demonstrator: Demonstrator | None = None, resume: bool = True, snapshots: bool = False,
+                    world: World | None = None) -> Trainer:
+    """A trainer for ``out``: resumed from its ``trainer_state.pt`` when there is one (and ``resume``), else new."""
+    trainer = Trainer(config, scenario, out, demonstrator, world=world, snapshots=snapshots)
     state_path = Path(out) / "trainer_state.pt"
     if resume and state_path.exists():
         state = checkpoint.load(state_path)

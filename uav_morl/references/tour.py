@@ -1,4 +1,4 @@
-"""The best tour for a preference from a mission's state: what a planned guided mission flies (issue 3).
+"""The best tour for a preference from a mission's state: what a planned guided mission flies.
 
 The trainer's guided missions show the critic missions that a heated-up policy almost never flies. Naive's
 nearest-first rule shows the front's middle and energy end; the data end needs tours that also reach the far
@@ -9,8 +9,9 @@ episode's channel). Instead of flying all 1 957 plans (≈ 1.2 s), a closed-form
 channel ranks them, and only the ``shortlist`` best by the model — with the battery limit relaxed by the hover
 budget, since devices in range on the way upload before the UAV reaches them — are flown closed-loop from the
 mission's state (a copy of it, in a small batch); the best flown one is the tour (≈ 0.1 s a mission).
-:class:`TourPolicy` then flies it in the mission as the planner's executor flies a plan: to each device's
-serving point, hovering there while it uploads, then to p_F.
+The demonstrator (:mod:`uav_morl.references.demonstrator`) then flies it in the mission as the planner flies a
+plan (:class:`~uav_morl.references.plans.PlanFollower`): to each device's serving point, hovering there while it
+uploads, then to p_F.
 
 The model of a tour k_1 … k_m from lattice point p with battery b and step n:
 
@@ -30,9 +31,6 @@ import numpy as np
 from uav_morl.references.plans import PlanFollower, plan_table, plans, serving_cells
 from uav_morl.sim.channel import ChannelParams, path_gain_db, rate, snr_db
 from uav_morl.sim.world import World
-
-#: Probability of a uniformly random valid action in a guided mission flown by the Naive family.
-NAIVE_RANDOM = 0.2
 
 
 def upload_slots(world: World, device_cell: np.ndarray, device_xy: np.ndarray, remaining: np.ndarray,
@@ -140,43 +138,3 @@ def best_tour(world: World, state: dict, preference, points: np.ndarray | None =
     w = np.asarray(preference, np.float64)
     score = w[0] * flown[:, 0] / s.total_data - w[1] * flown[:, 1] / s.battery_capacity
     return list(plan_list[int(np.argmax(score))])
-
-
-class TourPolicy:
-    """Flies one tour closed-loop on observations (a one-row :class:`~uav_morl.references.plans.PlanFollower`).
-
-    Made without a tour it is *pending*: the trainer plans it (:meth:`plan`) at the mission's first slot it flies,
-    so only missions the rule actually flies pay for planning. Per-mission state (:meth:`state`,
-    :meth:`from_state`) goes into the trainer's checkpoints."""
-
-    def __init__(self, scenario, order=None, points=None, patience: int = 2):
-        self.s = scenario
-        self.follower = PlanFollower(scenario, 1, patience)
-        self.pending = True
-        if order is not None:
-            self.plan(order, points)
-
-    def plan(self, order, points) -> None:
-        self.follower.assign(0, order, points, self.follower.last_left[0].copy())
-        self.pending = False
-
-    def state(self) -> dict:
-        state = self.follower.row_state(0)
-        if self.pending:
-            state.update(order=None, points=None)
-        return {"kind": "tour", **state}
-
-    @classmethod
-    def from_state(cls, scenario, state: dict) -> "TourPolicy":
-        rule = cls(scenario, patience=int(state["patience"]))
-        if state["order"] is not None:
-            rule.follower.load_row_state(0, state)
-            rule.pending = False
-        else:
-            rule.follower.last_left[0] = np.asarray(state["last_left"], np.float64)
-        return rule
-
-    def act(self, obs: np.ndarray, mask: np.ndarray) -> int:
-        if self.pending:
-            raise RuntimeError("TourPolicy.act before plan(): the tour of this mission has not been planned")
-        return int(self.follower.act(np.asarray(obs)[None], np.asarray(mask)[None], np.ones(1, np.bool_))[0])

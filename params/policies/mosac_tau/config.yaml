@@ -16,11 +16,6 @@ mosac_trainer:
     compile_losses: true
     self_imitation: 0.2
     self_imitation_critic: 0.1
-    self_imitation_own_preference: false
-    entropy_backup: true
-    serving_points: false
-    demonstration: 0.0
-    demonstration_margin: 0.0
     actor_average: 0.0001
     name: MOSAC-tau
     scenario: ../scenario.yaml
@@ -28,17 +23,11 @@ mosac_trainer:
     total_steps: 1000000
     num_envs: 16
     warmup_steps: 10000
-    warmup_policy: uniform
-    warmup_random: 0.2
     exploring_starts: 0.5
     guided_missions: 0.25
-    guided_random_order: 0.0
     guided_planned: 1.0
     guided_planned_random: 0.0
-    planned_data_end: 0.0
     self_imitation_source: planned
-    behaviour_concentration: 1.0
-    n_step: 1
     updates_per_step: 0.5
     batch_size: 128
     buffer_size: 500000

@@ -1,0 +1,52 @@
+"""Training runs: the trainer with the demonstrator its config asks for, and the process settings a run takes.
+
+The learner (:mod:`uav_morl.learn`) does not know how guided missions are flown, and the references
+(:mod:`uav_morl.references`) do not know the learner; this driver knows both. :func:`demonstrator_for` builds the
+planner-tour demonstrator of a config, :func:`trainer_for` a trainer with it (resumed from the run folder when it
+holds a run), and :func:`train` runs one, online or from bags, on the config's number of torch threads.
+"""
+
+from pathlib import Path
+from typing import Callable
+
+import torch
+
+from uav_morl.learn.config import TrainConfig
+from uav_morl.learn.trainer import Trainer, resume_or_start
+from uav_morl.references.demonstrator import PlannedTours
+from uav_morl.scenario import Scenario
+from uav_morl.sim.world import World, world_for
+
+
+def demonstrator_for(config: TrainConfig, world: World) -> PlannedTours:
+    """The demonstrator of ``config``'s guided missions: the planner's tours for a share ``guided_planned`` of them
+    (a random action with probability ``guided_planned_random``), the Naive family for the rest."""
+    return PlannedTours(world, config.num_envs, planned=config.guided_planned,
+                        planned_random=config.guided_planned_random)
+
+
+def trainer_for(config: TrainConfig, scenario: Scenario, out: str | Path, resume: bool = True,
+                snapshots: bool = False, world: World | None = None) -> Trainer:
+    """A trainer for ``config`` writing to ``out``, with its demonstrator; with ``resume``, continued from the
+    ``trainer_state.pt`` in ``out`` if there is one."""
+    world = world if world is not None else world_for(scenario)
+    return resume_or_start(config, scenario, out, demonstrator_for(config, world), resume=resume,
+                           snapshots=snapshots, world=world)
+
+
+def train(config: TrainConfig, scenario: Scenario, out: str | Path, resume: bool = True, snapshots: bool = False,
+          bags: str | Path | None = None, show_progress: bool = True, log: Callable[[str], object] = print) -> Trainer:
+    """Train ``config`` into the run folder ``out`` on ``config.threads`` torch threads (set for this process).
+
+    Online it resumes a run found in ``out`` (unless ``resume`` is false); with ``bags`` (a bag or a folder of
+    them) it trains offline from their transitions (:mod:`uav_morl.learn.offline`), always from the start."""
+    torch.set_num_threads(config.threads)
+    if bags is not None:
+        from uav_morl.learn.offline import OfflineTrainer
+        trainer = OfflineTrainer(config, scenario, out, bags, log=log, snapshots=snapshots)
+    else:
+        trainer = trainer_for(config, scenario, out, resume=resume, snapshots=snapshots)
+        if trainer.progress.step:
+            log(f"resuming {out} at step {trainer.progress.step:,}")
+    trainer.run(show_progress=show_progress)
+    return trainer
