@@ -42,7 +42,7 @@ setup(
     ],
     extras_require={
         "test": ["pytest>=8", "hypothesis>=6.100", "rosbags>=0.10"],
-        # the comparison runs (issue 4, benchmarks/bench_learn.py --envelope); pycddlib 2.1.6 needs libgmp-dev
+        # the comparison runs (uav-morl compare, benchmarks/bench_learn.py --envelope); pycddlib 2.1.6 needs libgmp-dev
         "baselines": ["morl-baselines==1.3.0"],
     },
     entry_points={

@@ -7,7 +7,7 @@ Launches the four nodes as separate processes over Cyclone DDS on loopback (as `
 last ``/mission/transition`` (startup excluded) and the policy node's latency (time from its last needed input
 to its published command) p50/p99 as it reports them on ``/mission/status``. For reference, the same missions
 in one process through the in-process bus (every message still serialised to CDR and back).
-Goals on 2 cores (issue 5): ≥ 200 lockstep slots/s, p99 ≤ 5 ms.
+Goals on 2 cores: ≥ 200 lockstep slots/s, p99 ≤ 5 ms.
 """
 
 import argparse

@@ -2,7 +2,7 @@
 
     python benchmarks/bench_sim.py [--num-envs 256] [--seconds 3]
 
-Goals on the project's 2-core machine (issue 2): batched ≥ 500 000 env-steps/s at N = 256, single step
+Goals on the project's 2-core machine: batched ≥ 500 000 env-steps/s at N = 256, single step
 ≤ 30 µs, reset ≤ 1 ms. Actions are uniformly random among the valid ones (drawn ahead, outside the timing).
 """
 

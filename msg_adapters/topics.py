@@ -4,10 +4,11 @@
 late still gets them; every other topic uses rclpy's default QoS (reliable, volatile, keep last 10).
 
 Departures from DESIGN.md §6, and why: per-device arrays are Float64 (bit-exact Shannon rates, see
-:mod:`msg_adapters.conversions`); ``/uav/cmd``, ``/scheduler/grant`` and ``/mission/transition`` are JSON in a
-``std_msgs/String`` (self-describing, typeable by hand); ``/mission/transition`` is added: the simulator's account
-of each slot (action asked and applied, refusal, vector reward, next mask, episode end), which the recorder needs
-to rebuild transitions exactly; ``/mission/status`` is transient local so the simulator sees the other nodes'
+:mod:`msg_adapters.conversions`); ``/uav/cmd`` and ``/scheduler/grant`` are JSON in a ``std_msgs/String``
+(self-describing, typeable by hand); ``/mission/transition`` is added: the simulator's account of each slot (action
+asked and applied, refusal, vector reward, next mask, episode end), which the recorder needs to rebuild transitions
+exactly, as a ``std_msgs/Float64MultiArray`` record whose layout's dimension label names the fields
+(:mod:`msg_adapters.transition`); ``/mission/status`` is transient local so the simulator sees the other nodes'
 "ready" even when it starts after them.
 """
 

@@ -1,4 +1,4 @@
-"""MCAP bags (issue 6): what the recorder writes is rosbag2-compatible, complete after SIGINT/SIGTERM, readable up
+"""MCAP bags: what the recorder writes is rosbag2-compatible, complete after SIGINT/SIGTERM, readable up
 to its last chunk after SIGKILL, and read back by independent readers (mcap's own, rosbags' Jazzy typestore)."""
 
 import os

@@ -1,4 +1,4 @@
-"""The node graph as four processes over real Cyclone DDS on loopback (issue 5, tests a–d and f).
+"""The node graph as four processes over real Cyclone DDS on loopback.
 
 Each test runs its graph on a DDS domain of its own. The listener here joins the graph as a node named
 ``test_listener`` (the simulator waits for it like for the others), so no slot is missed.

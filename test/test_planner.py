@@ -1,4 +1,4 @@
-"""The full-knowledge planner (issue 4): every ordered subset flown, a front that dominates Naive's."""
+"""The full-knowledge planner: every ordered subset flown, a front that dominates Naive's."""
 
 import numpy as np
 

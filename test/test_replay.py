@@ -1,4 +1,4 @@
-"""Rerun (issue 6): ``uav-morl replay`` writes a recording whose entities and row counts are read back with Rerun's
+"""Rerun: ``uav-morl replay`` writes a recording whose entities and row counts are read back with Rerun's
 own CLI, and Rerun's MCAP importer accepts the project's bags."""
 
 import os

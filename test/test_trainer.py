@@ -238,23 +238,23 @@ def test_guided_missions_fly_the_demonstrators_actions_and_random_ones_at_its_ra
 
 
 def test_retired_options_load_at_their_no_op_values_only(tmp_path, scenario, world, tiny_config):
-    """A config or a trainer state naming an option the trainer no longer has is read without it when it holds the
-    value that made it a no-op, and refused, naming it, at any other value."""
+    """A config or a trainer state naming a retired option is read without it when it holds the value at which the
+    option changes nothing, and refused, naming it, at any other value."""
     cfg = TrainConfig.from_mapping({**tiny_config().parameters(), **RETIRED})
     assert cfg == tiny_config()
-    with pytest.raises(ConfigError, match="'n_step' = 3 is not an option any more: the trainer runs as with "
+    with pytest.raises(ConfigError, match="'n_step' = 3 is a retired option: the trainer runs as with "
                                           "n_step = 1"):
         TrainConfig.from_mapping({"n_step": 3})
-    with pytest.raises(ConfigError, match="'serving_points' = True is not an option any more"):
+    with pytest.raises(ConfigError, match="'serving_points' = True is a retired option"):
         TrainConfig.from_mapping({"serving_points": True})
-    with pytest.raises(ConfigError, match="'entropy_backup' = 0 is not an option"):      # 0 is not false here
+    with pytest.raises(ConfigError, match="'entropy_backup' = 0 is a retired option"):      # 0 is not false here
         TrainConfig.from_mapping({"entropy_backup": 0})
     run = tmp_path / "run"
     trainer_for(tiny_config(), scenario, run, world=world).run(show_progress=False, stop_after=100)
     state = checkpoint.load(run / "trainer_state.pt")
     state["config"] = {**state["config"], "warmup_policy": "naive"}
     checkpoint.save(run / "trainer_state.pt", state)
-    with pytest.raises(ConfigError, match="'warmup_policy' = 'naive' is not an option any more"):
+    with pytest.raises(ConfigError, match="'warmup_policy' = 'naive' is a retired option"):
         trainer_for(tiny_config(), scenario, run, world=world)
     state["config"]["warmup_policy"] = "uniform"
     checkpoint.save(run / "trainer_state.pt", state)
@@ -268,7 +268,7 @@ def test_the_shipped_policy_loads_and_its_config_names_no_retired_option():
     written = yaml.safe_load((folder / "config.yaml").read_text())["mosac_trainer"]["ros__parameters"]
     assert not set(written) & set(RETIRED)
     meta = checkpoint.load(folder / "policy.pt")["meta"]
-    assert TrainConfig.from_mapping(meta["config"]).parameters() == TrainConfig.load(folder / "config.yaml").parameters()
+    assert TrainConfig.from_mapping(meta["config"]) == TrainConfig.load(folder / "config.yaml")
 
 
 def test_the_trainer_leaves_the_thread_count_to_its_driver(scenario, world, tiny_config):

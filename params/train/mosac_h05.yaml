@@ -15,7 +15,6 @@ mosac_trainer:
     self_imitation: 0.2
     self_imitation_critic: 0.1
     self_imitation_source: planned
-    warmup_random: 0.2
     updates_per_step: 0.5
     batch_size: 128
     buffer_size: 500000

@@ -1,19 +1,17 @@
-# MOSAC-τ, the shipped policy's config (paper Sec. III-D; session 13: 1 000 000 steps, its runs to 700K extended with
-# --total-steps 1000000, and the shipped policy is `uav-morl average RUN --from 700000`, the uniform average of the
-# run's snapshots in [700K, 1M], of the seed whose average collects most at w = (1, 0) on the 50 validation
-# placements: docs/results/selection_1m/. Sessions 10–12: the same parameters at 700K, best.pt shipped; session 10
-# ran them as params/train/mosac_tau_planned_sil_exact_q01_avg.yaml). The
-# paper's settings are kept where it gives them (H0 = 0.6·H_max → H_final = 0.3·H_max, τ0 = 5 → τ_final = 1.5 over
-# μ_τ = 100K steps, 2 × 256 MLPs, J = 3). Parameters the paper leaves open are chosen here and explained in
-# README.md ("Parameters the paper left open"): half an update per environment step over 16 parallel scenarios,
-# layer-normalised critics, exploring starts (half the training missions begin from a random feasible state;
-# evaluation: p_I only), networks that read the devices nearest first (device_order: nearest), 1M steps, and
-# what MOSAC learns from besides its own missions: a quarter of the training missions are flown by the
-# full-knowledge planner's tour for the mission's own preference, as planned (guided_missions, guided_planned,
-# guided_planned_random 0), and self-imitation learns from those demonstrations only (β_π = 0.2, β_Q = 0.1,
-# self_imitation_source: planned). What is evaluated, selected and shipped is a Polyak average of the actor's
-# weights (actor_average 1e-4). bf16 matrix products and compiled losses on one thread: the arithmetic it was
-# trained with.
+# MOSAC-τ, the shipped policy's config (paper Sec. III-D). The shipped policy (params/policies/mosac_tau/) is this
+# config trained at seed 3 for 1 000 000 steps with --snapshots, then `uav-morl average RUN --from 700000`: the uniform
+# average of the run's snapshots in [700K, 1M]. Seed 3 is the seed whose average collects most at w = (1, 0) on the 50
+# validation placements (docs/results/selection_1m/). The paper's settings are kept where it gives them (H0 =
+# 0.6·H_max → H_final = 0.3·H_max, τ0 = 5 → τ_final = 1.5 over μ_τ = 100K steps, 2 × 256 MLPs, J = 3). Parameters the
+# paper leaves open are chosen here and explained in README.md ("Parameters the paper left open"): half an update per
+# environment step over 16 parallel scenarios, layer-normalised critics, exploring starts (half the training missions
+# begin from a random feasible state; evaluation: p_I only), networks that read the devices nearest first
+# (device_order: nearest), 1M steps, and what MOSAC learns from besides its own missions: a quarter of the training
+# missions are flown by the full-knowledge planner's tour for the mission's own preference, as planned
+# (guided_missions, guided_planned, guided_planned_random 0), and self-imitation learns from those demonstrations only
+# (β_π = 0.2, β_Q = 0.1, self_imitation_source: planned). What is evaluated, selected and shipped is a Polyak average
+# of the actor's weights (actor_average 1e-4). bf16 matrix products and compiled losses on one thread: the arithmetic
+# it was trained with.
 mosac_trainer:
   ros__parameters:
     name: MOSAC-tau
@@ -29,7 +27,6 @@ mosac_trainer:
     self_imitation: 0.2
     self_imitation_critic: 0.1
     self_imitation_source: planned
-    warmup_random: 0.2
     updates_per_step: 0.5
     batch_size: 128
     buffer_size: 500000

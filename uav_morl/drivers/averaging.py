@@ -43,21 +43,19 @@ def window(run: str | Path, first_step: int, last_step: int | None = None) -> li
     return chosen
 
 
-# what a policy reads when a (older) checkpoint has no such entry (MosacPolicy.load)
-_META_DEFAULTS = {"device_order": "fixed", "serving_points": False}
-
-
-def _config_defaults() -> dict[str, Any]:
-    from uav_morl.learn.config import TrainConfig
-    return TrainConfig().parameters()
+# what a policy reads when a checkpoint has no such entry (MosacPolicy.load)
+_META_DEFAULTS = {"device_order": "fixed"}
 
 
 def _comparable(meta: dict[str, Any]) -> dict[str, Any]:
-    """The entries that make snapshots one run's, with the defaults filled in: a run resumed by a newer version of
-    the trainer writes options its first snapshots predate, at their defaults."""
-    out = {**_META_DEFAULTS, **{k: v for k, v in meta.items() if k not in _PER_SNAPSHOT}}
+    """The entries that make snapshots one run's. An option a snapshot does not name counts at its default, and one
+    of the trainer's retired options at its no-op value (:data:`uav_morl.learn.config.RETIRED`) counts as absent:
+    a run whose snapshots were written by trainers with different sets of options compares as one run."""
+    from uav_morl.learn.config import TrainConfig, retired_no_op
+    out = {**_META_DEFAULTS, **{k: v for k, v in meta.items() if k not in _PER_SNAPSHOT and not retired_no_op(k, v)}}
     if isinstance(out.get("config"), dict):
-        config = {**_config_defaults(), **out["config"]}
+        config = {**TrainConfig().parameters(),
+                  **{k: v for k, v in out["config"].items() if not retired_no_op(k, v)}}
         out["config"] = {k: v for k, v in config.items() if k not in _PER_EXTENSION}
     return out
 

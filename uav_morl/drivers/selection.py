@@ -10,16 +10,19 @@ quality test's 3e6+). The rule:
 2. among those meeting the most, the highest data share at w = (1, 0), the target the learner is furthest from;
 3. then the highest greedy hypervolume, then the earlier step, then the run's order.
 
-The data end is maximised, not held to issue 3's threshold (``data_share``, which the table still reports as a
+The data end is maximised, not held to the 95 % target (``data_share``, which the table still reports as a
 target met or not): what share is reachable depends on the placements. The full-knowledge planner collects
 93.7 % at w = (1, 0) on the first 50 validation placements and 97.3 % on the 20 held-out ones, so a 95 % threshold
 on validation would leave the data end out of the choice altogether. Training-time ``best.pt`` keeps the highest
 hypervolume on 5 placements alone; on the data end that choice is a matter of chance (README, "Where the learner
 stands"), which is why this rule looks at the data end, and on 10× as many placements.
 
-Measured in session 11 (README, "A selection rule that weighs the data end"): over seeds 3–6 of the shipped
-config it chose a snapshot that collects 93.2 % on validation and 90.7 % on the 20 held-out placements, and seed by
-seed it did no better than best.pt. The shipped policy is still its run's best.pt.
+Measured over seeds 3–6 of the shipped config at 700K steps (README, "A selection rule that weighs the data end"):
+it chose a snapshot that collects 93.2 % on validation and 90.7 % on the 20 held-out placements, and seed by seed
+it did no better than best.pt. The shipped policy is neither a selected snapshot nor a best.pt: it is the uniform
+average of its run's snapshots in [700K, 1M], made by ``uav-morl average RUN --from 700000``
+(:mod:`uav_morl.drivers.averaging`), of the seed whose average collects most at w = (1, 0) on the 50 validation
+placements.
 """
 
 import csv
@@ -40,7 +43,8 @@ from uav_morl.sim.world import World
 
 @dataclass(frozen=True)
 class Targets:
-    """Issue 3's targets for a shipped policy (the shortest path home costs 32 battery units)."""
+    """A shipped policy's targets: ≥ 95 % of the data at w = (1, 0), ≤ 34 battery units at w = (0, 1) (the shortest
+    path home costs 32), and a front that covers every Naive point."""
 
     data_share: float = 0.95
     battery_units: float = 34.0
@@ -70,7 +74,7 @@ class Candidate:
         return int(self.battery_units <= targets.battery_units) + int(self.naive_covered == self.naive_points)
 
     def targets_met(self, targets: Targets) -> int:
-        """Issue 3's three targets, the data threshold included (reported; the rule ranks by ``constraints_met``)."""
+        """The three targets, the data threshold included (reported; the rule ranks by ``constraints_met``)."""
         return self.constraints_met(targets) + int(self.data_share >= targets.data_share)
 
 

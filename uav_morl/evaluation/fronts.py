@@ -39,7 +39,8 @@ class FrontReport:
         return non_dominated(self.returns)
 
     def ends(self) -> tuple[float, float]:
-        """Issue 3's targets for a preference policy: the data share at w = (1, 0), the battery units at w = (0, 1)."""
+        """The figures a shipped policy's targets are set on: the data share at w = (1, 0), the battery units at
+        w = (0, 1)."""
         if self.weights is None:
             raise ValueError(f"{self.name}: a rule family has no preferences, so no ends of the simplex")
         return (float(self.returns[np.argmax(self.weights[:, 0]), 0]),

@@ -138,10 +138,10 @@ def linear(start: float, end: float, step: int, duration: int) -> float:
     return start + (end - start) * fraction
 
 
-#: Options the trainer no longer has, each at the value that made it a no-op — the behaviour the trainer keeps.
-#: A config, a run folder's config.yaml or a trainer state that sets one to that value is read without it; any other
-#: value is refused. Tried and not kept: see docs/experiments.md. (``warmup_random`` was the Naive family's
-#: random-action probability in guided missions, now fixed at 0.2: uav_morl.references.tour.NAIVE_RANDOM.)
+#: Retired options: names this trainer does not have, each with the value at which it leaves the trainer's behaviour
+#: as it is. A config, a run folder's config.yaml or a trainer state that sets one to that value is read without it;
+#: any other value is refused. Tried and not kept: see docs/experiments.md. (``warmup_random`` is the Naive family's
+#: random-action probability in guided missions, fixed at 0.2: uav_morl.references.demonstrator.NAIVE_RANDOM.)
 RETIRED: dict[str, Any] = {
     "warmup_policy": "uniform", "warmup_random": 0.2, "guided_random_order": 0.0, "planned_data_end": 0.0,
     "behaviour_concentration": 1.0, "n_step": 1, "self_imitation_own_preference": False, "entropy_backup": True,
@@ -158,7 +158,7 @@ def without_retired(values: Mapping[str, Any]) -> dict[str, Any]:
     """``values`` less the retired options at their no-op values; :class:`ConfigError` for one at another value."""
     for key in sorted(set(values) & set(RETIRED)):
         if not retired_no_op(key, values[key]):
-            raise ConfigError(f"training parameter {key!r} = {short(values[key])} is not an option any more: the "
+            raise ConfigError(f"training parameter {key!r} = {short(values[key])} is a retired option: the "
                               f"trainer runs as with {key} = {RETIRED[key]!r} (see docs/experiments.md)")
     return {k: v for k, v in values.items() if k not in RETIRED}
 

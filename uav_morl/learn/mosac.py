@@ -266,16 +266,18 @@ class Mosac(nn.Module):
             with self.autocast():
                 next_logits, target_q = self.actor(batch.next_obs, w), self.target_critic(batch.next_obs, w)
             next_pi, next_log_pi = masked_policy(next_logits, batch.next_mask)
-            y = soft_target(batch.reward, batch.not_done, next_pi, next_log_pi, target_q, w, alpha, self.hp.gamma)
+            y = soft_target(batch.reward, batch.not_done, next_pi, next_log_pi, target_q, w, alpha,
+                            self.hp.gamma)                                                    # eq. (20)
         with self.autocast():
             q, logits = self.critic(batch.obs, w), self.actor(batch.obs, w)
         pi, log_pi = masked_policy(logits, batch.mask)
-        loss_q = critic_loss(q, batch.action, y)
-        loss_pi = actor_loss(pi, log_pi, q.detach(), w, alpha)
+        loss_q = critic_loss(q, batch.action, y)                                              # eq. (19)
+        loss_pi = actor_loss(pi, log_pi, q.detach(), w, alpha)                                # eq. (22)
         loss_alpha = alpha_loss(pi.detach(), log_pi.detach(), self.log_alpha,
-                                target_entropy(batch.mask, entropy_fraction))
-        report = {"loss_q": loss_q.detach(), "alpha": alpha, "entropy": -(pi.detach() * log_pi.detach()).sum(-1).mean()}
-        if batch.ret is not None:
+                                target_entropy(batch.mask, entropy_fraction))                 # eq. (24)
+        entropy = -(pi.detach() * log_pi.detach()).sum(-1).mean()
+        report = {"loss_q": loss_q.detach(), "alpha": alpha, "entropy": entropy}
+        if batch.ret is not None:                 # self-imitation, the one term beyond the paper that ships
             sil_pi, sil_q, active = self_imitation_losses(q, pi, log_pi, batch.action, batch.ret, batch.ret_valid, w,
                                                           alpha)
             loss_q = loss_q + self.hp.self_imitation_critic * sil_q

@@ -54,7 +54,8 @@ def upload_slots(world: World, device_cell: np.ndarray, device_xy: np.ndarray, r
 def rank_tours(world: World, position, battery: float, remaining: np.ndarray, device_cell: np.ndarray,
                device_xy: np.ndarray, preference, points: np.ndarray, step: int = 0,
                slack: float = 0.0) -> np.ndarray:
-    """Indices into :func:`~uav_morl.references.plans.plans` of the tours the model allows (battery + ``slack``), best first.
+    """Indices into :func:`~uav_morl.references.plans.plans` of the tours the model allows (battery + ``slack``),
+    best first.
 
     ``position``: the UAV's lattice indices; ``remaining``: (K,) data left; ``preference``: w = (w_data,
     w_battery); ``points``: (K, 2) the devices' serving points. Equal scores: the cheaper tour first, then the
