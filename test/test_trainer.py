@@ -1,43 +1,42 @@
-"""Trainer: checkpoints load safely and refuse another scenario; an interrupted run resumes bit for bit."""
+"""Trainer: checkpoints load safely and refuse another scenario; an interrupted run resumes bit for bit; guided
+missions fly the demonstrator's actions; configs are validated by name."""
 
+import copy
 import json
 
 import numpy as np
 import pytest
 import torch
 
+from uav_morl.drivers.training import trainer_for
 from uav_morl.learn import checkpoint
-from uav_morl.learn.config import ConfigError, TrainConfig
+from uav_morl.learn.config import RETIRED, ConfigError, TrainConfig
 from uav_morl.learn.policy import MosacPolicy
 from uav_morl.learn.trainer import Trainer, resume_or_start
-from uav_morl.references.tour import TourPolicy
-
-TINY = dict(name="tiny", total_steps=400, num_envs=2, warmup_steps=100, updates_per_step=0.5, batch_size=16,
-            buffer_size=1000, hidden=[16], eval_every=400, eval_placements=1, checkpoint_every=200, threads=1,
-            temperature_start=3.0, temperature_end=1.0, temperature_decay_steps=300, entropy_start=0.6,
-            entropy_end=0.3, entropy_decay_steps=300)
+from uav_morl.references.demonstrator import NAIVE_RANDOM
 
 
-@pytest.mark.parametrize("n_step, imitation, tours, planned, source, own, average",
-                         [(1, 0.0, 0.0, 0.0, "all", False, 0.0), (3, 0.0, 0.0, 0.0, "all", False, 0.0),
-                          (1, 1.0, 0.0, 0.0, "all", False, 0.0), (1, 0.0, 0.5, 0.0, "all", False, 0.0),
-                          (1, 0.0, 0.0, 0.5, "all", False, 0.0), (1, 1.0, 0.0, 1.0, "planned", False, 0.0),
-                          (1, 1.0, 0.0, 1.0, "planned", True, 0.0), (1, 1.0, 0.0, 1.0, "planned", False, 0.05)])
-def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imitation, tours, planned, source, own,
+@pytest.mark.parametrize("imitation, guided, planned, source, average",
+                         [(0.0, 0.0, 0.0, "all", 0.0), (1.0, 0.0, 0.0, "all", 0.0), (0.0, 1.0, 0.0, "all", 0.0),
+                          (0.0, 1.0, 0.5, "all", 0.0), (1.0, 1.0, 1.0, "planned", 0.0),
+                          (1.0, 1.0, 1.0, "planned", 0.05)])
+def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, tiny_config, imitation, guided, planned, source,
                                          average):
-    guidance = dict(guided_missions=0.5, guided_random_order=tours, guided_planned=planned,
-                    warmup_policy="naive") if tours or planned else {}
-    cfg = TrainConfig(**TINY, n_step=n_step, self_imitation=imitation, self_imitation_critic=imitation / 10,
-                      self_imitation_source=source, self_imitation_own_preference=own, actor_average=average,
-                      demonstration=0.5 if own else 0.0, **guidance)
-    straight = Trainer(cfg, scenario, tmp_path / "straight", world=world)
+    cfg = tiny_config(warmup_steps=20, self_imitation=imitation, self_imitation_critic=imitation / 10,
+                      self_imitation_source=source, actor_average=average, guided_missions=guided,
+                      guided_planned=planned)
+    straight = trainer_for(cfg, scenario, tmp_path / "straight", world=world)
+    flown = []                                 # the rows a planned tour flew, step by step
+    collect = straight.collect_and_update
+    straight.collect_and_update = lambda: collect() or flown.append(straight.planned.copy())
     straight.run(show_progress=False)
 
-    first = Trainer(cfg, scenario, tmp_path / "split", world=world)
+    first = trainer_for(cfg, scenario, tmp_path / "split", world=world)
     first.run(show_progress=False, stop_after=200)
     assert first.progress.step == 200
-    second = resume_or_start(cfg, scenario, tmp_path / "split")
+    second = trainer_for(cfg, scenario, tmp_path / "split", world=world)
     assert second.progress.step == 200 and second.progress.updates == first.progress.updates
+    assert second.demonstrator.state() == first.demonstrator.state()
     second.run(show_progress=False)
 
     for a, b in zip(straight.agent.state_dict().values(), second.agent.state_dict().values()):
@@ -47,13 +46,9 @@ def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, n_step, imit
     if imitation:
         assert torch.equal(straight.buffer.ret, second.buffer.ret) and straight.buffer.ret_valid.any()
         assert "sil_active" in straight.last_losses
-    if own:                                     # each row keeps its mission's preference, a point of the simplex
-        assert float(straight.last_losses["demo_nll"]) > 0 and "demo_nll" in rows_a[-1]
-        kept = second.buffer.ret_preference[:second.buffer.size]
-        assert torch.equal(straight.buffer.ret_preference, second.buffer.ret_preference)
-        assert torch.allclose(kept.sum(dim=1), torch.ones(len(kept))) and len(torch.unique(kept[:, 0])) > 2
     assert np.array_equal(straight.obs, second.obs)
-    assert straight.progress.planned == second.progress.planned and (straight.progress.planned > 0) == (planned > 0)
+    assert straight.demonstrator.state() == second.demonstrator.state()
+    assert np.any(flown) == (guided * planned > 0)
     assert 0 <= rows_a[-1]["greedy_data_at_data_end"] <= 1
     assert rows_a[-1]["greedy_battery_at_energy_end"] >= scenario.shortest_path_cost
     keys = [k for k in rows_a[-1] if k.startswith(("greedy", "stochastic"))]
@@ -80,49 +75,17 @@ def rows_of(run):
     return [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
 
 
-def test_behaviour_preferences_crowd_the_corners_below_concentration_one(scenario, world):
-    """Dirichlet(1) is uniform on the simplex: P(max weight > 0.9) = 0.2; Dirichlet(0.3) puts ≈ 0.55 there."""
-    def corner_share(concentration):
-        trainer = Trainer(TrainConfig(**TINY, behaviour_concentration=concentration), scenario, "unused", world=world)
-        w = trainer._draw_preferences(20_000)
-        assert np.allclose(w.sum(axis=1), 1) and (w >= 0).all() and w.dtype == np.float32
-        return (w.max(axis=1) > 0.9).mean()
-    assert abs(corner_share(1.0) - 0.2) < 0.02
-    assert 0.5 < corner_share(0.3) < 0.6
-
-
-def test_planned_missions_at_the_data_end(scenario, world):
-    """``planned_data_end``: that share of the planner's missions is flown for w_data in [0.9, 1]; the others keep
-    their D_W draw."""
-    cfg = TrainConfig(**dict(TINY, num_envs=8, warmup_steps=100_000, total_steps=100_000), warmup_policy="naive",
-                      guided_missions=1.0, guided_planned=0.5, planned_data_end=1.0)
-    trainer = Trainer(cfg, scenario, "unused", world=world)
-    rules, planned, others = list(trainer.warmup_rules), [], []
-    while len(planned) < 12 or len(others) < 12:
-        trainer.collect_and_update()
-        for e, rule in enumerate(trainer.warmup_rules):
-            if rule is not rules[e]:                    # a new mission in scenario e
-                rules[e] = rule
-                (planned if isinstance(rule, TourPolicy) else others).append(float(trainer.preference[e, 0]))
-    assert min(planned) >= 0.9 and len(set(planned)) == len(planned)      # at the data end, each its own draw
-    assert min(others) < 0.9                                              # the Naive family's missions: D_W
-    with pytest.raises(ConfigError, match="'planned_data_end' = 0.5 needs planned missions"):
-        TrainConfig(planned_data_end=0.5)
-    with pytest.raises(ConfigError, match="'planned_data_end' must lie in \\[0, 1\\], got 2"):
-        TrainConfig(planned_data_end=2, guided_missions=0.5, guided_planned=1.0)
-
-
-def test_resume_with_another_config_is_refused(tmp_path, scenario, world):
-    cfg = TrainConfig(**TINY)
+def test_resume_with_another_config_is_refused(tmp_path, scenario, world, tiny_config):
+    cfg = tiny_config()
     Trainer(cfg, scenario, tmp_path / "run", world=world).run(show_progress=False, stop_after=100)
-    other = TrainConfig(**{**TINY, "batch_size": 32})
+    other = tiny_config(batch_size=32)
     with pytest.raises(ValueError, match="differs in: batch_size"):
         resume_or_start(other, scenario, tmp_path / "run")
 
 
 @pytest.mark.parametrize("device_order", ["fixed", "nearest"])
-def test_policy_checkpoint_round_trip_and_mismatch(tmp_path, scenario, world, device_order):
-    cfg = TrainConfig(**TINY, device_order=device_order)
+def test_policy_checkpoint_round_trip_and_mismatch(tmp_path, scenario, world, tiny_config, device_order):
+    cfg = tiny_config(device_order=device_order)
     trainer = Trainer(cfg, scenario, tmp_path / "run", world=world)
     trainer.run(show_progress=False, stop_after=200)
     policy = MosacPolicy.load(tmp_path / "run" / "policy.pt", scenario)
@@ -155,45 +118,45 @@ def test_unsafe_or_corrupt_checkpoints_are_refused(tmp_path):
 
 @pytest.mark.parametrize("key, value, message", [
     ("batch_size", 0, "'batch_size' must be a positive integer, got 0"),
-    ("gamma", 1.5, "'gamma' must lie in [0, 1], got 1.5"),
-    ("entropy_start", 1.5, "'entropy_start' must be a fraction of H_max in [0, 1], got 1.5"),
+    ("gamma", 1.5, "'gamma' must be a number in [0, 1], got 1.5"),
+    ("entropy_start", 1.5, "'entropy_start' must be a number in [0, 1], got 1.5"),
     ("hidden", [], "'hidden' must be a list of positive widths"),
     ("critic_lr", -1.0, "'critic_lr' must be a positive number, got -1.0"),
     ("device_order", "sorted", "'device_order' must be one of fixed, nearest, got 'sorted'"),
     ("precision", "float16", "'precision' must be one of float32, bfloat16, got 'float16'"),
-    ("guided_random_order", 1.5, "'guided_random_order' must lie in [0, 1], got 1.5"),
-    ("guided_planned", -0.1, "'guided_planned' must lie in [0, 1], got -0.1"),
-    ("self_imitation_source", "best", "'self_imitation_source' must be 'all' or 'planned', got 'best'"),
-    ("behaviour_concentration", 0.0, "'behaviour_concentration' must be a positive number, got 0.0"),
-    ("behaviour_concentration", float("inf"), "'behaviour_concentration' must be a positive number, got inf"),
+    ("guided_planned", -0.1, "'guided_planned' must be a number in [0, 1], got -0.1"),
+    ("self_imitation_source", "best", "'self_imitation_source' must be one of all, planned, got 'best'"),
     ("self_imitation", -0.5, "'self_imitation' must be a non-negative number, got -0.5"),
     ("self_imitation_critic", float("nan"), "'self_imitation_critic' must be a non-negative number, got nan"),
-    ("demonstration", 0.5, "'demonstration' = 0.5 clones the planner's tours at their own preferences: it needs"),
-    ("demonstration", -1.0, "'demonstration' must be a non-negative number, got -1.0"),
-    ("demonstration_margin", -0.5, "'demonstration_margin' must be a non-negative number, got -0.5"),
-    ("demonstration_margin", 1.0, "'demonstration_margin' = 1.0 shapes the demonstration term, which is off"),
-    ("actor_average", 1.0, "'actor_average' must lie in [0, 1), got 1.0"),
-    ("actor_average", -0.01, "'actor_average' must lie in [0, 1), got -0.01"),
-    ("actor_average", "1e-4", "'actor_average' must lie in [0, 1), got '1e-4'"),
+    ("actor_average", 1.0, "'actor_average' must be a number in [0, 1), got 1.0"),
+    ("actor_average", -0.01, "'actor_average' must be a number in [0, 1), got -0.01"),
+    ("actor_average", "1e-4", "'actor_average' must be a number in [0, 1), got '1e-4'"),
+    ("polyak", 0.0, "'polyak' must be a number in (0, 1], got 0.0"),
+    ("warmup_steps", -1, "'warmup_steps' must be a non-negative integer, got -1"),
+    ("threads", True, "'threads' must be a positive integer, got True"),
+    ("critic_layer_norm", "yes", "'critic_layer_norm' must be true or false, got 'yes'"),
+    ("exploring_starts", "half", "'exploring_starts' must be a number in [0, 1], got 'half'"),
+    ("name", 7, "'name' must be a string, got 7"),
+    ("seed", 999_999, "'seed' = 999999 would reach the evaluation seeds"),
+    ("hidden", [1] * 98 + [0], "'hidden' must be a list of positive widths, got [" + "1, " * 18 + "1,...\n"),
 ])
 def test_config_validation(key, value, message):
     with pytest.raises(ConfigError) as err:
         TrainConfig(**{key: value})
-    assert message in str(err.value)
+    assert message in str(err.value) + "\n"
     with pytest.raises(ConfigError, match="unknown training parameter 'batchsize'"):
         TrainConfig.from_mapping({"batchsize": 3})
 
 
 def test_shipped_configs_follow_the_paper():
     from pathlib import Path
-    folder = Path(__file__).parent.parent / "params" / "train"
+    root = Path(__file__).parent.parent
+    folder = root / "params" / "train"
     configs = {p.stem: TrainConfig.load(p) for p in sorted(folder.glob("*.yaml"))}
-    assert {"mosac_tau", "mosac_h01", "mosac_h03", "mosac_h05", "mosac_h07"} <= set(configs)
+    assert set(configs) == {"mosac_tau", "mosac_h01", "mosac_h03", "mosac_h05", "mosac_h07"}
     for cfg in configs.values():
         assert (folder / cfg.scenario).resolve().exists()
-        # the paper's 2 × 256 networks, but in the one experiment that asks whether width is what the data end lacks
-        assert cfg.hidden == ([512, 512] if cfg.name.endswith("-wide") else [256, 256])
-        assert cfg.num_preferences == 3 and 0 < cfg.updates_per_step <= 1.0
+        assert cfg.hidden == [256, 256] and cfg.num_preferences == 3 and 0 < cfg.updates_per_step <= 1.0
     tau = configs["mosac_tau"]
     assert (tau.entropy_start, tau.entropy_end, tau.temperature_start, tau.temperature_end) == (0.6, 0.3, 5.0, 1.5)
     assert tau.device_order == "nearest"
@@ -204,80 +167,111 @@ def test_shipped_configs_follow_the_paper():
         # the variants differ from MOSAC-τ in H, τ and the label only
         differ = {k for k, v in cfg.parameters().items() if tau.parameters()[k] != v}
         assert differ <= {"name", "entropy_start", "entropy_end", "temperature_start", "temperature_end"}
-    # the shipped config is the experiment its policy was trained with (session 10), under MOSAC-τ's name and with
-    # the budget the runs were extended to (session 13: 1M)
-    shipped = configs["mosac_tau_planned_sil_exact_q01_avg"]
-    assert {k for k, v in tau.parameters().items() if shipped.parameters()[k] != v} == {"name", "total_steps"}
+    # the shipped policy was trained with this config, at seed 3
+    shipped = TrainConfig.load(root / "params" / "policies" / "mosac_tau" / "config.yaml")
+    assert {k for k, v in tau.parameters().items() if shipped.parameters()[k] != v} == {"seed"}
     assert tau.total_steps == 1_000_000 and tau.actor_average > 0 and tau.guided_planned_random == 0
-    # what the experiments of sessions 3–9 changed one thing on: MOSAC-τ as it was shipped until session 10
-    previous = TrainConfig.load(folder / "previous" / "mosac_tau_session4.yaml")
-    assert (folder / "previous" / previous.scenario).resolve() == (folder / tau.scenario).resolve()
-    speed = {"precision", "compile_losses"}
-    imitation = {"self_imitation", "self_imitation_critic", "self_imitation_source", "self_imitation_own_preference",
-                 "demonstration", "demonstration_margin"}           # learning from past missions and the planner's tours: one change
-    for stem, cfg in configs.items():          # experiments beside them: one documented change
-        if stem.startswith("mosac_tau_"):
-            # on the previous MOSAC-τ, or on the experiment a config is named after (mosac_tau_planned_sil_exact on
-            # mosac_tau_planned_sil, on mosac_tau_planned): the longest such name
-            named = [b for b in configs if b.startswith("mosac_tau_") and stem.startswith(b + "_")]
-            base = configs[max(named, key=len)] if named else previous
-            differ = {k for k, v in cfg.parameters().items() if base.parameters()[k] != v} - {"name", "scenario"}
-            # on the config as it was when the experiment ran: before the shipped config read the devices nearest
-            # first
-            differ -= {"device_order"} if cfg.device_order == "fixed" else set()
-            differ -= {"threads"}              # how many cores a run takes is not part of the experiment
-            # self-imitation's and cloning's weights and source count as one change; the learner's speed settings
-            # come along with an experiment, or are the experiment
-            changes = [c for c in [differ & imitation, *({k} for k in differ - imitation - speed)] if c]
-            assert len(changes) == 1 or (not changes and differ == speed), (stem, differ)
 
 
-def test_self_imitation_from_planned_missions_only(scenario, world):
+def test_self_imitation_from_planned_missions_only(scenario, world, tiny_config):
     """``self_imitation_source: planned``: the returns-to-go are those of missions the planner's tour flew, only."""
     with pytest.raises(ConfigError, match="'self_imitation_source' = 'planned' needs planned missions"):
-        TrainConfig(**TINY, self_imitation=0.5, self_imitation_source="planned", guided_missions=0.5)
-    base = dict(TINY, total_steps=600, self_imitation=0.5, guided_missions=0.5, guided_planned=0.5,
-                warmup_policy="naive")
+        tiny_config(self_imitation=0.5, self_imitation_source="planned", guided_missions=0.5)
     valid = {}
     for source in ("all", "planned"):
-        trainer = Trainer(TrainConfig(**base, self_imitation_source=source), scenario, "unused", world=world)
-        toured = []
-        while trainer.progress.step < 600:
+        cfg = tiny_config(num_envs=4, total_steps=1200, buffer_size=2000, warmup_steps=40, self_imitation=0.5,
+                          guided_missions=1.0, guided_planned=0.5, self_imitation_source=source)
+        trainer = trainer_for(cfg, scenario, "unused", resume=False, world=world)
+        planned = []
+        while trainer.progress.step < cfg.total_steps:
             trainer.collect_and_update()
-            toured.append(trainer.toured.copy())
-        assert trainer.buffer.size == 600                               # nothing overwritten yet
-        toured = np.concatenate(toured)                                 # row i = step i // 2 of stream i % 2
+            planned.append(trainer.planned.copy())
+        assert trainer.buffer.size == 1200                              # nothing overwritten yet
+        planned = np.concatenate(planned)                               # row i = step i // 4 of stream i % 4
         valid[source] = trainer.buffer.ret_valid[:trainer.buffer.size].numpy()
         if source == "planned":
-            assert valid[source].any() and toured[valid[source]].all()     # every valid row was flown by a tour
-    assert valid["all"].sum() > valid["planned"].sum()               # Naive's arrived missions count under "all"
+            assert valid[source].any() and planned[valid[source]].all()     # every valid row was flown by a tour
+        else:
+            assert (valid[source] & ~planned).any()                     # the Naive family's and π's arrivals count
+    assert valid["all"].sum() > valid["planned"].sum()
 
 
-@pytest.mark.parametrize("planned_random", [0.0, 0.5])
-def test_planned_missions_fly_the_tour_as_planned(scenario, world, planned_random):
-    """``guided_planned_random``: a planned mission takes a random action with that chance, not ``warmup_random``'s
-    (at 0, every action is the tour's own), not ``warmup_random``'s (1 here)."""
-    import copy
-    cfg = TrainConfig(**dict(TINY, warmup_steps=1000), warmup_policy="naive", guided_missions=0.5,
-                      guided_planned=1.0, warmup_random=1.0, guided_planned_random=planned_random)
-    trainer = Trainer(cfg, scenario, "unused", world=world)
+def test_guided_missions_need_a_demonstrator(scenario, world, tiny_config):
+    with pytest.raises(ValueError, match="'guided_missions' = 0.5 needs a demonstrator"):
+        Trainer(tiny_config(guided_missions=0.5), scenario, "unused", world=world)
+
+
+@pytest.mark.parametrize("planned, planned_random, chance", [(1.0, 0.0, 0.0), (1.0, 0.5, 0.5),
+                                                             (0.0, 0.9, NAIVE_RANDOM)])
+def test_guided_missions_fly_the_demonstrators_actions_and_random_ones_at_its_rate(scenario, world, tiny_config,
+                                                                                   planned, planned_random, chance):
+    """In a guided mission the trainer flies the demonstrator's action, replaced by a uniformly random valid one with
+    the probability the mission's rule has: ``guided_planned_random`` for the planner's tours (0: every action the
+    tour's own), 0.2 for the Naive family's; the random choice and the replacement are the trainer's generator's next
+    draws. Checked action by action against a copy of the demonstrator and of the generator."""
+    cfg = tiny_config(num_envs=4, warmup_steps=0, guided_missions=1.0, guided_planned=planned,
+                      guided_planned_random=planned_random)
+    trainer = trainer_for(cfg, scenario, "unused", resume=False, world=world)
+    trainer.guided[:] = True                   # the missions in flight are guided too
     flown = []
     step = trainer.batch.step
     trainer.batch.step = lambda actions: flown.append(actions.copy()) or step(actions)
-    trainer.collect_and_update()                        # plans every mission's tour at its first slot
-    same = total = 0
-    for _ in range(200):
-        rules = copy.deepcopy(trainer.warmup_rules)
-        planned = [e for e, rule in enumerate(rules) if not rule.pending]
-        expected = {e: rules[e].act(trainer.obs[e], trainer.mask[e]) for e in planned}
+    shared = {id(world): world, id(scenario): scenario}
+    replaced = total = 0
+    for _ in range(120):
+        twin, rng = copy.deepcopy(trainer.demonstrator, dict(shared)), copy.deepcopy(trainer.rng)
+        mask = trainer.mask.copy()
+        uniform = (rng.random(mask.shape) * mask).argmax(axis=1)          # the trainer's draws, in its order
+        guided = trainer.guided.copy()
+        own, toured, chances = twin.act(guided, trainer.obs, mask, trainer.batch.state, trainer.preference)
+        explore = rng.random(len(uniform)) < chances
         trainer.collect_and_update()
-        for e in planned:
-            total += 1
-            same += int(flown[-1][e] == expected[e])
+        expected = np.where(explore, uniform, own)
+        assert np.array_equal(flown[-1][guided], expected[guided])
+        assert np.array_equal(trainer.planned, toured & guided) and (toured[guided] == (planned > 0)).all()
+        assert mask[np.arange(len(mask)), flown[-1]].all()
+        assert np.allclose(chances[guided], chance)
+        replaced += int((explore & guided).sum())
+        total += int(guided.sum())
     assert total > 300
-    if planned_random == 0:
-        assert same == total                            # the tour's every action, none random
-    else:
-        assert same < total                             # random actions among the tour's
-    with pytest.raises(ConfigError, match="'guided_planned_random' must lie in \\[0, 1\\], got 1.5"):
-        TrainConfig(guided_planned_random=1.5)
+    assert abs(replaced / total - chance) < 0.1
+
+
+def test_retired_options_load_at_their_no_op_values_only(tmp_path, scenario, world, tiny_config):
+    """A config or a trainer state naming a retired option is read without it when it holds the value at which the
+    option changes nothing, and refused, naming it, at any other value."""
+    cfg = TrainConfig.from_mapping({**tiny_config().parameters(), **RETIRED})
+    assert cfg == tiny_config()
+    with pytest.raises(ConfigError, match="'n_step' = 3 is a retired option: the trainer runs as with "
+                                          "n_step = 1"):
+        TrainConfig.from_mapping({"n_step": 3})
+    with pytest.raises(ConfigError, match="'serving_points' = True is a retired option"):
+        TrainConfig.from_mapping({"serving_points": True})
+    with pytest.raises(ConfigError, match="'entropy_backup' = 0 is a retired option"):      # 0 is not false here
+        TrainConfig.from_mapping({"entropy_backup": 0})
+    run = tmp_path / "run"
+    trainer_for(tiny_config(), scenario, run, world=world).run(show_progress=False, stop_after=100)
+    state = checkpoint.load(run / "trainer_state.pt")
+    state["config"] = {**state["config"], "warmup_policy": "naive"}
+    checkpoint.save(run / "trainer_state.pt", state)
+    with pytest.raises(ConfigError, match="'warmup_policy' = 'naive' is a retired option"):
+        trainer_for(tiny_config(), scenario, run, world=world)
+    state["config"]["warmup_policy"] = "uniform"
+    checkpoint.save(run / "trainer_state.pt", state)
+    assert trainer_for(tiny_config(), scenario, run, world=world).progress.step == 100
+
+
+def test_the_shipped_policy_loads_and_its_config_names_no_retired_option():
+    from pathlib import Path
+    folder = Path(__file__).parent.parent / "params" / "policies" / "mosac_tau"
+    import yaml
+    written = yaml.safe_load((folder / "config.yaml").read_text())["mosac_trainer"]["ros__parameters"]
+    assert not set(written) & set(RETIRED)
+    meta = checkpoint.load(folder / "policy.pt")["meta"]
+    assert TrainConfig.from_mapping(meta["config"]) == TrainConfig.load(folder / "config.yaml")
+
+
+def test_the_trainer_leaves_the_thread_count_to_its_driver(scenario, world, tiny_config):
+    threads = torch.get_num_threads()
+    Trainer(tiny_config(threads=threads + 1), scenario, "unused", world=world)
+    assert torch.get_num_threads() == threads
