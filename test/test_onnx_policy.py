@@ -1,5 +1,5 @@
 """The ONNX export of a policy and its server without torch: it decides as the torch policy does on mission
-observations (device ordering and serving offsets included), carries the checkpoint's metadata, is served by the
+observations (device ordering included), carries the checkpoint's metadata, is served by the
 policy node through onnxruntime with torch never imported, and a missing, corrupt or foreign file is refused in
 one line naming it."""
 
@@ -22,7 +22,6 @@ from msg_adapters.transition import parse_transition
 from uav_morl.cli import main
 from uav_morl.learn import checkpoint
 from uav_morl.learn.mosac import masked_policy
-from uav_morl.learn.networks import Actor, ServingOffsets
 from uav_morl.learn.onnx_export import PROBABILITY_TOLERANCE, export_onnx, mission_observations
 from uav_morl.learn.onnx_policy import OnnxPolicy
 from uav_morl.learn.policy import MosacPolicy
@@ -93,17 +92,6 @@ def test_devices_at_the_same_distance_keep_their_numbering_as_in_torch(exported,
     reference, reference_greedy = torch_decisions(shipped, obs, sample.mask, sample.preference)
     assert np.abs(onnx.probabilities(obs, sample.mask, sample.preference) - reference).max() <= PROBABILITY_TOLERANCE
     assert np.array_equal(onnx.act_batch(obs, sample.mask, sample.preference), reference_greedy)
-
-
-def test_an_actor_with_serving_offsets_exports_with_its_city_lookup(world, tmp_path):
-    torch.manual_seed(0)
-    actor = Actor(40, 2, 5, [64, 64], "nearest", ServingOffsets.for_world(world))
-    meta = checkpoint.policy_metadata(world.scenario, [64, 64], "MOSAC", 123)
-    meta.update(device_order="nearest", serving_points=True)
-    source = checkpoint.save(tmp_path / "serving.pt", {"meta": meta, "actor": actor.state_dict()})
-    done = export_onnx(source, tmp_path / "serving.onnx", world, samples=2_000, seed=6_000_000)
-    assert done.agreement.ok and done.agreement.samples == 2_000
-    assert OnnxPolicy.load(done.path, world.scenario).meta["serving_points"] is True
 
 
 def test_the_model_carries_the_checkpoint_metadata_and_its_check(exported, shipped):

@@ -1,8 +1,7 @@
 """A policy checkpoint as an ONNX model, for a policy server without torch (``uav-morl export --onnx``).
 
-The graph is :class:`~uav_morl.learn.policy.MosacPolicy` from the raw observation on: the serving offsets
-(``serving_points``) and the device ordering (``device_order: nearest``) of :func:`~uav_morl.learn.networks.
-network_input`, the MLP, the mask and the softmax, traced from the same modules, so nothing is written twice.
+The graph is :class:`~uav_morl.learn.policy.MosacPolicy` from the raw observation on: the device ordering
+(``device_order: nearest``) of :func:`~uav_morl.learn.networks.network_input`, the MLP, the mask and the softmax, traced from the same modules, so nothing is written twice.
 Inputs ``observation`` (B, 4 + 6K) float32, ``preference`` (B, M) float32, ``mask`` (B, |A|) uint8; outputs
 ``probabilities`` (B, |A|) float32, exactly 0 where masked, and ``action`` (B,) int64, the greedy one. The
 checkpoint's metadata goes into ``metadata_props`` (:mod:`uav_morl.learn.onnx_policy` reads it back).
@@ -98,8 +97,6 @@ def to_onnx(policy: MosacPolicy):
     buffer = io.BytesIO()
     with _stable_argsort(), warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)      # the TorchScript exporter, chosen above
-        warnings.filterwarnings("ignore", "Exporting aten::index", UserWarning)   # the serving lookup's indices
-        # are clamped to the table, never negative, which is all that warning is about
         torch.onnx.export(PolicyGraph(policy.actor).eval(), example, buffer, dynamo=False, opset_version=OPSET,
                           input_names=list(INPUTS), output_names=list(OUTPUTS),
                           dynamic_axes={name: {0: "batch"} for name in INPUTS + OUTPUTS})

@@ -2,7 +2,7 @@
 
 The model (written by ``uav-morl export``, :mod:`uav_morl.learn.onnx_export`) takes the raw observation (DESIGN
 §2's layout), the preference and the action mask (uint8, 1 = valid) and returns π(·|s, w), with masked actions at
-exactly 0, and the greedy action. The device ordering and the serving offsets are inside it. The checkpoint's
+exactly 0, and the greedy action. The device ordering is inside it. The checkpoint's
 metadata is in the model's ``metadata_props``, one JSON value per key, so a model made for another scenario is
 refused as a ``.pt`` is (:func:`uav_morl.learn.checkpoint.check_compatible`).
 
