@@ -231,7 +231,7 @@ def _cmd_launch(args: argparse.Namespace) -> int:
         peers = load_node_params("sim_node", args.params).wait_for
         overrides["sim_node"]["wait_for"] = list(peers) + extra
         nodes = tuple(extra) + NODES
-    return launch(args.params, overrides, nodes=nodes)
+    return launch(args.params, overrides, nodes=nodes, runtime=args.runtime)
 
 
 def _cmd_preference(args: argparse.Namespace) -> int:
@@ -326,7 +326,10 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(func=_cmd_demo)
 
     from uav_morl.nodes.params import DEFAULT_MISSION_FILE
-    launch = sub.add_parser("launch", help="the node graph as four processes over Cyclone DDS (no ROS needed)")
+    launch = sub.add_parser("launch", help="the node graph as separate processes, on rclpy or over Cyclone DDS "
+                                           "(no ROS needed)")
+    launch.add_argument("--runtime", choices=("auto", "rclpy", "dds"), default="auto",
+                        help="every node's runtime; auto: rclpy when it can be imported, else Cyclone DDS")
     launch.add_argument("--params", default=str(DEFAULT_MISSION_FILE), help="the graph's parameter file")
     launch.add_argument("--policy", default=None, help="a MOSAC checkpoint, or 'naive' (default: the params')")
     launch.add_argument("--preference", type=float, nargs=2, metavar=("W_DATA", "W_ENERGY"), default=None)

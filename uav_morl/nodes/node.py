@@ -6,7 +6,10 @@ A node declares the topics it publishes and the handlers of those it subscribes 
 * calls ``start(bus)`` once,
 * calls a subscription's handler with each message (an IdlStruct of :mod:`msg_adapters`),
 * calls ``tick(now)`` whenever it is idle; ``tick`` returns the seconds until it next wants to be called,
-* stops when ``finished`` is True (the simulator after its missions) or on a signal.
+* stops when ``finished`` is True (the simulator after its missions) or on a signal, calls ``close()`` and logs the
+  lines of ``report()``;
+* hands a parameter set while the node runs (ROS 2's parameter service, where the runtime has one) to
+  ``set_parameter``.
 
 A handler that raises :class:`msg_adapters.conversions.MalformedMessage` has refused the message: the runtime
 does nothing more, the node has counted and logged it.
@@ -16,6 +19,7 @@ import time
 from typing import Any, Callable, Protocol
 
 from msg_adapters.builtin_interfaces import Time
+from msg_adapters.conversions import MalformedMessage
 from msg_adapters.diagnostic_msgs import DiagnosticArray, DiagnosticStatus, KeyValue
 from msg_adapters.std_msgs import Header
 from msg_adapters.topics import STATUS
@@ -52,6 +56,16 @@ class Node:
 
     def close(self) -> None:
         """Called once by the runtime when the node stops (finished, signalled): release files."""
+
+    def report(self) -> list[str]:
+        """Lines the runtime logs once the node has stopped (the simulator: each mission's summary, its counters)."""
+        return []
+
+    def set_parameter(self, name: str, value: Any) -> None:
+        """Take a new value of a parameter declared ``read_only=False`` (:mod:`uav_morl.nodes.params`) while the node
+        runs; raise :class:`~msg_adapters.conversions.MalformedMessage` to refuse it (the node counts and logs
+        what it refuses, as for a malformed message)."""
+        raise MalformedMessage(f"parameter {name!r} of {self.name} cannot change while it runs")
 
     # --- diagnostics --------------------------------------------------------------------------------------
     def status_values(self) -> dict[str, Any]:

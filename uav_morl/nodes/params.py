@@ -3,10 +3,16 @@
 Each node has its section (``sim_node``, ``device_node``, ``scheduler_node``, ``policy_node``) and shares ``/**``.
 Relative paths (``scenario``, ``policy``) are relative to the parameter file's folder. A bad value fails naming
 the node, the key and the value.
+
+Every parameter is declared once, with what a ROS 2 parameter descriptor says about it (:func:`param`): its
+description, the range it must lie in, and whether it may change while the node runs. The rclpy runtime turns
+that into ``ParameterDescriptor``s (``ros2 param describe``); the checks here hold under every runtime, so a value
+refused under rclpy is refused over Cyclone DDS too.
 """
 
 import dataclasses
 import math
+import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -15,18 +21,69 @@ from uav_morl.ros_params import node_parameters
 from uav_morl.scenario import PARAMS_DIR
 
 DEFAULT_MISSION_FILE = PARAMS_DIR / "mission.yaml"
+INT_MAX = 2**63 - 1                 # a ROS 2 integer parameter is an int64
 
 
 class NodeParameterError(ValueError):
     pass
 
 
+def param(default: Any, about: str, *, low: float | None = None, high: float | None = None,
+          read_only: bool = True, constraints: str = ""):
+    """A node parameter: its default, its description, the closed range ``[low, high]`` it must lie in (numbers),
+    and ``read_only`` unless the node can take a new value while it runs; ``constraints`` says in words what a
+    range cannot (ROS 2's ``additional_constraints``)."""
+    meta = {"about": about, "low": low, "high": high, "read_only": read_only, "constraints": constraints}
+    if isinstance(default, list):
+        return field(default_factory=lambda: list(default), metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+def declared(cls) -> list[dataclasses.Field]:
+    """The parameters a node declares: its dataclass fields, less the loader's own (``node``, ``base_dir``)."""
+    return [f for f in dataclasses.fields(cls) if f.metadata]
+
+
+def _type_error(kind, value) -> str | None:
+    """Why ``value`` is not of the parameter type ``kind`` (None when it is). Integers pass as floats, as in YAML;
+    booleans are not numbers."""
+    if typing.get_origin(kind) is list:
+        if not isinstance(value, (list, tuple)):
+            return f"must be a list of {typing.get_args(kind)[0].__name__}"
+        item = typing.get_args(kind)[0]
+        bad = [v for v in value if _type_error(item, v)]
+        return f"must be a list of {item.__name__}" if bad else None
+    if kind is bool:
+        return None if isinstance(value, bool) else "must be true or false"
+    if isinstance(value, bool):
+        return f"must be {'an integer' if kind is int else 'a number' if kind is float else 'a string'}"
+    if kind is int:
+        return None if isinstance(value, int) else "must be an integer"
+    if kind is float:
+        return None if isinstance(value, (int, float)) else "must be a number"
+    if kind is str:
+        return None if isinstance(value, str) else "must be a string"
+    return None
+
+
 @dataclass(frozen=True)
 class NodeParams:
     node: str = ""
     base_dir: str = str(PARAMS_DIR)
-    scenario: str = "scenario.yaml"
-    """Scenario parameter file (DESIGN.md §2)."""
+    scenario: str = param("scenario.yaml", "Scenario parameter file (DESIGN.md §2), relative to the parameter "
+                                           "file's folder")
+
+    def __post_init__(self):
+        hints = typing.get_type_hints(type(self))
+        for f in declared(type(self)):
+            value = getattr(self, f.name)
+            why = _type_error(hints[f.name], value)
+            if why:
+                self.fail(f.name, why)
+            low, high = f.metadata["low"], f.metadata["high"]
+            if isinstance(value, (int, float)) and not isinstance(value, bool) and (low is not None or high is not None):
+                if not (math.isfinite(value) and (low is None or value >= low) and (high is None or value <= high)):
+                    self.fail(f.name, f"must lie in [{_number(low)}, {_number(high)}]")
 
     def path(self, value: str) -> Path:
         p = Path(value).expanduser()
@@ -46,48 +103,42 @@ class NodeParams:
                 self.fail(key, "must be a positive number")
 
 
+def _number(v) -> str:
+    return "…" if v is None else str(v) if isinstance(v, int) else f"{v:g}"
+
+
 @dataclass(frozen=True)
 class SimParams(NodeParams):
-    seed: int = 1_000_000
-    """Seed of the first mission's placement and shadowing (mission m uses seed + m), as ``env.reset(seed=...)``."""
-    missions: int = 1
-    """Missions to fly, then the node exits; 0 flies forever."""
-    mode: str = "lockstep"
-    """``lockstep``: wait for each slot's command and collection (hover after ``command_timeout``);
-    ``realtime``: one slot every 1/``rate_hz`` s, a command that is not there means hover."""
-    rate_hz: float = 10.0
-    pace_hz: float = 0.0
-    """Lockstep: open at most this many slots per second (0: as fast as the graph answers) — to watch a mission,
-    or to publish a preference while it flies."""
-    command_timeout: float = 0.5
-    """Lockstep: seconds to wait for the command of a slot before hovering."""
-    startup_timeout: float = 30.0
-    """Seconds to wait for the other nodes' first status before starting anyway."""
-    settle: float = 0.3
-    """Seconds between hearing the last peer and the first slot (lets DDS finish matching)."""
-    wait_for: list[str] = field(default_factory=lambda: ["device_node", "scheduler_node", "policy_node"])
-    repeat_seed: bool = False
-    """Every mission flies the placement and shadowing of ``seed`` (to compare preferences on one placement)."""
-    mission_pause: float = 0.0
-    """Seconds between the end of a mission and the start of the next (time to publish another preference)."""
-    status_every: int = 10
-    """Slots between two /mission/status reports (and one at each mission's start and end)."""
+    seed: int = param(1_000_000, "Seed of the first mission's placement and shadowing (mission m uses seed + m), "
+                                 "as env.reset(seed=...)", low=0, high=INT_MAX)
+    missions: int = param(1, "Missions to fly, then the node exits; 0 flies forever", low=0, high=INT_MAX)
+    mode: str = param("lockstep", "lockstep: wait for each slot's command and collection (hover after "
+                                  "command_timeout); realtime: one slot every 1/rate_hz s, a command that is not "
+                                  "there means hover", constraints="lockstep or realtime")
+    rate_hz: float = param(10.0, "Real time: slots per second", low=0.0, high=1000.0, constraints="> 0")
+    pace_hz: float = param(0.0, "Lockstep: open at most this many slots per second (0: as fast as the graph "
+                                "answers), to watch a mission or to publish a preference while it flies",
+                           low=0.0, high=1000.0)
+    command_timeout: float = param(0.5, "Lockstep: seconds to wait for the command of a slot before hovering",
+                                   low=0.0, high=3600.0, constraints="> 0")
+    startup_timeout: float = param(30.0, "Seconds to wait for the other nodes' first status before starting anyway",
+                                   low=0.0, high=3600.0, constraints="> 0")
+    settle: float = param(0.3, "Seconds between hearing the last peer and the first slot (lets DDS finish "
+                               "matching)", low=0.0, high=3600.0)
+    wait_for: list[str] = param(["device_node", "scheduler_node", "policy_node"],
+                                "Nodes whose status the simulator waits for before the first mission")
+    repeat_seed: bool = param(False, "Every mission flies the placement and shadowing of seed (to compare "
+                                     "preferences on one placement)")
+    mission_pause: float = param(0.0, "Seconds between the end of a mission and the start of the next (time to "
+                                      "publish another preference)", low=0.0, high=3600.0)
+    status_every: int = param(10, "Slots between two /mission/status reports (and one at each mission's start and "
+                                  "end)", low=1, high=INT_MAX)
 
     def __post_init__(self):
+        super().__post_init__()
         if self.mode not in ("lockstep", "realtime"):
             self.fail("mode", "must be 'lockstep' or 'realtime'")
-        self._positive("rate_hz", "command_timeout", "startup_timeout", "status_every")
-        if not isinstance(self.repeat_seed, bool):
-            self.fail("repeat_seed", "must be true or false")
-        if isinstance(self.mission_pause, bool) or not isinstance(self.mission_pause, (int, float)) \
-                or not self.mission_pause >= 0:
-            self.fail("mission_pause", "must be a number of seconds ≥ 0")
-        if isinstance(self.pace_hz, bool) or not isinstance(self.pace_hz, (int, float)) or not self.pace_hz >= 0:
-            self.fail("pace_hz", "must be a number ≥ 0")
-        for key in ("seed", "missions"):
-            v = getattr(self, key)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-                self.fail(key, "must be a non-negative integer")
+        self._positive("rate_hz", "command_timeout", "startup_timeout")
 
 
 @dataclass(frozen=True)
@@ -102,62 +153,52 @@ class SchedulerParams(NodeParams):
 
 @dataclass(frozen=True)
 class PolicyParams(NodeParams):
-    policy: str = "policies/mosac_tau/policy.pt"
-    """A MOSAC checkpoint, or ``naive`` for the Naive rule."""
-    naive_devices: int = 6
-    """N of the Naive rule (devices to visit) when ``policy`` is ``naive``."""
-    greedy: bool = True
-    """Act with the most likely valid action (deterministic) rather than sampling π(·|s, w)."""
-    preference: list[float] = field(default_factory=lambda: [0.5, 0.5])
-    """The preference in force until one arrives on /preference."""
-    seed: int = 0
+    policy: str = param("policies/mosac_tau/policy.pt", "A MOSAC checkpoint, or naive for the Naive rule")
+    naive_devices: int = param(6, "N of the Naive rule (devices to visit) when policy is naive", low=1,
+                               high=INT_MAX)
+    greedy: bool = param(True, "Act with the most likely valid action (deterministic) rather than sampling "
+                               "π(·|s, w)")
+    preference: list[float] = param([0.5, 0.5], "[w_data, w_energy] in force until another arrives on "
+                                                "/preference or is set here; normalised to sum 1",
+                                    read_only=False,
+                                    constraints="two finite numbers ≥ 0 with a positive sum")
+    seed: int = param(0, "Seed of the policy's sampling (when not greedy)", low=0, high=INT_MAX)
 
     def __post_init__(self):
+        super().__post_init__()
         w = self.preference
-        if (not isinstance(w, (list, tuple)) or len(w) != 2
-                or not all(isinstance(v, (int, float)) and math.isfinite(v) and v >= 0 for v in w) or sum(w) <= 0):
+        if (len(w) != 2 or not all(math.isfinite(v) and v >= 0 for v in w) or sum(w) <= 0):
             self.fail("preference", "must be two finite non-negative numbers with a positive sum")
-        if not isinstance(self.greedy, bool):
-            self.fail("greedy", "must be true or false")
 
 
 @dataclass(frozen=True)
 class RecorderParams(NodeParams):
-    path: str = "bags/mission.mcap"
-    """The MCAP file to write (relative paths: to the working directory)."""
-    topics: list[str] = field(default_factory=list)
-    """Topics to record; empty: every topic of the graph."""
-    chunk_size: int = 65536
-    """Bytes per compressed chunk: at most this much is lost if the recorder is killed (SIGKILL)."""
-    compression: str = "zstd"
-    batch_ms: float = 50.0
-    """Milliseconds the recorder lets samples gather between takes (keep-all readers: nothing is lost, and a
-    SIGKILL loses at most this much beyond the last chunk). One wake-up per message would take CPU from the
-    lockstep chain it records; 0: take each as it arrives."""
-    nice: int = 19
-    """Scheduling niceness added to the recorder's process, DDS threads included: it is not on the lockstep
-    chain, so the chain goes first and the recorder takes the idle CPU (0: none). Measured on 2 cores
-    (benchmarks/bench_bags.py): nice 0 and no batching slow the graph 16 %, nice 5 + 20 ms 10 %, nice 19 + 50 ms
-    6–7 %."""
+    path: str = param("bags/mission.mcap", "The MCAP file to write (relative paths: to the working directory)")
+    topics: list[str] = param([], "Topics to record; empty: every topic of the graph")
+    chunk_size: int = param(65536, "Bytes per compressed chunk: at most this much is lost if the recorder is "
+                                   "killed (SIGKILL)", low=1, high=2**31 - 1)
+    compression: str = param("zstd", "Chunk compression", constraints="zstd, lz4 or none")
+    # The recorder is not on the lockstep chain. Measured on 2 cores (benchmarks/bench_bags.py): nice 0 and no
+    # batching slow the graph 16 %, nice 5 + 20 ms 10 %, nice 19 + 50 ms 6–7 %.
+    batch_ms: float = param(50.0, "Milliseconds the recorder lets samples gather between takes (keep-all "
+                                  "readers: nothing is lost; a SIGKILL loses at most this much beyond the last "
+                                  "chunk); 0: take each as it arrives", low=0.0, high=1000.0)
+    nice: int = param(19, "Scheduling niceness added to the recorder's process, so that the lockstep chain goes "
+                          "first (0: none)", low=0, high=19)
 
     def __post_init__(self):
+        super().__post_init__()
         from msg_adapters.topics import TOPICS
         unknown = [t for t in self.topics if t not in TOPICS]
         if unknown:
             self.fail("topics", f"names unknown topics {unknown}; the graph's are {list(TOPICS)}")
         if self.compression not in ("zstd", "lz4", "none"):
             self.fail("compression", "must be zstd, lz4 or none")
-        self._positive("chunk_size")
-        if isinstance(self.batch_ms, bool) or not (isinstance(self.batch_ms, (int, float)) and 0 <= self.batch_ms <= 1000):
-            self.fail("batch_ms", "must lie in [0, 1000]")
-        if isinstance(self.nice, bool) or not isinstance(self.nice, int) or not 0 <= self.nice <= 19:
-            self.fail("nice", "must be an integer in 0..19")
 
 
 @dataclass(frozen=True)
 class RerunParams(NodeParams):
-    save: str = ""
-    """An .rrd file to write; empty: spawn a Rerun viewer and stream to it."""
+    save: str = param("", "An .rrd file to write; empty: spawn a Rerun viewer and stream to it")
 
 
 PARAMS = {"sim_node": SimParams, "device_node": DeviceParams, "scheduler_node": SchedulerParams,
@@ -165,13 +206,21 @@ PARAMS = {"sim_node": SimParams, "device_node": DeviceParams, "scheduler_node": 
           "rerun_node": RerunParams}
 
 
+def params_class(node: str):
+    """The parameter dataclass of ``node``; an unknown name fails naming the nodes there are."""
+    try:
+        return PARAMS[node]
+    except KeyError:
+        raise NodeParameterError(f"unknown node {node!r}; the nodes are {', '.join(PARAMS)}") from None
+
+
 def load_node_params(node: str, path: str | Path | None = None, overrides: dict[str, Any] | None = None):
     """The parameters of ``node`` from ``path`` (default ``params/mission.yaml``), then ``overrides``."""
-    cls = PARAMS[node]
+    cls = params_class(node)
     path = Path(path) if path is not None else DEFAULT_MISSION_FILE
     values = dict(node_parameters(path, node)) if path.exists() else {}
     values.update(overrides or {})
-    known = {f.name for f in dataclasses.fields(cls)}
+    known = {f.name for f in declared(cls)}
     unknown = sorted(set(values) - known)
     if unknown:
         raise NodeParameterError(f"{node}: unknown parameter {unknown[0]!r} (value {values[unknown[0]]!r}) in {path}")

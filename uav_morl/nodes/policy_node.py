@@ -6,7 +6,8 @@ devices hold. As the paper assumes, it does not read the buffers: it *infers* th
 training simulator's bit for bit). A policy node that joins a mission late (restarted) takes the buffers once
 from ``/devices/buffers`` and infers from there on.
 
-It acts on the latest *valid* preference from ``/preference``; a malformed one (NaN, negative, wrong length,
+It acts on the latest *valid* preference from ``/preference`` or from its ``preference`` parameter (set while it
+runs through ROS 2's parameter service); a malformed one (NaN, negative, wrong length,
 zero sum) is refused with a logged reason, counted on ``/mission/status``, and the previous one stays in force.
 Each command carries the preference it was decided with and the decision latency.
 """
@@ -97,19 +98,36 @@ class PolicyServer(Node):
 
     # --- preference ---------------------------------------------------------------------------------------
     def on_preference(self, msg):
+        self.apply_preference(msg, "/preference")
+
+    def set_parameter(self, name, value):
+        """``preference`` set through the parameter service (``ros2 param set /policy_node preference "[0.8,
+        0.2]"``): validated, counted and logged exactly as a message on /preference."""
+        if name != "preference":
+            super().set_parameter(name, value)
+        if not isinstance(value, (list, tuple)) or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+            self._refuse(cv.MalformedMessage(f"preference must be a list of numbers [w_data, w_energy], got "
+                                             f"{value!r}"))
+        self.apply_preference(cv.preference_message(value), "parameter")
+
+    def apply_preference(self, msg, source: str):
         try:
             w = cv.parse_preference(msg)
         except cv.MalformedMessage as err:
-            self.counters["preferences_refused"] += 1
-            self.last_refusal = str(err)
-            self.bus.log("warn", f"refused a preference ({err}); keeping {self.preference.round(3).tolist()}")
-            self.publish_status(f"refused a preference: {err}")
-            raise
+            self._refuse(err)
         self.preference = w
-        self.preference_source = "/preference"
+        self.preference_source = source
         self.counters["preferences_accepted"] += 1
         self.bus.log("info", f"preference now {w.round(3).tolist()}")
         self.publish_status(f"preference {w.round(3).tolist()}")
+
+    def _refuse(self, err):
+        self.counters["preferences_refused"] += 1
+        self.last_refusal = str(err)
+        self.bus.log("warn", f"refused a preference ({err}); keeping {self.preference.round(3).tolist()}")
+        self.publish_status(f"refused a preference: {err}")
+        raise err
 
     # --- the mission's state ------------------------------------------------------------------------------
     def on_positions(self, msg):

@@ -306,6 +306,12 @@ class Simulator(Node):
             self.begin_mission(now)
 
     # --- diagnostics and viewers --------------------------------------------------------------------------
+    def report(self):
+        lines = [f"mission {r['mission']} (seed {r['seed']}): {r['data']:.0f} data units, {r['battery_used']:g} "
+                 f"battery units, {r['steps']} slots, {'arrived' if r['arrived'] else 'NOT arrived'}"
+                 for r in self.results]
+        return lines + ["counters: " + ", ".join(f"{k} {v}" for k, v in self.counters.items())]
+
     def status_values(self):
         values = {"phase": self.phase, "mission": self.mission, "slot": self.slot, **self.counters}
         if self.phase != WAITING:

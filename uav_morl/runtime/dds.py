@@ -6,9 +6,9 @@ What makes ROS 2 tools on the same domain see these topics, and what this module
   (the ``@final`` IdlStructs of :mod:`msg_adapters`, XCDR1, keyless);
 * QoS is rclpy's default — reliable (infinite blocking), volatile, keep last 10, writers that do not autodispose
   — and transient local, keep last 1, for latched topics;
-* the domain is ``ROS_DOMAIN_ID`` (default 0), as in every ROS 2 process;
-* unless ``CYCLONEDDS_URI`` says otherwise, Cyclone is configured for the loopback interface only: no multicast,
-  unicast discovery of 127.0.0.1 — nothing is offered beyond this machine.
+* the domain is ``ROS_DOMAIN_ID`` (default 0), and discovery follows ``ROS_AUTOMATIC_DISCOVERY_RANGE`` and
+  ``ROS_STATIC_PEERS`` as in every ROS 2 process (:mod:`.discovery`; unset, loopback only: nothing is offered
+  beyond this machine), unless ``CYCLONEDDS_URI`` says otherwise.
 
 The loop is single-threaded: a WaitSet wakes on data (or at the node's next tick), samples are taken and handed to
 the node's handlers one at a time, then the node is ticked.
@@ -31,12 +31,8 @@ from msg_adapters.conversions import MalformedMessage
 from msg_adapters.encoded import Encoded
 from uav_morl.nodes.node import Node
 from msg_adapters.topics import TOPICS, reader_depth, writer_depth
+from uav_morl.runtime.discovery import configure_cyclone, domain_id
 
-LOOPBACK_CONFIG = (
-    "<CycloneDDS><Domain id=\"any\"><General><Interfaces><NetworkInterface name=\"lo\"/></Interfaces>"
-    "<AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex>"
-    "<MaxAutoParticipantIndex>100</MaxAutoParticipantIndex><Peers><Peer address=\"127.0.0.1\"/></Peers>"
-    "</Discovery></Domain></CycloneDDS>")
 
 def _qos(topic: str, depth: int | None, writer: bool) -> Qos:
     """Reliable with infinite blocking; transient local where latched; keep last ``depth`` (None: keep all)."""
@@ -49,19 +45,24 @@ def _qos(topic: str, depth: int | None, writer: bool) -> Qos:
 
 
 def configure_environment() -> None:
-    """Loopback-only Cyclone unless the user configured it; inherited by every child process."""
-    os.environ.setdefault("CYCLONEDDS_URI", LOOPBACK_CONFIG)
+    """Cyclone configured by ROS 2's discovery conventions unless the user configured it (:mod:`.discovery`);
+    inherited by every child process."""
+    configure_cyclone()
 
 
-def domain_id() -> int:
-    raw = os.environ.get("ROS_DOMAIN_ID", "0") or "0"
-    try:
-        value = int(raw)
-    except ValueError:
-        raise ValueError(f"ROS_DOMAIN_ID must be an integer in 0..232, got {raw!r}") from None
-    if not 0 <= value <= 232:
-        raise ValueError(f"ROS_DOMAIN_ID must be an integer in 0..232, got {raw!r}")
-    return value
+def console_line(level: str, name: str, text: str) -> str:
+    """A log line as rclpy prints it: ``RCUTILS_CONSOLE_OUTPUT_FORMAT``, by default
+    ``[{severity}] [{time}] [{name}]: {message}``, so both runtimes' logs read (and grep) alike."""
+    fields = {"severity": level.upper(), "time": f"{time.time():.9f}", "name": name, "message": text}
+    return _CONSOLE_FORMAT.format_map(_Blank(fields))
+
+
+class _Blank(dict):
+    def __missing__(self, key):            # {function_name}, {line_number}, ...: nothing to say here
+        return ""
+
+
+_CONSOLE_FORMAT = os.environ.get("RCUTILS_CONSOLE_OUTPUT_FORMAT") or "[{severity}] [{time}] [{name}]: {message}"
 
 
 def dds_topic_name(topic: str) -> str:
@@ -139,7 +140,7 @@ class DdsRuntime(DdsParticipant):
             cls.deserialize(cls().serialize())
 
     def log(self, level: str, text: str) -> None:
-        print(f"[{level.upper()}] [{self.node.name}] {text}", file=sys.stderr, flush=True)
+        print(console_line(level, self.node.name, text), file=sys.stderr, flush=True)
 
     def stop(self) -> None:
         """Safe from a signal handler: the loop ends at its next wake-up."""

@@ -1,8 +1,12 @@
-"""Entry points of the four nodes (``sim_node``, ``device_node``, ``scheduler_node``, ``policy_node``).
+"""Entry points of the nodes (``sim_node``, ``device_node``, ``scheduler_node``, ``policy_node``, ``recorder_node``,
+``rerun_node``).
 
-``ros2 run uav_morl sim_node`` (rclpy, parameters from ``--ros-args --params-file``) or, without ROS,
+``ros2 run uav_morl sim_node --ros-args --params-file params/mission.yaml -p seed:=7`` (rclpy) or, without ROS,
 ``sim_node --params params/mission.yaml -p seed:=7`` over Cyclone DDS. The runtime is rclpy when it can be
-imported, Cyclone DDS otherwise; ``--runtime dds|rclpy`` overrides.
+imported, Cyclone DDS otherwise; ``--runtime dds|rclpy`` overrides. Either runtime logs the same lines (ROS 2's
+console format), the same report when the node stops, and exits 0 when the node is finished or stopped by Ctrl-C
+or SIGTERM; a node that cannot start (a parameter of the wrong type or out of range, an unknown node or
+parameter, a bad ``ROS_DOMAIN_ID`` or ``ROS_AUTOMATIC_DISCOVERY_RANGE``) says why on one line and exits 2.
 """
 
 import argparse
@@ -12,8 +16,12 @@ from pathlib import Path
 
 import yaml
 
-from uav_morl.nodes.factory import build_node
-from uav_morl.nodes.params import DEFAULT_MISSION_FILE, load_node_params
+from uav_morl.nodes.params import DEFAULT_MISSION_FILE, NodeParameterError, load_node_params, params_class
+from uav_morl.ros_params import ParameterFileError
+from uav_morl.runtime.discovery import DiscoveryError, discovery_range, domain_id
+
+CANNOT_START = 2
+RUNTIMES = ("auto", "dds", "rclpy")
 
 
 def rclpy_available() -> bool:
@@ -24,12 +32,19 @@ def rclpy_available() -> bool:
     return True
 
 
+def chosen_runtime(runtime: str) -> str:
+    """``auto``: rclpy when it can be imported, else Cyclone DDS."""
+    if runtime == "auto":
+        return "rclpy" if rclpy_available() else "dds"
+    return runtime
+
+
 def parse_overrides(items: list[str]) -> dict:
     """``key:=value`` pairs (ROS 2's syntax); values are YAML (``seed:=7``, ``preference:=[0.8,0.2]``)."""
     out = {}
     for item in items:
         if ":=" not in item:
-            raise SystemExit(f"parameter override {item!r} must read key:=value")
+            raise NodeParameterError(f"parameter override {item!r} must read key:=value")
         key, value = item.split(":=", 1)
         out[key.strip()] = yaml.safe_load(value)
     return out
@@ -37,35 +52,44 @@ def parse_overrides(items: list[str]) -> dict:
 
 def run_node(name: str, argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    if "--ros-args" in argv:                              # ros2 run / ros2 launch: rclpy owns the arguments
-        from uav_morl.runtime.ros import run_with_rclpy
-        return run_with_rclpy(name, argv)
-    parser = argparse.ArgumentParser(prog=name, description=f"the uav_morl {name}")
-    parser.add_argument("--params", default=str(DEFAULT_MISSION_FILE), help="ROS 2 parameter file")
-    parser.add_argument("-p", "--param", action="append", default=[], metavar="KEY:=VALUE",
-                        help="override a parameter (repeatable)")
-    parser.add_argument("--runtime", choices=("auto", "dds", "rclpy"), default="auto")
-    args = parser.parse_args(argv)
-    runtime = args.runtime
-    if runtime == "auto":
-        runtime = "rclpy" if rclpy_available() else "dds"
-    if runtime == "rclpy":
-        from uav_morl.runtime.ros import run_with_rclpy
-        return run_with_rclpy(name, ["--ros-args", "--params-file", args.params]
-                              + [x for kv in args.param for x in ("-p", kv)])
-    params = load_node_params(name, Path(args.params), parse_overrides(args.param))
-    node = build_node(name, params)
+    try:
+        params_class(name)
+        domain_id(), discovery_range()               # refused here, before any middleware reads them
+        if "--ros-args" in argv:                      # ros2 run / ros2 launch: rclpy owns the arguments
+            return _rclpy(name, argv)
+        parser = argparse.ArgumentParser(prog=name, description=f"the uav_morl {name}")
+        parser.add_argument("--params", default=str(DEFAULT_MISSION_FILE), help="ROS 2 parameter file")
+        parser.add_argument("-p", "--param", action="append", default=[], metavar="KEY:=VALUE",
+                            help="override a parameter (repeatable)")
+        parser.add_argument("--runtime", choices=RUNTIMES, default="auto")
+        args = parser.parse_args(argv)
+        if chosen_runtime(args.runtime) == "rclpy":
+            # node:key:=value, not key:=value: a bare override is a /** entry, and rcl lets the node's own section
+            # of the parameter file take precedence over it (over DDS, -p wins: so it does here)
+            return _rclpy(name, ["--ros-args", "--params-file", args.params]
+                          + [x for kv in args.param for x in ("-p", f"{name}:{kv}")])
+        return _dds(name, load_node_params(name, Path(args.params), parse_overrides(args.param)))
+    except (NodeParameterError, ParameterFileError, DiscoveryError, FileNotFoundError) as err:
+        why = str(err).removeprefix(f"{name}: ")
+        print(f"[ERROR] [{name or 'uav_morl'}]: cannot start: {why}", file=sys.stderr, flush=True)
+        return CANNOT_START
+
+
+def _rclpy(name: str, argv: list[str]) -> int:
+    from uav_morl.runtime.ros import run_with_rclpy
+    return run_with_rclpy(name, argv)
+
+
+def _dds(name: str, params) -> int:
+    from uav_morl.nodes.factory import build_node
     from uav_morl.runtime.dds import DdsRuntime
+    node = build_node(name, params)
     rt = DdsRuntime(node)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: rt.stop())
     rt.spin()
-    if name == "sim_node":
-        for r in node.results:
-            rt.log("info", f"mission {r['mission']} (seed {r['seed']}): {r['data']:.0f} data units, "
-                           f"{r['battery_used']:g} battery units, {r['steps']} slots, "
-                           f"{'arrived' if r['arrived'] else 'NOT arrived'}")
-        rt.log("info", "counters: " + ", ".join(f"{k} {v}" for k, v in node.counters.items()))
+    for line in node.report():
+        rt.log("info", line)
     return 0
 
 
@@ -89,5 +113,9 @@ def recorder_node() -> int:
     return run_node("recorder_node")
 
 
+def rerun_node() -> int:
+    return run_node("rerun_node")
+
+
 if __name__ == "__main__":
-    sys.exit(run_node(sys.argv[1], sys.argv[2:]))
+    sys.exit(run_node(sys.argv[1] if len(sys.argv) > 1 else "", sys.argv[2:]))
