@@ -3,7 +3,7 @@
 # collected") is a failure here: a suite that collects nothing is broken, not green.
 set -uo pipefail
 cd "$(dirname "$0")/.."
-./scripts/bootstrap.sh baselines || exit 1   # the comparison tests need morl-baselines
+./scripts/bootstrap.sh baselines || exit 1   # the comparison tests need morl-baselines, the rclpy ones ROS 2
 .venv/bin/python -m pytest -q "$@"
 rc=$?
 if [ "$rc" -eq 5 ]; then
