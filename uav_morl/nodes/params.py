@@ -153,7 +153,9 @@ class SchedulerParams(NodeParams):
 
 @dataclass(frozen=True)
 class PolicyParams(NodeParams):
-    policy: str = param("policies/mosac_tau/policy.pt", "A MOSAC checkpoint, or naive for the Naive rule")
+    policy: str = param("policies/mosac_tau/policy.pt", "A MOSAC checkpoint (.pt, served with torch), its ONNX "
+                                                        "export (.onnx, with onnxruntime and without torch), or "
+                                                        "naive for the Naive rule")
     naive_devices: int = param(6, "N of the Naive rule (devices to visit) when policy is naive", low=1,
                                high=INT_MAX)
     greedy: bool = param(True, "Act with the most likely valid action (deterministic) rather than sampling "
