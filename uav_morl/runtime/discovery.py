@@ -6,7 +6,8 @@ The environment says it, as for every ROS 2 process:
 * ``ROS_DOMAIN_ID`` — 0..232 (default 0);
 * ``ROS_AUTOMATIC_DISCOVERY_RANGE`` — ``LOCALHOST``, ``SUBNET``, ``OFF`` or ``SYSTEM_DEFAULT``;
 * ``ROS_STATIC_PEERS`` — addresses to reach beyond the range, ``;``-separated;
-* ``CYCLONEDDS_URI`` — when the user set it, Cyclone's whole configuration: nothing here overrides it.
+* ``CYCLONEDDS_URI`` — when the user set it, Cyclone's whole configuration: nothing here overrides it;
+* ``FASTRTPS_DEFAULT_PROFILES_FILE`` (or ``FASTDDS_DEFAULT_PROFILES_FILE``) — likewise for Fast DDS, rclpy's.
 
 :func:`cyclone_config` maps a range to Cyclone's configuration as rmw_cyclonedds_cpp does, with two departures,
 both for the loopback graph: ``LOCALHOST`` binds the loopback interface itself (rmw_cyclonedds only sends to
@@ -16,6 +17,11 @@ once by Cyclone peers (they answer its first announcement) but a Fast DDS partic
 (rclpy's default range, SUBNET) hears a unicast-only Cyclone participant only at that participant's next
 periodic announcement.
 
+Fast DDS (the rclpy runtime) gets its range from rcl itself; :func:`configure_fastdds` only shortens its participant
+announcement from 3 s to 0.5 s (``fastdds_discovery.xml``). Measured on 2 loaded cores, a late rclpy node first
+heard the pose of an rclpy graph after up to 2.0 s (12 joins) with Fast DDS's period, after at most 0.67 s with
+this one; against a Cyclone graph, after at most 0.43 s.
+
 Unset, the range is ``LOCALHOST`` here, not rcl's ``SUBNET``: the graph offers nothing beyond this machine unless
 asked to. ``uav-morl launch`` passes that default on to rclpy nodes too, so both runtimes look as far. A value
 outside the allowed ones is refused (rcl warns and falls back to LOCALHOST): a typo should not silently change
@@ -24,6 +30,7 @@ who sees the graph.
 
 import os
 import sys
+from pathlib import Path
 
 RANGES = ("LOCALHOST", "SUBNET", "OFF", "SYSTEM_DEFAULT")
 DEFAULT_RANGE = "LOCALHOST"
@@ -118,6 +125,18 @@ def configure_cyclone() -> None:
     else:
         os.environ["CYCLONEDDS_URI"] = config
     _generated = config
+
+
+FASTDDS_PROFILE = Path(__file__).with_name("fastdds_discovery.xml")
+
+
+def configure_fastdds() -> None:
+    """Fast DDS's participants re-announce themselves every 0.5 s (:data:`FASTDDS_PROFILE`), unless the user has
+    a profile of their own or leaves discovery to the middleware (``SYSTEM_DEFAULT``, ``OFF``)."""
+    if os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE") or os.environ.get("FASTDDS_DEFAULT_PROFILES_FILE"):
+        return
+    if discovery_range() in ("LOCALHOST", "SUBNET"):
+        os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(FASTDDS_PROFILE)
 
 
 def graph_environment(env: dict[str, str]) -> dict[str, str]:

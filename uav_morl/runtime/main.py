@@ -51,7 +51,13 @@ def parse_overrides(items: list[str]) -> dict:
 
 
 def run_node(name: str, argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        return _run_node(name, list(sys.argv[1:] if argv is None else argv))
+    except KeyboardInterrupt:         # Ctrl-C before the runtime took the signals over (still importing): quietly
+        return 0
+
+
+def _run_node(name: str, argv: list[str]) -> int:
     try:
         params_class(name)
         domain_id(), discovery_range()               # refused here, before any middleware reads them

@@ -17,6 +17,7 @@ cleanly, as over Cyclone DDS: the node is closed and its report logged, exit sta
   while the node runs goes to ``Node.set_parameter``, whose refusal is the service's answer.
 """
 
+import array
 import importlib
 import os
 import time
@@ -31,6 +32,7 @@ from msg_adapters.topics import TOPICS, reader_depth, writer_depth
 from uav_morl.nodes.factory import build_node
 from uav_morl.nodes.node import Node
 from uav_morl.nodes.params import NodeParameterError, declared, params_class
+from uav_morl.runtime.discovery import configure_fastdds
 
 DRAIN_SECONDS = 1.0                 # after the node is finished, what has arrived is still handled (a recorder's)
 
@@ -89,7 +91,7 @@ def declare_parameters(ros, cls) -> dict:
             p = ros.declare_parameter(f.name, parameter_type(kind), descriptor(f, kind))
         else:
             p = ros.declare_parameter(f.name, float(default) if kind is float else default, descriptor(f, kind))
-        values[f.name] = default if p.value is None else list(p.value) if isinstance(default, list) else p.value
+        values[f.name] = default if p.value is None else _plain(p.value)
     known = set(values) | {"use_sim_time", "start_type_description_service"}
     unknown = sorted(k for k in ros._parameter_overrides if k not in known and not k.startswith("qos_overrides."))
     if unknown:
@@ -174,7 +176,14 @@ class RclpyRuntime:
         return self.publishers[topic].get_subscription_count()
 
     def log(self, level, text) -> None:
-        getattr(self.logger, {"warn": "warning"}.get(level, level))(text)
+        # one call per severity: rclpy keys its once/throttle state by call site and refuses a site whose
+        # severity changes between calls
+        if level == "error":
+            self.logger.error(text)
+        elif level == "warn":
+            self.logger.warning(text)
+        else:
+            self.logger.info(text)
 
     # --- messages and ticks -------------------------------------------------------------------------------
     def _delivery(self, topic, handler):
@@ -217,8 +226,8 @@ class RclpyRuntime:
                 p = Parameter(p.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in p.value])
             elif wanted is not None and p.type_ != wanted:
                 try:
-                    self.node.set_parameter(p.name, p.value)
-                except MalformedMessage:
+                    self.node.set_parameter(p.name, _plain(p.value))
+                except Exception:
                     pass                    # counted and logged by the node; rclpy answers with the type error
             out.append(p)
         return out
@@ -228,10 +237,12 @@ class RclpyRuntime:
         for p in parameters:
             if p.name in self.settable:
                 try:
-                    self.node.set_parameter(p.name, list(p.value) if isinstance(p.value, (list, tuple))
-                                            else p.value)
+                    self.node.set_parameter(p.name, _plain(p.value))
                 except MalformedMessage as err:
                     return SetParametersResult(successful=False, reason=str(err))
+                except Exception:           # a bug: say so, refuse, keep the node alive
+                    self.log("error", f"setting {p.name} failed:\n{traceback.format_exc()}")
+                    return SetParametersResult(successful=False, reason=f"setting {p.name} failed (see its log)")
         return SetParametersResult(successful=True)
 
     # --- running --------------------------------------------------------------------------------------------
@@ -268,6 +279,11 @@ def make_executor():
     return SingleThreadedExecutor()
 
 
+def _plain(value):
+    """A parameter's value as the node's parameter dataclass holds it (rclpy gives arrays as ``array.array``)."""
+    return list(value) if isinstance(value, (list, tuple, array.array)) else value
+
+
 def run_with_rclpy(name: str, argv: list[str]) -> int:
     """``ros2 run uav_morl <name> --ros-args ...``: run the node until it is finished, Ctrl-C or SIGTERM."""
     import rclpy.logging
@@ -279,6 +295,7 @@ def run_with_rclpy(name: str, argv: list[str]) -> int:
     # Fast DDS hands each sample to a sending thread unless told to send it from publish(): one thread hop less
     # on each of a slot's four exchanges (measured: 94 → 141 lockstep slots/s); the user's choice stands
     os.environ.setdefault("RMW_FASTRTPS_PUBLICATION_MODE", "SYNCHRONOUS")
+    configure_fastdds()
     with ros_context([name] + argv):
         ros = RosNode(name)
         for key in shadowed_overrides(name, argv):
