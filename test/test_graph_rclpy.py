@@ -9,6 +9,7 @@ wire from the other runtime too.
 
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -166,11 +167,17 @@ def test_d_the_preference_is_set_through_the_parameter_service_validated_as_the_
 
 
 def test_e_the_installed_executables_run_under_rclpy_with_ros_args(tmp_path):
-    """What ``ros2 run uav_morl NODE --ros-args ...`` starts: ``lib/uav_morl/NODE`` of an install (setup.cfg puts
-    the console scripts there), here on the SingleThreadedExecutor, the other executor the runtime can spin."""
-    prefix = tmp_path / "install"
-    subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
-                    "--prefix", str(prefix), ROOT], check=True, capture_output=True, timeout=300)
+    """What ``ros2 run uav_morl NODE --ros-args ...`` starts: ``lib/uav_morl/NODE`` of an install made as colcon
+    makes an ament_python package's (``setup.py install`` honours setup.cfg's script folder; pip's wheel install
+    would not, and would replace the environment's own uav_morl), here on the SingleThreadedExecutor, the other
+    executor the runtime can spin."""
+    source, prefix = tmp_path / "src", tmp_path / "install"
+    shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(".git", ".venv", "build", "runs", "*.egg-info",
+                                                                 "__pycache__", "docs", "bags"))
+    subprocess.run([sys.executable, "setup.py", "-q", "egg_info", "--egg-base", str(source), "build", "--build-base",
+                    str(source / "build"), "install", "--prefix", str(prefix), "--single-version-externally-managed",
+                    "--record", str(source / "installed.txt")], cwd=source, check=True, capture_output=True,
+                   timeout=300)
     lib = prefix / "lib" / "uav_morl"
     assert all((lib / n).exists() for n in NODES), sorted(p.name for p in lib.iterdir())
     site = next(prefix.glob("lib/python3*/site-packages"))
