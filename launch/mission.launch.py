@@ -2,6 +2,10 @@
 
 Every node reads ``params/mission.yaml`` (installed in the package's share folder); ``policy``, ``seed`` and
 ``missions`` override it from the command line.
+
+Each node is named in the root namespace (``namespace="/"``): launch_ros then writes a node's override dictionary
+under its own name, after ``mission.yaml``, so that it wins. Without a namespace it is written under ``/**``, and
+rcl lets a node's own section of a parameter file beat ``/**`` whatever the order: the overrides would be ignored.
 """
 
 import os
@@ -24,11 +28,12 @@ def generate_launch_description():
         DeclareLaunchArgument("seed", default_value="1000000"),
         DeclareLaunchArgument("missions", default_value="1"),
     ]
-    sim = Node(package="uav_morl", executable="sim_node", name="sim_node", output="screen",
+    sim = Node(package="uav_morl", executable="sim_node", name="sim_node", namespace="/", output="screen",
                parameters=[params, {"seed": LaunchConfiguration("seed"), "missions": LaunchConfiguration("missions")}])
-    others = [Node(package="uav_morl", executable=name, name=name, output="screen", parameters=[params])
+    others = [Node(package="uav_morl", executable=name, name=name, namespace="/", output="screen",
+                   parameters=[params])
               for name in ("device_node", "scheduler_node")]
-    policy = Node(package="uav_morl", executable="policy_node", name="policy_node", output="screen",
+    policy = Node(package="uav_morl", executable="policy_node", name="policy_node", namespace="/", output="screen",
                   parameters=[params, {"policy": LaunchConfiguration("policy")}])
     # the graph ends with the simulator's last mission
     on_done = RegisterEventHandler(OnProcessExit(target_action=sim, on_exit=[EmitEvent(event=Shutdown())]))

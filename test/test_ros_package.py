@@ -1,11 +1,15 @@
-"""The ament_python package: its manifest, entry points and launch file, and the ROS linters where ament exists.
+"""The ament_python package: its manifest, entry points and launch file, and the ROS linters.
 
-The ROS linter tests (copyright, flake8, pep257) need ament, which this project's machines do not have: they
-skip with that reason and run under a sourced ROS 2 (``colcon test``). The rclpy runtime test likewise needs rclpy.
+The linters are ament's own (``ament_flake8``, ``ament_pep257``, wheels of the ``ros`` extra), run on the ROS
+package's runtime surface: the runtimes, the nodes, the launch file. ``ament_copyright`` is not run: it has no wheel
+on the package registry, and the project's files carry no copyright header for it to find (``colcon test`` on a
+ROS machine would run it). Where the ``ros`` extra is not installed these tests skip, except under CI.
 """
 
 import ast
 import configparser
+import importlib
+import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -42,25 +46,68 @@ def test_the_launch_file_starts_the_four_nodes_with_mission_yaml():
     names = {n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)}
     assert set(NODES) <= names and "mission.yaml" in names
     assert any(isinstance(n, ast.FunctionDef) and n.name == "generate_launch_description" for n in tree.body)
+    nodes = [n for n in ast.walk(tree) if isinstance(n, ast.Call) and getattr(n.func, "id", "") == "Node"]
+    # a node in the root namespace gets its override dictionary under its own name, which beats mission.yaml
+    assert nodes and all(any(k.arg == "namespace" and k.value.value == "/" for k in n.keywords) for n in nodes)
 
 
-def test_entry_points_resolve():
+@pytest.mark.parametrize("node", NODES + ("recorder_node", "rerun_node"))
+def test_each_entry_point_refuses_a_parameter_of_the_wrong_type_on_one_line(node, monkeypatch, capsys):
+    """The console scripts ``ros2 run`` starts: each reads its arguments, and a parameter of the wrong type ends it
+    before the node is built, with one line naming the node, the key and the value, exit status 2, under either
+    runtime."""
     from uav_morl.runtime import main
-    for node in NODES:
-        assert callable(getattr(main, node))
+    for runtime in ("dds", "rclpy") if _has("rclpy") else ("dds",):
+        monkeypatch.setattr("sys.argv", [node, "--runtime", runtime, "-p", "scenario:=[1, 2]"])
+        assert getattr(main, node)() == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and f"[{node}]: cannot start:" in err and "scenario" in err, err
 
 
-@pytest.mark.parametrize("linter", ["copyright", "flake8", "pep257"])
+@pytest.mark.parametrize("linter", ["flake8", "pep257"])
 def test_ros_linters(linter):
-    module = pytest.importorskip(f"ament_{linter}.main", reason=f"ament_{linter} is absent (no ROS 2 here)")
-    assert module.main(argv=[str(ROOT / "uav_morl"), str(ROOT / "launch")]) == 0
+    module = _require(f"ament_{linter}.main")
+    paths = [str(ROOT / "uav_morl" / "runtime"), str(ROOT / "uav_morl" / "nodes"), str(ROOT / "launch")]
+    # the project's conventions where they differ from ament's: 120 columns; a docstring's summary on its first
+    # line (ament ignores D212, which is that rule, and checks D213, its opposite), a summary that may run on over
+    # two lines, straight into the text, and end in a colon (D205, D400, D415), closing quotes on the last line
+    # of text (D209), a summary that describes rather than commands (D401)
+    options = {"flake8": ["--linelength", "120"],
+               "pep257": ["--add-ignore", "D205", "D209", "D213", "D400", "D401", "D415"]}
+    assert module.main(argv=paths + options[linter]) == 0
 
 
-def test_rclpy_runtime_maps_every_topic_type_to_its_ros_class():
-    pytest.importorskip("rclpy", reason="rclpy is absent (ROS 2 is not installed on this machine)")
-    from msg_adapters.topics import TOPICS
+def _has(module: str) -> bool:
+    try:
+        __import__(module)
+    except ImportError:
+        return False
+    return True
+
+
+def _require(module: str):
+    """The ``ros`` extra's module; absent, skip, but fail under CI, which installs it."""
+    if os.environ.get("CI"):
+        return importlib.import_module(module)
+    return pytest.importorskip(module, reason=f"{module} is absent: pip install '.[ros]'")
+
+
+def test_rclpy_reads_and_writes_the_bytes_of_every_topic_as_the_runtimes_do():
+    """The rclpy runtime hands rclpy the IdlStructs' CDR bytes and takes rclpy's bytes back: rclpy's own message
+    classes decode them to the same message, and ours decode rclpy's re-encoding (which differs only in padding
+    bytes, which CDR leaves unspecified) to the one we started from."""
+    _require("rclpy")
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from msg_adapters import conversions as cv
+    from msg_adapters.topics import CHANNEL_SNR, PREFERENCE, TOPICS, UAV_POSE
     from uav_morl.runtime.ros import ros_message_class
-    for spec in TOPICS.values():
-        cls = ros_message_class(spec.type)
-        from rclpy.serialization import deserialize_message, serialize_message
-        assert serialize_message(deserialize_message(spec.type().serialize(), cls)) == spec.type().serialize()
+    samples = {topic: spec.type() for topic, spec in TOPICS.items()}
+    samples.update({UAV_POSE: cv.uav_pose(120.0, 40.0, 60.0, 17, 1.0), CHANNEL_SNR: cv.device_array([3.5, -2.25], 17),
+                    PREFERENCE: cv.preference_message([0.75, 0.25])})     # float32 values
+    for topic, msg in samples.items():
+        cls = ros_message_class(TOPICS[topic].type)
+        theirs = deserialize_message(msg.serialize(), cls)
+        assert type(msg).deserialize(serialize_message(theirs)) == msg, topic
+    pose = deserialize_message(samples[UAV_POSE].serialize(), ros_message_class(TOPICS[UAV_POSE].type))
+    assert (pose.pose.position.x, pose.header.stamp.sec, pose.header.frame_id) == (120.0, 17, "map")

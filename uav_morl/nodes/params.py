@@ -81,7 +81,8 @@ class NodeParams:
             if why:
                 self.fail(f.name, why)
             low, high = f.metadata["low"], f.metadata["high"]
-            if isinstance(value, (int, float)) and not isinstance(value, bool) and (low is not None or high is not None):
+            bounded = low is not None or high is not None
+            if bounded and isinstance(value, (int, float)) and not isinstance(value, bool):
                 if not (math.isfinite(value) and (low is None or value >= low) and (high is None or value <= high)):
                     self.fail(f.name, f"must lie in [{_number(low)}, {_number(high)}]")
 

@@ -5,8 +5,8 @@ It announces itself on ``/mission/status`` like the other nodes, so a simulator 
 at the time their writer stamped them (DDS source timestamp; where a runtime does not give it, the time they are
 taken). Over DDS the recorder takes what has gathered every ``batch_ms`` (not under rclpy, whose executor calls
 back per message), so the file is in take order, topic by topic within a batch; readers that want log-time order
-use the index (``mcap``'s reader does). SIGINT/SIGTERM close the file properly (summary, statistics, footer); after a SIGKILL the
-file is readable up to its last complete chunk (:mod:`uav_morl.bags.writer`).
+use the index (``mcap``'s reader does). SIGINT/SIGTERM close the file properly (summary, statistics, footer);
+after a SIGKILL the file is readable up to its last complete chunk (:mod:`uav_morl.bags.writer`).
 """
 
 import time

@@ -6,8 +6,9 @@ the node is finished, and Ctrl-C / SIGTERM (rclpy's own signal handlers, which s
 cleanly, as over Cyclone DDS: the node is closed and its report logged, exit status 0.
 
 * Messages cross as CDR bytes: subscriptions are ``raw=True`` and publishers are handed the bytes of the
-  :mod:`msg_adapters` IdlStruct — byte-identical to rclpy's own serialisation (checked against the Jazzy typestore
-  in the tests) — so no field-by-field conversion exists to drift.
+  :mod:`msg_adapters` IdlStruct — the CDR rclpy's own message classes read and write (checked both ways in the
+  tests; the two differ only in padding bytes, which CDR leaves unspecified) — so no field-by-field conversion
+  exists to drift.
 * Ticks: the node is ticked after every message it handles and at the time ``tick`` asked for, by one rclpy timer
   re-armed to that delay — the executor sleeps until data or that deadline, as the Cyclone runtime's WaitSet does.
 * Parameters are declared from the node's parameter dataclass with ``ParameterDescriptor``s (type, range,
@@ -264,7 +265,7 @@ class RclpyRuntime:
 
 
 def make_executor():
-    """rclpy's EventsExecutor where this rclpy has it, unless ``UAV_MORL_EXECUTOR=single`` asks for the
+    """The EventsExecutor of rclpy where this rclpy has it, unless ``UAV_MORL_EXECUTOR=single`` asks for the
     SingleThreadedExecutor. Both spin the node the same way; the EventsExecutor keeps its entities in a C++ event
     queue where the SingleThreadedExecutor rebuilds a wait set in Python at every wake-up, and a lockstep slot is
     about ten wake-ups: measured on 2 cores, a message round trip takes 0.24 ms with it, 1.6 ms without."""

@@ -14,7 +14,7 @@ from cyclonedds.util import duration
 
 from msg_adapters.conversions import parse_preference, preference_message
 from msg_adapters.topics import PREFERENCE, TOPICS
-from uav_morl.runtime.dds import DdsParticipant, dds_topic_name, domain_id
+from uav_morl.runtime.dds import DdsParticipant, domain_id
 
 
 def publish_preference(weights: list[float], wait: float = 5.0, out=sys.stdout) -> int:
