@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 from uav_morl.nodes.params import DEFAULT_MISSION_FILE
-from uav_morl.runtime.discovery import configure_cyclone, graph_environment
+from uav_morl.runtime.discovery import DiscoveryError, configure_cyclone, graph_environment
 from uav_morl.runtime.main import chosen_runtime
 
 NODES = ("device_node", "scheduler_node", "policy_node", "sim_node")
@@ -109,7 +109,11 @@ def launch(params: str | Path, overrides: dict[str, dict], nodes: tuple[str, ...
            runtime: str = "auto") -> int:
     """Run a graph until the simulator is done, a node fails, or Ctrl-C; returns the simulator's exit status, or
     the failed node's."""
-    graph = Graph(params, overrides, nodes=nodes or NODES, runtime=runtime)
+    try:
+        graph = Graph(params, overrides, nodes=nodes or NODES, runtime=runtime)
+    except DiscoveryError as err:                 # a bad ROS_DOMAIN_ID or range: before any node starts
+        print(f"launch: cannot start: {err}", file=sys.stderr)
+        return 2
     stop = {"now": False}
 
     def on_signal(*_):

@@ -2,8 +2,9 @@
 
 Deliberately thin, in the shape of ros2/demos' ``talker_qos``: a ROS context around the run, one rclpy node that
 declares its parameters and creates its publishers and subscriptions, a single-threaded executor that spins until
-the node is finished, and Ctrl-C / SIGTERM (rclpy's own signal handlers, which shut the context down) ending it
-cleanly, as over Cyclone DDS: the node is closed and its report logged, exit status 0.
+the node is finished (rclpy's EventsExecutor, or its SingleThreadedExecutor: :func:`make_executor`), and Ctrl-C /
+SIGTERM (rclpy's own signal handlers, which shut the context down) ending it cleanly, as over Cyclone DDS: the node
+is closed and its report logged, exit status 0.
 
 * Messages cross as CDR bytes: subscriptions are ``raw=True`` and publishers are handed the bytes of the
   :mod:`msg_adapters` IdlStruct — the CDR rclpy's own message classes read and write (checked both ways in the
@@ -260,8 +261,9 @@ class RclpyRuntime:
         end = time.monotonic() + DRAIN_SECONDS
         while time.monotonic() < end and time.monotonic() - self.last_message < 0.1:
             executor.spin_once(timeout_sec=0.05)
-        for p in self.publishers.values():
-            p.wait_for_all_acked(Duration(seconds=1))
+        end = time.monotonic() + 1.0
+        for p in self.publishers.values():          # one second for all: a reader that has left never acks
+            p.wait_for_all_acked(Duration(seconds=max(end - time.monotonic(), 0.0)))
 
 
 def make_executor():
@@ -294,7 +296,8 @@ def run_with_rclpy(name: str, argv: list[str]) -> int:
 
     cls = params_class(name)
     # Fast DDS hands each sample to a sending thread unless told to send it from publish(): one thread hop less
-    # on each of a slot's four exchanges (measured: 94 → 141 lockstep slots/s); the user's choice stands
+    # on each of a slot's four exchanges (measured on the SingleThreadedExecutor: 94 → 141 lockstep slots/s); the
+    # user's choice stands
     os.environ.setdefault("RMW_FASTRTPS_PUBLICATION_MODE", "SYNCHRONOUS")
     configure_fastdds()
     with ros_context([name] + argv):

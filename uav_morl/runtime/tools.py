@@ -15,6 +15,16 @@ from cyclonedds.util import duration
 from msg_adapters.conversions import parse_preference, preference_message
 from msg_adapters.topics import PREFERENCE, TOPICS
 from uav_morl.runtime.dds import DdsParticipant, domain_id
+from uav_morl.runtime.discovery import DiscoveryError
+
+
+def _participant() -> DdsParticipant:
+    """The tools' participant; a bad ROS_DOMAIN_ID or discovery range ends the command with one line, status 2."""
+    try:
+        return DdsParticipant()
+    except DiscoveryError as err:
+        print(f"uav-morl: {err}", file=sys.stderr)
+        raise SystemExit(2) from None
 
 
 def publish_preference(weights: list[float], wait: float = 5.0, out=sys.stdout) -> int:
@@ -25,7 +35,7 @@ def publish_preference(weights: list[float], wait: float = 5.0, out=sys.stdout) 
         note = f"normalised {w.round(4).tolist()}"
     except ValueError as err:               # sent anyway: the policy node refuses and counts it, by design
         note = f"the policy node will refuse it: {err}"
-    p = DdsParticipant()
+    p = _participant()
     writer = p.writer(PREFERENCE)
     deadline = time.monotonic() + wait
     while not writer.get_matched_subscriptions() and time.monotonic() < deadline:
@@ -44,7 +54,7 @@ def publish_preference(weights: list[float], wait: float = 5.0, out=sys.stdout) 
 
 def list_topics(wait: float = 1.5, out=sys.stdout) -> int:
     """Topics with a writer on the domain (ROS 2 names and types), discovered for ``wait`` seconds."""
-    p = DdsParticipant()
+    p = _participant()
     reader = BuiltinDataReader(p.dp, BuiltinTopicDcpsPublication)
     seen: dict[str, set] = {}
     end = time.monotonic() + wait
@@ -71,7 +81,7 @@ def echo_topic(name: str, count: int = 0, wait: float = 0.0, out=sys.stdout) -> 
     if name not in TOPICS:
         print(f"unknown topic {name!r}; the graph's topics: {', '.join(TOPICS)}", file=sys.stderr)
         return 2
-    p = DdsParticipant()
+    p = _participant()
     reader = p.reader(name)
     ws = WaitSet(p.dp)
     ws.attach(ReadCondition(reader, SampleState.Any | ViewState.Any | InstanceState.Any))
