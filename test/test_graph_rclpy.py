@@ -157,9 +157,11 @@ def test_d_the_preference_is_set_through_the_parameter_service_validated_as_the_
             ros.close()
         time.sleep(0.5)
         g.poll()
+        g.graph.procs["sim_node"].send_signal(signal.SIGTERM)      # SIGTERM to the simulator, Ctrl-C to the others
+        assert g.graph.procs["sim_node"].wait(timeout=20) == 0, g.output()
     assert all(tr["preference"] in ([0.8, 0.2], [1.0, 0.0], [0.5, 0.5]) for tr in g.transitions)
     assert g.transitions[-1]["preference"] == [1.0, 0.0]
-    codes = g.graph.stop()                          # Ctrl-C to every node: clean, with the simulator's report
+    codes = {n: p.returncode for n, p in g.graph.procs.items()}
     assert all(c == 0 for c in codes.values()), (codes, g.output())
     log = g.output()
     assert "refused a preference (preference must be finite" in log and "counters: slots" in log
@@ -201,6 +203,24 @@ def test_e_the_installed_executables_run_under_rclpy_with_ros_args(tmp_path):
     assert all(c == 0 for c in codes.values()), (codes, out)
     assert "[sim_node]: mission 0 (seed 7): " in out and ", arrived" in out, out
     assert "serving Naive" in out and "Traceback" not in out
+
+
+@pytest.mark.parametrize("runtime", ["rclpy", "dds"])
+def test_launch_starts_every_node_recorder_and_rerun_view_included_on_the_runtime_asked_for(tmp_path, runtime):
+    from uav_morl.bags.reader import read_bag
+    from msg_adapters.transition import parse_transition
+    bag, rrd = tmp_path / "mission.mcap", tmp_path / "live.rrd"
+    env = {**os.environ, "ROS_DOMAIN_ID": str(ros_domain())}
+    done = subprocess.run([sys.executable, "-m", "uav_morl.cli", "launch", "--runtime", runtime, "--record", str(bag),
+                           "--rerun", str(rrd), "--policy", "naive", "--seed", "1000006"], env=env,
+                          capture_output=True, text=True, timeout=180)
+    assert done.returncode == 0, done.stderr
+    banner = next(line for line in done.stderr.splitlines() if line.startswith("launch: "))
+    for node in ("recorder_node", "rerun_node") + NODES:
+        assert f"{node} ({runtime})" in banner, banner
+    transitions = [parse_transition(m.msg) for m in read_bag(bag, topics={tp.TRANSITION})]
+    assert transitions and transitions[-1]["terminated"] and len(transitions) == transitions[-1]["step"] + 1
+    assert rrd.stat().st_size > 10_000 and "Traceback" not in done.stderr
 
 
 @pytest.mark.parametrize("runtime", ["dds", "rclpy"])
