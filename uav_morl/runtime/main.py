@@ -58,6 +58,9 @@ def run_node(name: str, argv: list[str] | None = None) -> int:
 
 
 def _run_node(name: str, argv: list[str]) -> int:
+    if name == "policy_node":               # one decision at a time: more torch threads would only add latency
+        import torch
+        torch.set_num_threads(1)
     try:
         params_class(name)
         domain_id(), discovery_range()               # refused here, before any middleware reads them
