@@ -1,6 +1,7 @@
 """Node-graph throughput: lockstep slots/s of the whole graph and the policy server's decision latency, per runtime.
 
     python benchmarks/bench_graph.py [--missions 5] [--policy both|mosac|naive] [--runtime all|rclpy|dds|mixed]
+                                     [--repeat 1]
 
 Launches the four nodes as separate processes on loopback (as ``uav-morl launch`` does) — every node on rclpy
 (Fast DDS), every node over Cyclone DDS, or a mixed graph (simulator and devices over Cyclone, scheduler and
@@ -9,6 +10,8 @@ measured from the first to the last ``/mission/transition`` (startup excluded) a
 (time from its last needed input to its published command) p50/p99 as it reports them on ``/mission/status``.
 For reference, the same missions in one process through the in-process bus (every message still serialised to
 CDR and back). Goals on 2 cores: ≥ 200 lockstep slots/s, p99 ≤ 5 ms; rclpy at least as fast as Cyclone DDS.
+With ``--repeat N`` the runtimes take turns N times and each row is the run of median slots/s: on a shared machine
+the load changes within a minute, and interleaving gives each runtime the same share of it.
 """
 
 import argparse
@@ -98,6 +101,7 @@ def main() -> None:
     parser.add_argument("--missions", type=int, default=5)
     parser.add_argument("--policy", choices=("both", *POLICIES), default="both")
     parser.add_argument("--runtime", choices=("all", *RUNTIMES), default="all")
+    parser.add_argument("--repeat", type=int, default=1, help="runs of each graph, interleaved; the median is shown")
     parser.add_argument("--domain", type=int, default=150, help="first ROS_DOMAIN_ID used (one per graph)")
     args = parser.parse_args()
     policies = list(POLICIES) if args.policy == "both" else [args.policy]
@@ -105,11 +109,17 @@ def main() -> None:
     print(f"{'policy':8s} {'runtime':16s} {'slots':>6s} {'slots/s':>9s} {'p50 ms':>8s} {'p99 ms':>8s}")
     domain = args.domain
     for policy in policies:
-        for runtime in runtimes:
-            r = over_the_wire(policy, runtime, args.missions, domain)
-            domain += 1
+        runs = {runtime: [] for runtime in runtimes}
+        for _ in range(args.repeat):
+            for runtime in runtimes:
+                runs[runtime].append(over_the_wire(policy, runtime, args.missions, domain))
+                domain = 150 + (domain - 149) % 50          # stay in 150..199
+        for runtime, results in runs.items():
+            r = sorted(results, key=lambda x: x["slots_per_s"])[len(results) // 2]
+            speeds = ", ".join(f"{x['slots_per_s']:.0f}" for x in results)
+            spread = f"  (runs: {speeds})" if len(results) > 1 else ""
             print(f"{policy:8s} {runtime + ', 4 proc':16s} {r['slots']:6d} {r['slots_per_s']:9.0f} "
-                  f"{r['p50_ms']:8.2f} {r['p99_ms']:8.2f}", flush=True)
+                  f"{r['p50_ms']:8.2f} {r['p99_ms']:8.2f}{spread}", flush=True)
         r = in_process(policy, args.missions)
         print(f"{policy:8s} {'in-process':16s} {r['slots']:6d} {r['slots_per_s']:9.0f} {'':>8s} {'':>8s}", flush=True)
 

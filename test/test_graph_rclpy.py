@@ -174,8 +174,8 @@ def test_e_the_installed_executables_run_under_rclpy_with_ros_args(tmp_path):
     would not, and would replace the environment's own uav_morl), here on the SingleThreadedExecutor, the other
     executor the runtime can spin."""
     source, prefix = tmp_path / "src", tmp_path / "install"
-    shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(".git", ".venv", "build", "runs", "*.egg-info",
-                                                                 "__pycache__", "docs", "bags"))
+    skip = shutil.ignore_patterns(".git", ".venv", "build", "runs", "*.egg-info", "__pycache__", "docs", "bags")
+    shutil.copytree(ROOT, source, ignore=skip)
     subprocess.run([sys.executable, "setup.py", "-q", "egg_info", "--egg-base", str(source), "build", "--build-base",
                     str(source / "build"), "install", "--prefix", str(prefix), "--single-version-externally-managed",
                     "--record", str(source / "installed.txt")], cwd=source, check=True, capture_output=True,
@@ -224,14 +224,13 @@ def test_launch_starts_every_node_recorder_and_rerun_view_included_on_the_runtim
 
 
 @pytest.mark.parametrize("runtime", ["dds", "rclpy"])
-def test_a_node_with_a_bad_parameter_file_says_why_on_one_line_and_the_launcher_stops_the_others(tmp_path,
-                                                                                                runtime):
+def test_a_node_with_a_bad_parameter_file_says_why_on_one_line_and_the_launcher_stops_the_others(
+        tmp_path, runtime):
     bad = tmp_path / "mission.yaml"
     text = open(os.path.join(ROOT, "params", "mission.yaml")).read()
-    bad.write_text(text.replace("naive_devices: 6", "naive_devices: six").replace("scenario: scenario.yaml",
-                                                                              "scenario: "
-                                                                              + os.path.join(ROOT, "params",
-                                                                                             "scenario.yaml")))
+    scenario = os.path.join(ROOT, "params", "scenario.yaml")
+    bad.write_text(text.replace("naive_devices: 6", "naive_devices: six")
+                   .replace("scenario: scenario.yaml", f"scenario: {scenario}"))
     env = {**os.environ, "ROS_DOMAIN_ID": str(ros_domain())}
     started = time.monotonic()
     run = subprocess.run([sys.executable, "-m", "uav_morl.cli", "launch", "--runtime", runtime, "--params", str(bad),
@@ -249,8 +248,8 @@ def test_a_node_with_a_bad_parameter_file_says_why_on_one_line_and_the_launcher_
 def test_an_unknown_node_or_a_bad_discovery_setting_is_refused_on_one_line(runtime):
     main = [sys.executable, "-m", "uav_morl.runtime.main"]
     cases = [(["harvester", "--runtime", runtime], {}, "unknown node 'harvester'"),
-             (["sim_node", "--runtime", runtime], {"ROS_DOMAIN_ID": "300"}, "ROS_DOMAIN_ID must be an integer in "
-                                                                          "0..232, got '300'"),
+             (["sim_node", "--runtime", runtime], {"ROS_DOMAIN_ID": "300"},
+              "ROS_DOMAIN_ID must be an integer in 0..232, got '300'"),
              (["sim_node", "--runtime", runtime], {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LAN"},
               "ROS_AUTOMATIC_DISCOVERY_RANGE must be one of LOCALHOST, SUBNET, OFF, SYSTEM_DEFAULT")]
     for argv, env, why in cases:
