@@ -7,8 +7,8 @@ training simulator's bit for bit). A policy node that joins a mission late (rest
 from ``/devices/buffers`` and infers from there on.
 
 It acts on the latest *valid* preference from ``/preference`` or from its ``preference`` parameter (set while it
-runs through ROS 2's parameter service); a malformed one (NaN, negative, wrong length,
-zero sum) is refused with a logged reason, counted on ``/mission/status``, and the previous one stays in force.
+runs through ROS 2's parameter service); a malformed one (NaN, negative, wrong length, zero sum) is refused with a
+logged reason, counted on ``/mission/status``, and the previous one stays in force.
 Each command carries the preference it was decided with and the decision latency.
 
 The policy is a checkpoint (``.pt``, served with torch) or its ONNX export (``.onnx``, ``uav-morl export --onnx``,
