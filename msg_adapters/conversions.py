@@ -14,7 +14,8 @@ says which slot it belongs to, so a node never pairs the pose of one slot with t
 Per-device arrays are ``Float64MultiArray`` rather than the Float32 the design suggests: the Shannon rate of a
 float32-rounded SNR differs in the 7th digit, and the graph must be the training MDP bit for bit.
 
-Every ``parse_*`` function raises :class:`MalformedMessage` naming what is wrong; nodes count and log those.
+Every ``parse_*`` function raises :class:`MalformedMessage` naming what is wrong, with values quoted to a short
+prefix (:func:`msg_adapters.quoting.quote`: a refused message may be megabytes); nodes count and log those.
 """
 
 import json
@@ -24,11 +25,14 @@ import numpy as np
 
 from msg_adapters.builtin_interfaces import Time
 from msg_adapters.geometry_msgs import Point, Pose, PoseArray, PoseStamped
+from msg_adapters.quoting import quote
 from msg_adapters.sensor_msgs import BatteryState
 from msg_adapters.std_msgs import (Float32MultiArray, Float64MultiArray, Header, MultiArrayDimension,
                                    MultiArrayLayout, String)
 
 FRAME = "map"
+MAX_JSON_CHARS = 4096
+"""The graph's JSON messages (commands, grants) are ~100 characters; a longer one is refused unparsed."""
 
 
 class MalformedMessage(ValueError):
@@ -58,18 +62,21 @@ def parse_device_array(msg: Float64MultiArray, num_devices: int | None = None,
     amounts; SNRs in dB may be negative). Non-finite values are always refused."""
     dims = msg.layout.dim
     if not dims or not dims[0].label.startswith("slot="):
-        raise MalformedMessage(f"per-device array without a 'slot=<n>' dimension (layout {dims!r})")
-    try:
-        slot = int(dims[0].label[5:])
-    except ValueError:
-        raise MalformedMessage(f"per-device array with slot label {dims[0].label!r}") from None
+        raise MalformedMessage(f"per-device array without a 'slot=<n>' dimension (first label "
+                               f"{quote(dims[0].label) if dims else 'none'})")
+    digits = dims[0].label[5:]
+    if not (digits.isascii() and digits.isdigit() and len(digits) <= 12):
+        raise MalformedMessage(f"per-device array with slot label {quote(dims[0].label)}: expected slot=<n>, n a "
+                               f"non-negative integer")
+    slot = int(digits)
+    if num_devices is not None and len(msg.data) != num_devices:
+        raise MalformedMessage(f"per-device array of slot {slot} holds {len(msg.data):,} values, expected "
+                               f"{num_devices}")
     values = np.asarray(msg.data, dtype=np.float64)
-    if num_devices is not None and len(values) != num_devices:
-        raise MalformedMessage(f"per-device array of slot {slot} holds {len(values)} values, expected {num_devices}")
     if not np.all(np.isfinite(values)):
-        raise MalformedMessage(f"per-device array of slot {slot} holds non-finite values: {values.tolist()}")
+        raise MalformedMessage(f"per-device array of slot {slot} holds non-finite values: {quote(values)}")
     if non_negative and np.any(values < 0):
-        raise MalformedMessage(f"per-device array of slot {slot} holds negative amounts: {values.tolist()}")
+        raise MalformedMessage(f"per-device array of slot {slot} holds negative amounts: {quote(values)}")
     return slot, values
 
 
@@ -93,7 +100,10 @@ def device_poses(device_xy: np.ndarray, slot: int, slot_seconds: float) -> PoseA
 def parse_device_poses(msg: PoseArray) -> np.ndarray:
     if not msg.poses:
         raise MalformedMessage("device positions: an empty PoseArray")
-    return np.array([(p.position.x, p.position.y) for p in msg.poses], dtype=np.float64)
+    xy = np.array([(p.position.x, p.position.y) for p in msg.poses], dtype=np.float64)
+    if not np.all(np.isfinite(xy)):
+        raise MalformedMessage(f"device positions: non-finite coordinates {quote(xy)}")
+    return xy
 
 
 # ---- preference ----------------------------------------------------------------------------------------------
@@ -105,16 +115,16 @@ def preference_message(weights) -> Float32MultiArray:
 
 def parse_preference(msg: Float32MultiArray, num_objectives: int = 2) -> np.ndarray:
     """``[w_data, w_energy]``: finite, non-negative, positive sum; returned normalised (DESIGN.md §6)."""
+    if len(msg.data) != num_objectives:             # before any conversion: a refused one may be megabytes
+        raise MalformedMessage(f"preference must hold {num_objectives} numbers [w_data, w_energy], got "
+                               f"{len(msg.data):,}: {quote(msg.data)}")
     w = np.asarray(msg.data, dtype=np.float64)
-    if len(w) != num_objectives:
-        raise MalformedMessage(f"preference must hold {num_objectives} numbers [w_data, w_energy], got {len(w)}: "
-                               f"{list(msg.data)}")
     if not np.all(np.isfinite(w)):
-        raise MalformedMessage(f"preference must be finite, got {list(msg.data)}")
+        raise MalformedMessage(f"preference must be finite, got {quote(msg.data)}")
     if np.any(w < 0):
-        raise MalformedMessage(f"preference must be non-negative, got {list(msg.data)}")
+        raise MalformedMessage(f"preference must be non-negative, got {quote(msg.data)}")
     if w.sum() <= 0:
-        raise MalformedMessage(f"preference must have a positive sum, got {list(msg.data)}")
+        raise MalformedMessage(f"preference must have a positive sum, got {quote(msg.data)}")
     return w / w.sum()
 
 
@@ -124,20 +134,23 @@ def json_message(**fields) -> String:
 
 
 def parse_json(msg: String, required: tuple[str, ...], what: str) -> dict:
+    if len(msg.data) > MAX_JSON_CHARS:
+        raise MalformedMessage(f"{what}: {len(msg.data):,} characters, at most {MAX_JSON_CHARS:,}: "
+                               f"{quote(msg.data)}")
     try:
         fields = json.loads(msg.data)
-    except json.JSONDecodeError as err:
-        raise MalformedMessage(f"{what}: not JSON ({err}): {msg.data[:80]!r}") from None
+    except (json.JSONDecodeError, RecursionError, ValueError) as err:
+        raise MalformedMessage(f"{what}: not JSON ({quote(str(err))}): {quote(msg.data)}") from None
     if not isinstance(fields, dict):
-        raise MalformedMessage(f"{what}: expected a JSON object, got {msg.data[:80]!r}")
+        raise MalformedMessage(f"{what}: expected a JSON object, got {quote(msg.data)}")
     missing = [k for k in required if k not in fields]
     if missing:
-        raise MalformedMessage(f"{what}: missing {', '.join(missing)} in {msg.data[:80]!r}")
+        raise MalformedMessage(f"{what}: missing {', '.join(missing)} in {quote(msg.data)}")
     return fields
 
 
 def parse_int(fields: dict, key: str, what: str) -> int:
     value = fields[key]
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise MalformedMessage(f"{what}: {key!r} must be an integer, got {value!r}")
+    if isinstance(value, bool) or not isinstance(value, int) or not -2**63 <= value < 2**63:
+        raise MalformedMessage(f"{what}: {key!r} must be an integer, got {quote(value)}")
     return value

@@ -23,6 +23,7 @@ import numpy as np
 from msg_adapters.cdr_template import CdrTemplate
 from msg_adapters.conversions import MalformedMessage
 from msg_adapters.encoded import Encoded
+from msg_adapters.quoting import quote
 from msg_adapters.std_msgs import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
 NUM_ACTIONS = 5
@@ -109,35 +110,54 @@ def _record(k: int, values: dict) -> np.ndarray:
 def parse_transition(msg: Float64MultiArray) -> dict:
     """The record as a dict (ints, bools and lists as the fields' kinds say); ``preference`` None where unknown.
 
-    Raises :class:`MalformedMessage` naming what does not fit the layout."""
+    Raises :class:`MalformedMessage` naming what does not fit the layout, or a value that no slot can have (a
+    non-integer slot or action, a flag or mask entry other than 0/1, a non-finite number outside the preference,
+    a negative delivery)."""
     dims = msg.layout.dim
-    tokens = dims[0].label.split() if len(dims) == 1 else []
+    tokens = dims[0].label.split() if len(dims) == 1 and len(dims[0].label) <= 4 * len(label(64)) else []
     if not tokens or tokens[0] != "slot" or not any(t.startswith("snr:") for t in tokens):
         raise MalformedMessage(f"transition record: expected one dimension labelled 'slot mission step ... snr:<K> "
-                               f"...', got {[d.label[:40] for d in dims]}")
-    try:
-        k = int(next(t for t in tokens if t.startswith("snr:"))[4:])
-    except ValueError:
-        raise MalformedMessage(f"transition record: bad device count in {dims[0].label!r}") from None
+                               f"...', got {len(dims)} dimension(s), the first {quote(dims[0].label) if dims else ''}")
+    count = next(t for t in tokens if t.startswith("snr:"))[4:]
+    if not (count.isascii() and count.isdigit() and 0 < int(count) <= 1024):
+        raise MalformedMessage(f"transition record: bad device count in {quote(dims[0].label)}")
+    k = int(count)
     if dims[0].label != label(k) or dims[0].size != record_size(k):
-        raise MalformedMessage(f"transition record: layout {dims[0].label!r} (size {dims[0].size}) is not the "
+        raise MalformedMessage(f"transition record: layout {quote(dims[0].label)} (size {dims[0].size}) is not the "
                                f"{k}-device layout")
+    if len(msg.data) != record_size(k):
+        raise MalformedMessage(f"transition record: {len(msg.data):,} numbers, the {k}-device layout has "
+                               f"{record_size(k)}")
     data = np.asarray(msg.data, np.float64)
-    if len(data) != record_size(k):
-        raise MalformedMessage(f"transition record: {len(data)} numbers, the {k}-device layout has {record_size(k)}")
     out: dict = {}
     for name, where in offsets(k).items():
         v = data[where]
+        if name == "preference":
+            out[name] = None if np.isnan(v).any() else v.tolist()
+            continue
+        if not np.all(np.isfinite(v)):
+            raise MalformedMessage(f"transition record: {name!r} holds non-finite values {quote(v)}")
+        if name in INTEGERS or name in FLAGS or name in INTEGER_LISTS:
+            low, high = _RANGES.get(name, (0, 1))
+            if not np.all((v == np.round(v)) & (v >= low) & (v <= high)):
+                raise MalformedMessage(f"transition record: {name!r} must hold integers in [{low:g}, {high:g}], got "
+                                       f"{quote(v)}")
         if name in INTEGERS:
             out[name] = int(v[0])
         elif name in FLAGS:
             out[name] = bool(v[0])
         elif name in INTEGER_LISTS:
             out[name] = [int(x) for x in v]
-        elif name == "preference":
-            out[name] = None if np.isnan(v).any() else v.tolist()
         elif len(v) == 1 and name not in _VECTORS:
             out[name] = float(v[0])
         else:
             out[name] = v.tolist()
+    if min(out["collected_by_device"]) < 0 or out["collected"] < 0:
+        raise MalformedMessage(f"transition record: negative deliveries {quote(out['collected_by_device'])}")
     return out
+
+
+_RANGES = {"slot": (0, 2.0 ** 53), "mission": (0, 2.0 ** 53), "step": (0, 2.0 ** 53), "asked": (-2.0 ** 53, 2.0 ** 53),
+           "action": (0, NUM_ACTIONS - 1)}
+"""Integer fields' ranges (flags and masks: 0 or 1). ``asked`` is what the command said (−1: no command), which
+may be any integer: an action out of range is refused and recorded as asked."""

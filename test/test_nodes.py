@@ -134,13 +134,7 @@ def test_a_policy_that_joins_late_takes_the_buffers_once_and_then_infers():
     g.start()
     g.run(until=lambda: len(transitions) >= 30)
     assert sim.counters["timeouts"] == 30
-    g.nodes.append(pol)
-    g.wake[id(pol)] = g.now
-    pol.start(g.nodes[0].bus.__class__(g, pol))
-    for topic, handler in pol.subscriptions().items():
-        g.handlers.setdefault(topic, []).append(handler)
-        for msg in g.latched.get(topic, []):
-            g.queue.append((topic, msg, [handler]))
+    g.join(pol)
     g.run()
     assert pol.counters["resynchronised"] == 1
     late = [tr for tr in transitions if not tr["timed_out"]]

@@ -10,6 +10,17 @@ A node declares the topics it publishes and the handlers of those it subscribes 
 
 A handler that raises :class:`msg_adapters.conversions.MalformedMessage` has refused the message: the runtime
 does nothing more, the node has counted and logged it.
+
+**Hostile input.** No sample may stop a node. The runtimes decode each sample inside their per-sample guard; one
+that does not decode (a string that is not UTF-8, truncated CDR, another type's bytes) is handed to
+:meth:`Node.refuse` instead of a handler. ``refuse`` counts by kind (``undecodable``, ``implausible_slots``, …),
+logs the first refusal of each (topic, kind) and then at most one line per ``REFUSAL_LOG_SECONDS`` with the count
+since, and the counts go out on ``/mission/status``: the runtimes call :meth:`Node.refusals_due` after handling
+what arrived, which publishes the node's status at most once per ``REFUSAL_STATUS_SECONDS`` while refusals are
+new. Values are quoted to a short prefix (:func:`msg_adapters.quoting.quote`).
+
+Before a handler runs, the runtime sets ``arrived_ns``: when the message arrived, in ``time.time_ns()`` terms
+(the writer's source timestamp where the middleware gives one, so queueing in the reader is included).
 """
 
 import time
@@ -17,8 +28,17 @@ from typing import Any, Callable, Protocol
 
 from msg_adapters.builtin_interfaces import Time
 from msg_adapters.diagnostic_msgs import DiagnosticArray, DiagnosticStatus, KeyValue
+from msg_adapters.quoting import quote
 from msg_adapters.std_msgs import Header
 from msg_adapters.topics import STATUS
+
+
+REFUSAL_LOG_SECONDS = 10.0
+"""After the first refusal of a kind on a topic, at most one log line per this many seconds (with the count)."""
+REFUSAL_STATUS_SECONDS = 1.0
+"""While refusals are new, the node's status goes out at most once per this many seconds."""
+STATUS_TEXT = 400
+"""Characters of a status message or value at most."""
 
 
 class Bus(Protocol):
@@ -40,6 +60,8 @@ class Node:
     """After handling what arrived, the runtime waits this long before looking again, so that samples are taken
     many at a time (a recorder: one wake-up per batch instead of one per message; with ``lossless`` nothing is
     dropped meanwhile). 0: handle each sample as it arrives."""
+    arrived_ns: int | None = None
+    """When the message being handled arrived (``time.time_ns()`` terms), set by the runtime before each handler."""
 
     def subscriptions(self) -> dict[str, Callable[[Any], None]]:
         return {}
@@ -53,13 +75,56 @@ class Node:
     def close(self) -> None:
         """Called once by the runtime when the node stops (finished, signalled): release files."""
 
+    # --- refused input ------------------------------------------------------------------------------------
+    def refuse(self, topic: str, kind: str, why: str) -> None:
+        """Count an input refused for ``kind`` (a counter's name, e.g. ``undecodable``); log it rate-limited."""
+        state = self._refusal_state()
+        state["counts"][kind] = state["counts"].get(kind, 0) + 1
+        state["last"] = f"{kind} on {topic}: {why}"[:200]
+        state["new"] = True
+        now = time.monotonic()
+        key = (topic, kind)
+        seen, since = state["logged"].get(key, (None, 0))
+        if seen is None or now - seen >= REFUSAL_LOG_SECONDS:
+            more = f" (and {since:,} more since the last report)" if since else ""
+            self.bus.log("warn", f"refused input on {topic} ({kind}): {why}{more}; such refusals are counted on "
+                                 f"/mission/status and logged at most every {REFUSAL_LOG_SECONDS:g} s")
+            state["logged"][key] = (now, 0)
+        else:
+            state["logged"][key] = (seen, since + 1)
+
+    def refused_sample(self, topic: str, error: Exception) -> None:
+        """A sample of ``topic`` that did not decode (called by the runtimes)."""
+        self.refuse(topic, "undecodable", f"{type(error).__name__}: {quote(str(error))}")
+
+    def refusals_due(self, now: float) -> bool:
+        """Publish the status if refusals are new and the last such status is ``REFUSAL_STATUS_SECONDS`` old;
+        True when it did (called by the runtimes after handling what arrived; ``now`` in their clock)."""
+        state = self._refusal_state()
+        if not state["new"] or now < state["next_status"] or not hasattr(self, "bus"):
+            return False
+        state["new"], state["next_status"] = False, now + REFUSAL_STATUS_SECONDS
+        self.publish_status(f"refused input: {state['last']}", DiagnosticStatus.WARN)
+        return True
+
+    def refusal_values(self) -> dict[str, Any]:
+        state = self._refusal_state()
+        return {**state["counts"], **({"last_input_refused": state["last"]} if state["last"] else {})}
+
+    def _refusal_state(self) -> dict:
+        if "_refusals" not in self.__dict__:                 # per instance (subclasses define their own __init__)
+            self._refusals = {"counts": {}, "last": "", "new": False, "next_status": float("-inf"), "logged": {}}
+        return self._refusals
+
     # --- diagnostics --------------------------------------------------------------------------------------
     def status_values(self) -> dict[str, Any]:
         return {}
 
     def publish_status(self, message: str = "running", level: int = DiagnosticStatus.OK) -> None:
-        values = [KeyValue(str(k), _text(v)) for k, v in self.status_values().items()]
-        status = DiagnosticStatus(level, f"uav_morl/{self.name}", message, "uav_morl", values)
+        merged = {**self.status_values(), **self.refusal_values()}
+        # a safety net under the quoting: no status text grows with what a sender sent
+        values = [KeyValue(str(k)[:STATUS_TEXT], _text(v)[:STATUS_TEXT]) for k, v in merged.items()]
+        status = DiagnosticStatus(level, f"uav_morl/{self.name}", message[:STATUS_TEXT], "uav_morl", values)
         self.bus.publish(STATUS, DiagnosticArray(Header(Time.from_seconds(time.time()), ""), [status]))
 
 

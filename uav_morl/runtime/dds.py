@@ -12,6 +12,12 @@ What makes ROS 2 tools on the same domain see these topics, and what this module
 
 The loop is single-threaded: a WaitSet wakes on data (or at the node's next tick), samples are taken and handed to
 the node's handlers one at a time, then the node is ticked.
+
+Samples are taken as the bytes that came off the wire and decoded one at a time inside the per-sample guard:
+cyclonedds' ``DataReader.take`` decodes a whole take at once, outside any handler, so one sample that does not
+decode (a string that is not UTF-8, truncated CDR, another type's bytes) would raise out of the loop and end the
+node with the take's other samples. Here such a sample is refused and counted (:meth:`Node.refused_sample`) and
+the others are handled.
 """
 
 import os
@@ -19,7 +25,7 @@ import sys
 import time
 import traceback
 
-from cyclonedds.core import GuardCondition, InstanceState, ReadCondition, SampleState, ViewState, WaitSet
+from cyclonedds.core import DDSException, GuardCondition, InstanceState, ReadCondition, SampleState, ViewState, WaitSet
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.pub import DataWriter
 from cyclonedds.qos import Policy, Qos
@@ -30,7 +36,9 @@ from cyclonedds.util import duration
 from msg_adapters.conversions import MalformedMessage
 from msg_adapters.encoded import Encoded
 from uav_morl.nodes.node import Node
+from msg_adapters.quoting import quote
 from msg_adapters.topics import TOPICS, reader_depth, writer_depth
+from uav_morl import UserError
 
 LOOPBACK_CONFIG = (
     "<CycloneDDS><Domain id=\"any\"><General><Interfaces><NetworkInterface name=\"lo\"/></Interfaces>"
@@ -53,15 +61,28 @@ def configure_environment() -> None:
     os.environ.setdefault("CYCLONEDDS_URI", LOOPBACK_CONFIG)
 
 
+class DdsConfigurationError(UserError, ValueError):
+    """``ROS_DOMAIN_ID`` or ``CYCLONEDDS_URI`` that no participant can be made with."""
+
+
 def domain_id() -> int:
     raw = os.environ.get("ROS_DOMAIN_ID", "0") or "0"
-    try:
-        value = int(raw)
-    except ValueError:
-        raise ValueError(f"ROS_DOMAIN_ID must be an integer in 0..232, got {raw!r}") from None
+    value = int(raw) if raw.strip().isascii() and raw.strip().isdigit() and len(raw.strip()) <= 3 else -1
     if not 0 <= value <= 232:
-        raise ValueError(f"ROS_DOMAIN_ID must be an integer in 0..232, got {raw!r}")
+        raise DdsConfigurationError(f"ROS_DOMAIN_ID must be an integer in 0..232, got {quote(raw)}")
     return value
+
+
+def check_cyclonedds_uri() -> None:
+    """Every file ``CYCLONEDDS_URI`` names exists (Cyclone itself only says "Non specific error")."""
+    uri = os.environ.get("CYCLONEDDS_URI", "")
+    for item in (part.strip() for part in uri.split(",")):
+        if not item or item.startswith("<"):                 # inline XML
+            continue
+        path = item[len("file://"):] if item.startswith("file://") else item
+        if not os.path.isfile(os.path.expanduser(path)):
+            raise DdsConfigurationError(f"CYCLONEDDS_URI names {quote(path)}, which is not a file; set it to "
+                                        f"file:///path/to/cyclonedds.xml, to inline <CycloneDDS> XML, or unset it")
 
 
 def dds_topic_name(topic: str) -> str:
@@ -73,7 +94,14 @@ class DdsParticipant:
 
     def __init__(self):
         configure_environment()
-        self.dp = DomainParticipant(domain_id())
+        domain = domain_id()
+        check_cyclonedds_uri()
+        try:
+            self.dp = DomainParticipant(domain)
+        except DDSException:
+            raise DdsConfigurationError(f"Cyclone DDS could not join domain {domain} with CYCLONEDDS_URI = "
+                                        f"{quote(os.environ.get('CYCLONEDDS_URI', ''))} (its own message is "
+                                        f"above)") from None
         self.topics: dict[str, Topic] = {}
         self.writers: dict[str, DataWriter] = {}
 
@@ -158,6 +186,7 @@ class DdsRuntime(DdsParticipant):
         while not self.node.finished and not self.stopping:
             handled = self._drain()
             now = time.monotonic()
+            self.node.refusals_due(now)
             if handled or now >= next_tick:
                 next_tick = now + max(self.node.tick(now), 0.0)
             if self.node.finished:
@@ -174,26 +203,8 @@ class DdsRuntime(DdsParticipant):
         self.flush()
 
     def _drain(self) -> int:
-        if self.node.raw:
-            return self._drain_raw()
-        handled = 0
-        for topic, reader, handler in self.readers:
-            for sample in reader.take(N=256):
-                if not isinstance(sample, TOPICS[topic].type):     # InvalidSample: a writer left
-                    continue
-                handled += 1
-                try:
-                    handler(sample)
-                except MalformedMessage:
-                    pass                                          # refused: the node counted and logged it
-                except Exception:
-                    self.errors += 1
-                    self.log("error", f"handler of {topic} failed:\n{traceback.format_exc()}")
-        return handled
-
-    def _drain_raw(self) -> int:
-        """The CDR bytes as they came off the wire, with the writer's timestamp (ns since the epoch): no
-        deserialising, for a recorder."""
+        """Take what every reader holds as bytes and hand it over sample by sample: decoded inside the guard
+        (a raw node, a recorder, gets the bytes with the writer's timestamp in ns since the epoch)."""
         from cyclonedds._clayer import ddspy_take
         mask = SampleState.Any | ViewState.Any | InstanceState.Any
         handled = 0
@@ -204,8 +215,25 @@ class DdsRuntime(DdsParticipant):
                 self.log("error", f"taking {topic} failed (DDS code {got})")
                 continue
             self.full_take = self.full_take or len(got) == 256
+            cls = TOPICS[topic].type
             for data, info in got:
-                if info.valid_data:
-                    handled += 1
-                    handler(bytes(data), info.source_timestamp)
+                if not info.valid_data:                           # a writer left (InvalidSample)
+                    continue
+                handled += 1
+                try:
+                    if self.node.raw:
+                        handler(bytes(data), info.source_timestamp)
+                        continue
+                    try:
+                        msg = cls.deserialize(data)
+                    except Exception as err:                      # not this type's CDR: refused, counted
+                        self.node.refused_sample(topic, err)
+                        continue
+                    self.node.arrived_ns = info.source_timestamp
+                    handler(msg)
+                except MalformedMessage:
+                    pass                                          # refused: the node counted and logged it
+                except Exception:
+                    self.errors += 1
+                    self.log("error", f"handler of {topic} failed:\n{traceback.format_exc()[-4000:]}")
         return handled

@@ -1,11 +1,14 @@
 """An in-process bus: the four nodes in one process, messages through a FIFO, time virtual.
 
 Not a middleware — the logic's test bench and the fast path when no process boundary is wanted. Every message
-is serialised to CDR and back on its way, as DDS would, so a node can never share an object with another.
-When the queue is empty the virtual clock jumps to the earliest time a node asked to be ticked at, so lockstep
-timeouts cost no wall-clock time.
+is serialised to CDR on its way and decoded on delivery, as DDS would, so a node can never share an object with
+another node's publisher. Decoding happens inside the per-delivery guard: bytes that do not decode (injected with
+:meth:`LocalGraph.inject`) are refused and counted by each subscribing node (:meth:`Node.refused_sample`), as the
+DDS runtime does. When the queue is empty the virtual clock jumps to the earliest time a node asked to be ticked
+at, so lockstep timeouts cost no wall-clock time.
 """
 
+import time
 from collections import deque
 from typing import Any, Callable
 
@@ -20,57 +23,84 @@ class LocalGraph:
         self.nodes = nodes
         self.queue: deque = deque()
         self.now = 0.0
-        self.handlers: dict[str, list[Callable]] = {}
+        self.handlers: dict[str, list[tuple[Node, Callable]]] = {}
         self.taps: dict[str, list[Callable]] = {}
-        self.latched: dict[str, list[Any]] = {}
+        self.latched: dict[str, list[tuple[bytes, int]]] = {}
         self.refused: dict[str, int] = {}
+        self.undecodable: dict[str, int] = {}
         self._log = log or (lambda node, level, text: None)
         self.wake = {id(n): 0.0 for n in nodes}
 
     def tap(self, topic: str, callback: Callable[[Any], None]) -> None:
-        """See every message on ``topic`` (a test's or a recorder's subscription)."""
+        """See every message on ``topic`` that decodes (a test's or a recorder's subscription)."""
         self.taps.setdefault(topic, []).append(callback)
 
     def inject(self, topic: str, msg: Any) -> None:
-        """Publish from outside the graph (``uav-morl preference``'s role)."""
+        """Publish from outside the graph (``uav-morl preference``'s role): a message, or CDR bytes (with their
+        encapsulation header) as a probe would write them."""
         self._publish(topic, msg)
 
     def start(self) -> None:
         for node in self.nodes:
-            node.start(_Port(self, node))
-            for topic, handler in node.subscriptions().items():
-                if node.raw:
-                    handler = (lambda h: lambda msg: h(msg.serialize()))(handler)
-                self.handlers.setdefault(topic, []).append(handler)
-                for msg in self.latched.get(topic, []):       # transient local: late joiners get the history
-                    self.queue.append((topic, msg, [handler]))
+            self._subscribe(node)
+
+    def join(self, node: Node) -> None:
+        """A node that joins the running graph late (a restarted one): it gets the latched topics' history."""
+        self.nodes.append(node)
+        self.wake[id(node)] = self.now
+        self._subscribe(node)
+
+    def _subscribe(self, node: Node) -> None:
+        node.start(_Port(self, node))
+        for topic, handler in node.subscriptions().items():
+            self.handlers.setdefault(topic, []).append((node, handler))
+            for cdr, sent in self.latched.get(topic, []):       # transient local: late joiners get the history
+                self.queue.append((topic, cdr, sent, [(node, handler)]))
 
     def _publish(self, topic: str, msg: Any) -> None:
         spec = TOPICS[topic]
-        wire = msg.decode() if isinstance(msg, Encoded) else type(msg).deserialize(msg.serialize())
+        if isinstance(msg, (bytes, bytearray)):
+            cdr = bytes(msg)
+        else:
+            cdr = msg.cdr if isinstance(msg, Encoded) else msg.serialize()
+        sent = time.time_ns()
         if spec.latched:
-            self.latched.setdefault(topic, []).append(wire)
-        self.queue.append((topic, wire, list(self.handlers.get(topic, []))))
+            self.latched.setdefault(topic, []).append((cdr, sent))
+        self.queue.append((topic, cdr, sent, list(self.handlers.get(topic, []))))
 
     def run(self, until: Callable[[], bool] | None = None, max_time: float = 1e9) -> None:
         """Deliver and tick until every node is finished (or ``until()``), the clock capped at ``max_time``."""
         until = until or (lambda: any(n.finished for n in self.nodes) and not self.queue)
         while not until() and self.now <= max_time:
             if self.queue:
-                topic, msg, handlers = self.queue.popleft()
-                for tap in self.taps.get(topic, []):
-                    tap(msg)
-                for handler in handlers:
-                    try:
-                        handler(msg)
-                    except MalformedMessage:
-                        self.refused[topic] = self.refused.get(topic, 0) + 1
+                self._deliver(*self.queue.popleft())
                 continue
             for node in self.nodes:
+                node.refusals_due(self.now)
                 if self.wake[id(node)] <= self.now:
                     self.wake[id(node)] = self.now + max(node.tick(self.now), 1e-6)
             if not self.queue:
                 self.now = max(self.now, min(self.wake.values()))
+
+    def _deliver(self, topic: str, cdr: bytes, sent: int, handlers: list[tuple[Node, Callable]]) -> None:
+        try:
+            msg = TOPICS[topic].type.deserialize(cdr)
+        except Exception as err:                       # not this type's CDR: every subscriber refuses it
+            self.undecodable[topic] = self.undecodable.get(topic, 0) + 1
+            for node, handler in handlers:
+                if node.raw:
+                    handler(cdr)
+                else:
+                    node.refused_sample(topic, err)
+            return
+        for tap in self.taps.get(topic, []):
+            tap(msg)
+        for node, handler in handlers:
+            node.arrived_ns = sent
+            try:
+                handler(cdr if node.raw else msg)
+            except MalformedMessage:
+                self.refused[topic] = self.refused.get(topic, 0) + 1
 
 
 class _Port:
