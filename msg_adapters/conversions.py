@@ -36,7 +36,12 @@ MAX_JSON_CHARS = 4096
 
 
 class MalformedMessage(ValueError):
-    """A message that cannot be used; the text says which field and value."""
+    """A message that cannot be used; the text says which field and value, ``kind`` (optional) which check
+    failed, for logs that report each kind once."""
+
+    def __init__(self, text: str, kind: str = ""):
+        super().__init__(text)
+        self.kind = kind
 
 
 # ---- time and slots ----------------------------------------------------------------------------------------
@@ -117,14 +122,14 @@ def parse_preference(msg: Float32MultiArray, num_objectives: int = 2) -> np.ndar
     """``[w_data, w_energy]``: finite, non-negative, positive sum; returned normalised (DESIGN.md §6)."""
     if len(msg.data) != num_objectives:             # before any conversion: a refused one may be megabytes
         raise MalformedMessage(f"preference must hold {num_objectives} numbers [w_data, w_energy], got "
-                               f"{len(msg.data):,}: {quote(msg.data)}")
+                               f"{len(msg.data):,}: {quote(msg.data)}", "length")
     w = np.asarray(msg.data, dtype=np.float64)
     if not np.all(np.isfinite(w)):
-        raise MalformedMessage(f"preference must be finite, got {quote(msg.data)}")
+        raise MalformedMessage(f"preference must be finite, got {quote(msg.data)}", "non-finite")
     if np.any(w < 0):
-        raise MalformedMessage(f"preference must be non-negative, got {quote(msg.data)}")
+        raise MalformedMessage(f"preference must be non-negative, got {quote(msg.data)}", "negative")
     if w.sum() <= 0:
-        raise MalformedMessage(f"preference must have a positive sum, got {quote(msg.data)}")
+        raise MalformedMessage(f"preference must have a positive sum, got {quote(msg.data)}", "zero sum")
     return w / w.sum()
 
 

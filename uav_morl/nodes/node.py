@@ -13,9 +13,10 @@ does nothing more, the node has counted and logged it.
 
 **Hostile input.** No sample may stop a node. The runtimes decode each sample inside their per-sample guard; one
 that does not decode (a string that is not UTF-8, truncated CDR, another type's bytes) is handed to
-:meth:`Node.refuse` instead of a handler. ``refuse`` counts by kind (``undecodable``, ``implausible_slots``, …),
-logs the first refusal of each (topic, kind) and then at most one line per ``REFUSAL_LOG_SECONDS`` with the count
-since, and the counts go out on ``/mission/status``: the runtimes call :meth:`Node.refusals_due` after handling
+:meth:`Node.refused_sample` instead of a handler. Nodes refuse what they cannot use through :meth:`Node.refuse`,
+which counts in the node's counters (``undecodable``, ``implausible_slots``, ``malformed``, …), logs the first
+refusal of each kind on a topic and then at most one line per ``REFUSAL_LOG_SECONDS`` with the count since, and
+the counts go out on ``/mission/status``: the runtimes call :meth:`Node.refusals_due` after handling
 what arrived, which publishes the node's status at most once per ``REFUSAL_STATUS_SECONDS`` while refusals are
 new. Values are quoted to a short prefix (:func:`msg_adapters.quoting.quote`).
 
@@ -76,26 +77,31 @@ class Node:
         """Called once by the runtime when the node stops (finished, signalled): release files."""
 
     # --- refused input ------------------------------------------------------------------------------------
-    def refuse(self, topic: str, kind: str, why: str) -> None:
-        """Count an input refused for ``kind`` (a counter's name, e.g. ``undecodable``); log it rate-limited."""
+    def refuse(self, topic: str, counter: str, why: str, kind: str = "", what: str = "a message") -> None:
+        """Count a refused input in the node's ``counters[counter]`` (a node without ``counters``: the base's own)
+        and log it: the first of each ``kind`` (default: the counter) on a topic at once, then at most one line
+        per ``REFUSAL_LOG_SECONDS`` with the count since. ``why`` must quote values short already."""
         state = self._refusal_state()
-        state["counts"][kind] = state["counts"].get(kind, 0) + 1
-        state["last"] = f"{kind} on {topic}: {why}"[:200]
+        counters = getattr(self, "counters", None)
+        counters = counters if isinstance(counters, dict) else state["counts"]
+        counters[counter] = counters.get(counter, 0) + 1
+        state["last"] = f"{counter} on {topic}: {why}"[:STATUS_TEXT]
         state["new"] = True
         now = time.monotonic()
-        key = (topic, kind)
+        key = (topic, counter, kind)
         seen, since = state["logged"].get(key, (None, 0))
         if seen is None or now - seen >= REFUSAL_LOG_SECONDS:
-            more = f" (and {since:,} more since the last report)" if since else ""
-            self.bus.log("warn", f"refused input on {topic} ({kind}): {why}{more}; such refusals are counted on "
-                                 f"/mission/status and logged at most every {REFUSAL_LOG_SECONDS:g} s")
+            more = f" ({since:,} more like it since the last report)" if since else ""
+            self.bus.log("warn", f"refused {what} on {topic} ({counter}): {why}{more}"[:2 * STATUS_TEXT]
+                         + f" [counted on /mission/status; logged at most every {REFUSAL_LOG_SECONDS:g} s]")
             state["logged"][key] = (now, 0)
         else:
             state["logged"][key] = (seen, since + 1)
 
     def refused_sample(self, topic: str, error: Exception) -> None:
         """A sample of ``topic`` that did not decode (called by the runtimes)."""
-        self.refuse(topic, "undecodable", f"{type(error).__name__}: {quote(str(error))}")
+        self.refuse(topic, "undecodable", f"{type(error).__name__}: {quote(str(error))}", kind=type(error).__name__,
+                    what="a sample that does not decode")
 
     def refusals_due(self, now: float) -> bool:
         """Publish the status if refusals are new and the last such status is ``REFUSAL_STATUS_SECONDS`` old;

@@ -8,7 +8,10 @@ from ``/devices/buffers`` and infers from there on.
 
 It acts on the latest *valid* preference from ``/preference``; a malformed one (NaN, negative, wrong length,
 zero sum) is refused with a logged reason, counted on ``/mission/status``, and the previous one stays in force.
-Each command carries the preference it was decided with and the decision latency.
+Each command carries the preference it was decided with and the decision latency: from the arrival of the last
+input the decision needed (the runtime's ``arrived_ns``, queueing in the reader included) to the command's
+publication. A slot outside the mission's window is refused (:mod:`uav_morl.nodes.window`), as are poses off the
+area and batteries outside [0, b0].
 """
 
 import time
@@ -17,8 +20,10 @@ import numpy as np
 
 from msg_adapters import conversions as cv
 from msg_adapters import topics as tp
+from msg_adapters.quoting import quote
 from uav_morl.nodes.node import Node
 from uav_morl.nodes.params import PolicyParams
+from uav_morl.nodes.window import IMPLAUSIBLE, NEW, MissionWindow
 from uav_morl.scenario import Scenario
 from uav_morl.sim.observation import observation_size, observe_into
 from uav_morl.sim.uav import NUM_ACTIONS, action_mask_into, battery_to_destination
@@ -66,8 +71,9 @@ class PolicyServer(Node):
         self.obs = np.zeros(observation_size(self.scenario.num_devices), np.float32)
         self.mask = np.zeros(NUM_ACTIONS, np.uint8)
         self.latencies_ms: list[float] = []
+        self.window = MissionWindow(self.scenario.max_steps)
         self.counters = {"decisions": 0, "preferences_accepted": 0, "preferences_refused": 0, "malformed": 0,
-                         "resynchronised": 0}
+                         "implausible_slots": 0, "resynchronised": 0}
         self.last_refusal = ""
         self._warm_up()
 
@@ -100,10 +106,9 @@ class PolicyServer(Node):
         try:
             w = cv.parse_preference(msg)
         except cv.MalformedMessage as err:
-            self.counters["preferences_refused"] += 1
             self.last_refusal = str(err)
-            self.bus.log("warn", f"refused a preference ({err}); keeping {self.preference.round(3).tolist()}")
-            self.publish_status(f"refused a preference: {err}")
+            self.refuse(tp.PREFERENCE, "preferences_refused",
+                        f"{err}; keeping {self.preference.round(3).tolist()}", kind=err.kind, what="a preference")
             raise
         self.preference = w
         self.preference_source = "/preference"
@@ -114,50 +119,88 @@ class PolicyServer(Node):
     # --- the mission's state ------------------------------------------------------------------------------
     def on_positions(self, msg):
         t0 = cv.slot_of(msg.header, self.scenario.slot)
-        if self.mission_start is not None and t0 <= self.mission_start:
+        kind = self.window.classify(t0)
+        if kind == IMPLAUSIBLE:
+            self.refuse(tp.DEVICE_POSITIONS, "implausible_slots", f"a mission start at {self.window.describe(t0)}")
             return
-        self.device_xy = cv.parse_device_poses(msg)
+        if kind != NEW:
+            return
+        try:
+            xy = cv.parse_device_poses(msg)
+            if len(xy) != self.scenario.num_devices:
+                raise cv.MalformedMessage(f"device positions: {len(xy):,} devices, the scenario has "
+                                          f"{self.scenario.num_devices}")
+        except cv.MalformedMessage as err:
+            self.refuse(tp.DEVICE_POSITIONS, "malformed", str(err))
+            raise
+        self.window.open(t0)
+        self.device_xy = xy
         self.mission_start = t0
         self.remaining = np.full(len(self.device_xy), self.scenario.initial_data)
         self.known_through = t0
         self.synced = False                        # until the first decision shows whether history is missing
         self.reset_policy()
         for table in (self.pose, self.battery, self.snr, self.pending_collected, self.buffers):
-            for old in [s for s in table if s < t0]:
+            for old in [s for s in table if not self.window.holds(s)]:
                 del table[old]
         self._try_decide()
 
     def on_collected(self, msg):
-        slot, values = self._device_array(msg, non_negative=True)
-        self.pending_collected[slot] = values
-        self._try_decide()
+        slot, values = self._device_array(msg, tp.DEVICE_COLLECTED, non_negative=True)
+        if self._plausible(tp.DEVICE_COLLECTED, slot):
+            self.pending_collected[slot] = values
+            self._try_decide()
 
     def on_buffers(self, msg):
-        slot, values = self._device_array(msg, non_negative=True)
-        self.buffers[slot] = values
-        for old in [s for s in self.buffers if s < slot - 20]:
-            del self.buffers[old]
-        self._try_decide()
+        slot, values = self._device_array(msg, tp.DEVICE_BUFFERS, non_negative=True)
+        if self._plausible(tp.DEVICE_BUFFERS, slot):
+            self.buffers[slot] = values
+            for old in [s for s in self.buffers if s < slot - 20]:
+                del self.buffers[old]
+            self._try_decide()
 
     def on_pose(self, msg):
-        self.pose[cv.slot_of(msg.header, self.scenario.slot)] = (msg.pose.position.x, msg.pose.position.y)
-        self._try_decide()
+        s, p = self.scenario, msg.pose.position
+        x, y, slot = p.x, p.y, cv.slot_of(msg.header, self.scenario.slot)
+        if not (-s.step_length <= x <= s.area_x + s.step_length and -s.step_length <= y <= s.area_y + s.step_length):
+            self.refuse(tp.UAV_POSE, "malformed", f"a pose at ({quote(x)}, {quote(y)}) m, off the area")
+            raise cv.MalformedMessage("pose off the area")
+        if self._plausible(tp.UAV_POSE, slot):
+            self.pose[slot] = (x, y)
+            self._try_decide()
 
     def on_battery(self, msg):
-        self.battery[cv.slot_of(msg.header, self.scenario.slot)] = float(msg.charge)
-        self._try_decide()
+        charge, slot = float(msg.charge), cv.slot_of(msg.header, self.scenario.slot)
+        if not 0.0 <= charge <= self.scenario.battery_capacity:
+            self.refuse(tp.UAV_BATTERY, "malformed", f"a charge of {quote(charge)} outside [0, "
+                                                     f"{self.scenario.battery_capacity:g}]")
+            raise cv.MalformedMessage("charge out of range")
+        if self._plausible(tp.UAV_BATTERY, slot):
+            self.battery[slot] = charge
+            self._try_decide()
 
     def on_snr(self, msg):
-        slot, values = self._device_array(msg)
-        self.snr[slot] = values
-        self._try_decide()
+        slot, values = self._device_array(msg, tp.CHANNEL_SNR)
+        if self._plausible(tp.CHANNEL_SNR, slot):
+            self.snr[slot] = values
+            self._try_decide()
 
-    def _device_array(self, msg, non_negative=False):
+    def _plausible(self, topic: str, slot: int) -> bool:
+        """Inside the mission's window; before the first mission is known, kept in tables of bounded size."""
+        if not self.window.holds(slot):
+            self.refuse(topic, "implausible_slots", self.window.describe(slot))
+            return False
+        if self.window.start is None:
+            for table in (self.pose, self.battery, self.snr, self.pending_collected, self.buffers):
+                if len(table) > 4 * (self.scenario.max_steps + 2):
+                    del table[min(table)]
+        return True
+
+    def _device_array(self, msg, topic, non_negative=False):
         try:
             return cv.parse_device_array(msg, self.scenario.num_devices, non_negative)
         except cv.MalformedMessage as err:
-            self.counters["malformed"] += 1
-            self.bus.log("warn", f"refused a device array: {err}")
+            self.refuse(topic, "malformed", str(err))
             raise
 
     # --- deciding -----------------------------------------------------------------------------------------
@@ -190,11 +233,11 @@ class PolicyServer(Node):
                  and t >= self.mission_start]
         if ready:
             t = max(ready)
-            started = time.perf_counter()
+            entered = time.time_ns()
             if self._buffers_known_at(t):
-                self._decide(t, started)
+                self._decide(t, self.arrived_ns if self.arrived_ns is not None else entered)
 
-    def _decide(self, t, started):
+    def _decide(self, t, arrived):
         s = self.scenario
         x, y = self.pose[t]
         i, j = int(round(x / s.step_length)), int(round(y / s.step_length))
@@ -206,7 +249,9 @@ class PolicyServer(Node):
                      s.battery_capacity, s.initial_data, s.length_scale, s.snr_threshold_db)
         action_mask_into(self.mask, i, j, battery, fi, fj, *s.lattice_shape, s.move_cost, s.hover_cost)
         action = int(self.act(self.obs, self.mask, self.preference.astype(np.float32)))
-        latency = (time.perf_counter() - started) * 1e3
+        # from the arrival of the input that completed the slot (it is being handled now), queueing included; a
+        # runtime that does not say when a message arrived leaves the time this handler began deciding
+        latency = max(time.time_ns() - arrived, 0) / 1e6
         self.bus.publish(tp.UAV_CMD, cv.json_message(slot=t, action=action,
                                                      preference=[float(v) for v in self.preference],
                                                      latency_ms=latency))

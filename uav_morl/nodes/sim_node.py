@@ -86,15 +86,16 @@ class Simulator(Node):
     # --- inputs -------------------------------------------------------------------------------------------
     def on_status(self, msg):
         for name in status_dict(msg):
-            self.heard.add(name.removeprefix("uav_morl/"))
+            name = name.removeprefix("uav_morl/")
+            if name in self.p.wait_for:              # only the peers waited for: the set cannot grow with input
+                self.heard.add(name)
 
     def on_command(self, msg):
         try:
             fields = cv.parse_json(msg, ("slot", "action"), "command")
             slot, action = cv.parse_int(fields, "slot", "command"), cv.parse_int(fields, "action", "command")
         except cv.MalformedMessage as err:
-            self.counters["malformed"] += 1
-            self.bus.log("warn", f"refused a command: {err}")
+            self.refuse(tp.UAV_CMD, "malformed", str(err))
             raise
         if self.phase != FLYING or slot != self.slot or self.command is not None:
             self.counters["stale_commands"] += 1
@@ -110,8 +111,7 @@ class Simulator(Node):
         try:
             slot, values = cv.parse_device_array(msg, self.scenario.num_devices, non_negative=True)
         except cv.MalformedMessage as err:
-            self.counters["malformed"] += 1
-            self.bus.log("warn", f"refused a collection: {err}")
+            self.refuse(tp.DEVICE_COLLECTED, "malformed", str(err))
             raise
         if self.phase == FLYING and slot == self.slot and self.collected is None:
             self.collected = values
@@ -319,7 +319,7 @@ class Simulator(Node):
         return values
 
     def publish_status(self, message="running", level=DiagnosticStatus.OK):
-        if self.counters["timeouts"] or self.counters["refused"] or self.counters["malformed"]:
+        if any(self.counters.get(k) for k in ("timeouts", "refused", "malformed", "undecodable")):
             level = max(level, DiagnosticStatus.WARN)
         super().publish_status(message, level)
 
