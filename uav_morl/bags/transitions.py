@@ -73,27 +73,31 @@ def transitions_from_bags(paths, scenario: Scenario, damage: list | None = None)
 def missions_of(path: Path, s: Scenario, damage, malformed: list | None = None) -> list[tuple[np.ndarray, list[dict]]]:
     """The bag's missions, each (device positions, its transition records in slot order).
 
-    A record that does not parse is refused and its reason appended to ``malformed`` (its mission then has a gap
-    and is left out whole: without that slot the buffers after it are unknown).
+    A record that does not parse or decode is refused and its reason appended to ``malformed`` (its mission then
+    has a gap and is left out whole: without that slot the buffers after it are unknown); so is a positions message
+    that is empty or holds another number of devices than the scenario (its mission is then not in the bag).
 
     A transition belongs to the mission with the latest start slot not after its own slot — not to whatever
     came before it in the file: a recorder may write a mission's last transition after the next mission's
     positions (they are published in the same instant on different topics)."""
     starts: dict[int, np.ndarray] = {}
     records: list[dict] = []
-    for m in read_bag(path, topics={tp.DEVICE_POSITIONS, tp.TRANSITION}, damage=damage):
-        if m.topic == tp.DEVICE_POSITIONS:
-            t0 = cv.slot_of(m.msg.header, s.slot)
-            xy = cv.parse_device_poses(m.msg)
-            if len(xy) != s.num_devices:
-                raise ValueError(f"{path}: a mission with {len(xy)} devices, the scenario has {s.num_devices}")
-            starts.setdefault(t0, xy)                         # a latched copy repeats the same mission
-            continue
+    undecodable: list = []
+    for m in read_bag(path, topics={tp.DEVICE_POSITIONS, tp.TRANSITION}, damage=damage, undecodable=undecodable):
         try:
-            records.append(parse_transition(m.msg))
+            if m.topic == tp.DEVICE_POSITIONS:
+                xy = cv.parse_device_poses(m.msg)
+                if len(xy) != s.num_devices:
+                    raise cv.MalformedMessage(f"a mission with {len(xy):,} devices, the scenario has "
+                                              f"{s.num_devices}")
+                starts.setdefault(cv.slot_of(m.msg.header, s.slot), xy)   # a latched copy repeats the mission
+            else:
+                records.append(_fits(parse_transition(m.msg), s))
         except cv.MalformedMessage as err:
             if malformed is not None:
                 malformed.append(f"{path.name}, {m.topic} logged at {m.log_time_ns} ns: {err}")
+    if malformed is not None:
+        malformed.extend(str(u) for u in undecodable)
     order = sorted(starts)
     missions = {t0: (starts[t0], []) for t0 in order}
     for tr in sorted(records, key=lambda r: r["slot"]):
@@ -101,6 +105,19 @@ def missions_of(path: Path, s: Scenario, damage, malformed: list | None = None) 
         if owner is not None:
             missions[owner][1].append(tr)
     return [missions[t0] for t0 in order]
+
+
+def _fits(tr: dict, s: Scenario) -> dict:
+    """A record of this scenario: its devices, positions on the area, a battery in [0, b0]."""
+    if len(tr["snr"]) != s.num_devices:
+        raise cv.MalformedMessage(f"a record of {len(tr['snr'])} devices, the scenario has {s.num_devices}")
+    for key in ("position", "next_position"):
+        x, y = tr[key]
+        if not (0 <= x <= s.area_x and 0 <= y <= s.area_y):
+            raise cv.MalformedMessage(f"{key} ({x:g}, {y:g}) m lies off the area")
+    if not 0 <= tr["battery"] <= s.battery_capacity:
+        raise cv.MalformedMessage(f"battery {tr['battery']:g} outside [0, {s.battery_capacity:g}]")
+    return tr
 
 
 def _one_bag(path: Path, s: Scenario, out: Transitions, damage) -> None:

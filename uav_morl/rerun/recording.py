@@ -11,7 +11,14 @@ Entities, all on the ``slot`` timeline (sequence = the graph's slot counter):
   ``plots/preference/w_data``, ``plots/preference/w_energy`` — time series.
 
 The default blueprint puts the 3-D view beside the four time-series views.
+
+A message that does not decode or cannot be used (an empty PoseArray, a malformed transition record, another
+number of devices than the scenario's) is skipped and counted (``refused``, with the reasons in
+:attr:`RerunLogger.refusals`); the rest of the bag is replayed. ``replay`` writes its ``.rrd`` beside the target
+and moves it into place only when the replay succeeded, so a failure leaves no partial recording behind.
 """
+
+import os
 
 from pathlib import Path
 
@@ -61,7 +68,8 @@ class RerunLogger:
         self.rec, self.s = rec, scenario
         self.rr = _Bound(rr, rec)
         self.counts = {"buildings": log_city(self.rr, scenario, City.load(scenario.city_path)), "missions": 0,
-                       "slots": 0}
+                       "slots": 0, "refused": 0}
+        self.refusals: list[str] = []                            # the first few reasons
         for name in ("battery", "collected"):
             self.rr.log(f"plots/{name}", rr.SeriesLines(names=name), static=True)
         for d in range(scenario.num_devices):
@@ -78,7 +86,10 @@ class RerunLogger:
         t0 = cv.slot_of(msg.header, self.s.slot)
         if self.mission_start is not None and t0 <= self.mission_start:
             return                                               # a latched copy of the mission in progress
-        self.mission_start, self.device_xy = t0, cv.parse_device_poses(msg)
+        xy = cv.parse_device_poses(msg)
+        if len(xy) != self.s.num_devices:
+            raise cv.MalformedMessage(f"device positions: {len(xy):,} devices, the scenario has {self.s.num_devices}")
+        self.mission_start, self.device_xy = t0, xy
         self.remaining = np.full(len(self.device_xy), self.s.initial_data)
         self.path, self.collected_total = [], 0.0
         self.counts["missions"] += 1
@@ -93,6 +104,9 @@ class RerunLogger:
         tr = parse_transition(msg)
         if self.device_xy is None:
             return
+        if len(tr["snr"]) != self.s.num_devices:
+            raise cv.MalformedMessage(f"transition record: {len(tr['snr'])} devices, the scenario has "
+                                      f"{self.s.num_devices}")
         rr, s = self.rr, self.s
         slot = tr["slot"]
         self.rec.set_time("slot", sequence=slot)
@@ -128,6 +142,11 @@ class RerunLogger:
             rr.log("plots/battery", rr.Scalars(tr["battery"] - tr["energy"]))
             rr.log("plots/collected", rr.Scalars(self.collected_total))
 
+    def refuse(self, reason: str) -> None:
+        self.counts["refused"] += 1
+        if len(self.refusals) < 5:
+            self.refusals.append(reason)
+
     def _uav(self):
         rr = self.rr
         rr.log("world/uav", rr.Points3D([self.path[-1]], colors=[(220, 30, 30)], radii=5))
@@ -156,18 +175,40 @@ def open_stream(name: str, save: str | Path | None = None, spawn: bool = False):
 
 def replay(bag: str | Path, scenario: Scenario | None = None, save: str | Path | None = None, spawn: bool = False,
            damage: list | None = None) -> dict:
-    """Write (``save``) or show (``spawn``) the bag's missions; returns what was logged, counted."""
+    """Write (``save``) or show (``spawn``) the bag's missions; returns what was logged, counted (``refused``:
+    messages skipped, their first reasons under ``refusals``)."""
     scenario = scenario or Scenario.load()
-    rec = open_stream(f"replay-{Path(bag).stem}", save, spawn)
-    logger = RerunLogger(rec, scenario)
-    handlers = {tp.DEVICE_POSITIONS: logger.positions, tp.TRANSITION: logger.transition,
-                tp.PREFERENCE: logger.preference_message}
-    for m in read_bag(bag, topics=set(handlers), damage=damage):
-        handlers[m.topic](m.msg)
-    rec.flush()
-    if save is not None:
-        rec.disconnect()
-    return logger.counts
+    bag = Path(bag)
+    if not bag.is_file():
+        raise FileNotFoundError(f"bag not found: {bag}")
+    with open(bag, "rb") as fh:
+        fh.read(1)                                              # unreadable: fail before anything is written
+    partial = None if save is None else Path(save).with_name(f".{Path(save).name}.{os.getpid()}.partial.rrd")
+    rec = None
+    try:
+        rec = open_stream(f"replay-{bag.stem}", partial, spawn)
+        logger = RerunLogger(rec, scenario)
+        handlers = {tp.DEVICE_POSITIONS: logger.positions, tp.TRANSITION: logger.transition,
+                    tp.PREFERENCE: logger.preference_message}
+        undecodable: list = []
+        for m in read_bag(bag, topics=set(handlers), damage=damage, undecodable=undecodable):
+            try:
+                handlers[m.topic](m.msg)
+            except cv.MalformedMessage as err:
+                logger.refuse(f"{m.topic} logged at {m.log_time_ns} ns: {err}")
+        for u in undecodable:
+            logger.refuse(str(u))
+        rec.flush()
+        if save is not None:
+            rec.disconnect()
+            os.replace(partial, save)
+            partial = None
+    finally:
+        if partial is not None:                                 # failed: no partial recording is left behind
+            if rec is not None:
+                rec.disconnect()
+            partial.unlink(missing_ok=True)
+    return {**logger.counts, "refusals": logger.refusals}
 
 
 class _Bound:
