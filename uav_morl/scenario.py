@@ -13,6 +13,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from msg_adapters.quoting import quote
+from uav_morl import UserError
 from uav_morl.ros_params import node_parameters
 
 #: Node name whose section (or the ``/**`` wildcard) holds the scenario in a parameter file.
@@ -21,8 +25,29 @@ PARAMS_DIR = Path(__file__).resolve().parent.parent / "params"
 DEFAULT_SCENARIO_FILE = PARAMS_DIR / "scenario.yaml"
 
 
-class ScenarioError(ValueError):
+class ScenarioError(UserError, ValueError):
     """A scenario parameter with an invalid value; the message names the key and the value."""
+
+
+RANGES: dict[str, tuple[float, float | str, str]] = {
+    "area_x": (0, 5000.0, " m"), "area_y": (0, 5000.0, " m"), "altitude": (0, 1000.0, " m"),
+    "step_length": (0, 500.0, " m"), "battery_capacity": (0, 1e6, " battery units"),
+    "move_cost": (0, "battery_capacity", " battery units"), "hover_cost": (0, "battery_capacity", " battery units"),
+    "num_devices": (1, 64, " devices"), "initial_data": (0, 1e12, " data units"),
+    "transmit_power_dbm": (-50.0, 60.0, " dBm"), "noise_power_dbm": (-200.0, 30.0, " dBm"),
+    "bandwidth_factor": (0, 1e9, ""), "slot": (0, 3600.0, " s"), "snr_threshold_db": (-50.0, 100.0, " dB"),
+    "path_loss_exponent": (1.0, 10.0, ""), "gain_at_1m_db": (-200.0, 0.0, " dB"),
+    "shadowing_variance_db2": (0, 100.0, " dB²"), "max_steps": (1, 10_000, " slots"),
+}
+"""Physical range of every number (low, high — a number or the key it may not exceed — and unit); a lower bound
+of 0 means "> 0" except for the variances. params/scenario.yaml states them beside each key. They keep a scenario
+physical (a hover may not cost more than the battery holds, noise is not 1e308 dBm) and its tables finite
+(``max_steps`` sizes per-episode arrays, the lattice the LoS table)."""
+MAX_LATTICE_POINTS = 40_000
+"""Lattice points at most (the default scenario has 31 x 41 = 1 271): the LoS table has a row of them per free
+city cell."""
+_PAIRS = ("start", "destination", "path_loss_exponent", "gain_at_1m_db", "shadowing_variance_db2")
+_FROM_ZERO = {"shadowing_variance_db2"}
 
 
 @dataclass(frozen=True)
@@ -75,34 +100,48 @@ class Scenario:
     """Folder that relative paths are resolved against (not a parameter)."""
 
     def __post_init__(self) -> None:
-        for key in ("start", "destination", "path_loss_exponent", "gain_at_1m_db", "shadowing_variance_db2"):
+        for key in _PAIRS:
             value = getattr(self, key)
-            if not isinstance(value, (list, tuple)) or len(value) != 2:
-                raise ScenarioError(f"scenario parameter {key!r} must be a pair of numbers, got {value!r}")
+            if not isinstance(value, (list, tuple)) or len(value) != 2 or not all(_is_number(v) for v in value):
+                raise ScenarioError(f"scenario parameter {key!r} must be a pair of numbers, got {quote(value)}")
             object.__setattr__(self, key, (float(value[0]), float(value[1])))
-        for key, value in dataclasses.asdict(self).items():
+        for f in dataclasses.fields(self):
+            key, value = f.name, getattr(self, f.name)
             if key in ("city_file", "base_dir"):
+                if not isinstance(value, str) or not value or len(value) > 4096:
+                    raise ScenarioError(f"scenario parameter {key!r} must be a path (a non-empty string), got "
+                                        f"{quote(value)}")
                 continue
             numbers = value if isinstance(value, tuple) else (value,)
-            if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in numbers):
-                raise ScenarioError(f"scenario parameter {key!r} must be finite numbers, got {value!r}")
+            if not all(_is_number(v) for v in numbers):
+                raise ScenarioError(f"scenario parameter {key!r} must be a number, got {quote(value)}")
+            if not all(math.isfinite(v) for v in numbers):
+                raise ScenarioError(f"scenario parameter {key!r} must be finite numbers, got {quote(value)}")
         self._validate()
 
     def _validate(self) -> None:
-        positive = ("area_x", "area_y", "altitude", "step_length", "battery_capacity", "move_cost", "hover_cost",
-                    "initial_data", "bandwidth_factor", "slot")
-        for key in positive:
-            if getattr(self, key) <= 0:
-                raise ScenarioError(f"scenario parameter {key!r} must be > 0, got {getattr(self, key)!r}")
         for key in ("num_devices", "max_steps"):
             value = getattr(self, key)
             if int(value) != value or value <= 0:
-                raise ScenarioError(f"scenario parameter {key!r} must be a positive integer, got {value!r}")
-            object.__setattr__(self, key, int(value))
+                raise ScenarioError(f"scenario parameter {key!r} must be a positive integer, got {quote(value)}")
+        for key, (low, high, unit) in RANGES.items():
+            high = self.battery_capacity if high == "battery_capacity" else high
+            for v in (getattr(self, key) if key in _PAIRS else (getattr(self, key),)):
+                if low == 0 and key not in _FROM_ZERO and v <= 0:
+                    raise ScenarioError(f"scenario parameter {key!r} must be > 0, got {quote(getattr(self, key))}")
+                if not low <= v <= high:
+                    raise ScenarioError(f"scenario parameter {key!r} = {quote(getattr(self, key))} lies outside "
+                                        f"[{low:g}, {high:g}]{unit}, its physical range")
+        for key in ("num_devices", "max_steps"):
+            object.__setattr__(self, key, int(getattr(self, key)))
         for key in ("area_x", "area_y"):
             if not _is_multiple(getattr(self, key), self.step_length):
                 raise ScenarioError(f"scenario parameter {key!r} = {getattr(self, key)!r} is not a multiple of "
                                     f"step_length = {self.step_length!r}")
+        nx, ny = self.lattice_shape
+        if nx * ny > MAX_LATTICE_POINTS:
+            raise ScenarioError(f"scenario parameter 'step_length' = {self.step_length!r} makes a lattice of {nx} x "
+                                f"{ny} points over the area; at most {MAX_LATTICE_POINTS:,}")
         for key in ("start", "destination"):
             x, y = getattr(self, key)
             if not (0 <= x <= self.area_x and 0 <= y <= self.area_y):
@@ -116,12 +155,6 @@ class Scenario:
         if self.shortest_path_cost > self.battery_capacity:
             raise ScenarioError(f"scenario parameter 'battery_capacity' = {self.battery_capacity!r} cannot reach "
                                 f"the destination (shortest path costs {self.shortest_path_cost})")
-        if min(self.shadowing_variance_db2) < 0:
-            raise ScenarioError(f"scenario parameter 'shadowing_variance_db2' must be >= 0, got "
-                                f"{self.shadowing_variance_db2!r}")
-        if min(self.path_loss_exponent) <= 0:
-            raise ScenarioError(f"scenario parameter 'path_loss_exponent' must be > 0, got "
-                                f"{self.path_loss_exponent!r}")
 
     # --- derived quantities -------------------------------------------------------------------------------
     @property
@@ -168,12 +201,28 @@ class Scenario:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
 
     def fingerprint(self) -> str:
-        """Short hash of every parameter and of the city's bytes; checkpoints carry it."""
-        payload = json.dumps(self.parameters(), sort_keys=True).encode()
-        digest = hashlib.sha256(payload)
+        """Short hash of every parameter but the city file's name, and of the city's data (its height map, not the
+        file's bytes or the path's spelling); checkpoints carry it. Two spellings of one city give one fingerprint,
+        and so do two files of the same heights."""
+        parameters = {k: v for k, v in self.parameters().items() if k != "city_file"}
+        digest = hashlib.sha256(b"uav_morl.scenario/2 " + json.dumps(parameters, sort_keys=True).encode())
+        digest.update(city_digest(self.city_path))
+        return digest.hexdigest()[:16]
+
+    def legacy_fingerprint(self, city_file: str | None = None) -> str:
+        """The fingerprint checkpoints carried before :meth:`fingerprint` went by content (the shipped policy's
+        among them): every parameter, ``city_file`` as spelled — ``city_file`` here: the checkpoint's spelling —
+        and the city file's bytes. Kept so that those checkpoints still load."""
+        parameters = {**self.parameters(), **({"city_file": city_file} if city_file is not None else {})}
+        digest = hashlib.sha256(json.dumps(parameters, sort_keys=True).encode())
         if self.city_path.exists():
             digest.update(self.city_path.read_bytes())
         return digest.hexdigest()[:16]
+
+    def fingerprints(self, city_file: str | None = None) -> tuple[str, str]:
+        """The fingerprints a checkpoint of this scenario may carry: by content, and the legacy one (with the
+        checkpoint's own spelling of ``city_file``, when given)."""
+        return self.fingerprint(), self.legacy_fingerprint(city_file)
 
     def replace(self, **changes: Any) -> "Scenario":
         return dataclasses.replace(self, **changes)
@@ -181,9 +230,9 @@ class Scenario:
     @classmethod
     def from_mapping(cls, values: dict[str, Any], base_dir: str | Path = PARAMS_DIR) -> "Scenario":
         known = {f.name for f in dataclasses.fields(cls)} - {"base_dir"}
-        unknown = sorted(set(values) - known)
+        unknown = sorted(set(values) - known, key=str)
         if unknown:
-            raise ScenarioError(f"unknown scenario parameter {unknown[0]!r} (value {values[unknown[0]]!r}); "
+            raise ScenarioError(f"unknown scenario parameter {quote(unknown[0])} (value {quote(values[unknown[0]])}); "
                                 f"known: {', '.join(sorted(known))}")
         return cls(**values, base_dir=str(base_dir))
 
@@ -194,6 +243,27 @@ class Scenario:
         return cls.from_mapping(node_parameters(path, node), base_dir=path.resolve().parent)
 
 
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
 def _is_multiple(value: float, step: float) -> bool:
     ratio = value / step
     return abs(ratio - round(ratio)) < 1e-9
+
+
+def city_digest(path: Path) -> bytes:
+    """SHA-256 of a city file's height map (shape, dtype and values) and cell size; of nothing when there is no
+    file yet (``uav-morl city`` writes it after reading the scenario)."""
+    if not path.exists():
+        return hashlib.sha256(b"no city").digest()
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            heights = np.ascontiguousarray(data["heights"])
+            cell = float(data["cell"])
+    except Exception as err:                     # not an .npz, no heights, pickled data ...
+        raise ScenarioError(f"scenario parameter 'city_file' names {path}, which is not a city file (an .npz "
+                            f"written by `uav-morl city`): {type(err).__name__}: {quote(str(err))}") from None
+    digest = hashlib.sha256(f"{heights.shape} {heights.dtype.str} {cell!r} ".encode())
+    digest.update(heights.tobytes())
+    return digest.digest()

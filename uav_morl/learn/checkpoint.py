@@ -10,6 +10,8 @@ from typing import Any
 
 import torch
 
+from msg_adapters.quoting import quote
+from uav_morl import UserError
 from uav_morl.scenario import Scenario
 from uav_morl.sim.observation import observation_names
 from uav_morl.sim.uav import NUM_ACTIONS
@@ -17,8 +19,44 @@ from uav_morl.sim.uav import NUM_ACTIONS
 FORMAT = "uav_morl.mosac/1"
 
 
-class CheckpointMismatch(ValueError):
+class CheckpointMismatch(UserError, ValueError):
     """A checkpoint made for another scenario or observation layout."""
+
+
+class CheckpointError(UserError, ValueError):
+    """A file that is not a readable, complete uav_morl policy checkpoint (metadata missing a key, tensors that do
+    not fit the network the metadata describes)."""
+
+
+METADATA = {"format": str, "num_devices": int, "observation_layout": list, "num_actions": int,
+            "num_objectives": int, "hidden": list, "scenario_fingerprint": str, "scenario": dict}
+"""The metadata keys every policy checkpoint carries, and their types."""
+
+
+def check_metadata(meta: dict[str, Any], path: str | Path = "checkpoint") -> None:
+    """Raise :class:`CheckpointError` naming the first key that is missing or of the wrong kind."""
+    for key, kind in METADATA.items():
+        if key not in meta:
+            raise CheckpointError(f"{path}: its metadata lacks {key!r} (a policy checkpoint has "
+                                  f"{', '.join(METADATA)})")
+        if not isinstance(meta[key], kind) or isinstance(meta[key], bool):
+            raise CheckpointError(f"{path}: metadata {key!r} must be a {kind.__name__}, got {quote(meta[key])}")
+    if not all(isinstance(h, int) and 0 < h <= 65536 for h in meta["hidden"]) or not meta["hidden"]:
+        raise CheckpointError(f"{path}: metadata 'hidden' must list layer widths, got {quote(meta['hidden'])}")
+    if (meta["num_actions"], meta["num_objectives"]) != (NUM_ACTIONS, 2):
+        raise CheckpointError(f"{path}: a policy of {meta['num_actions']} actions and {meta['num_objectives']} "
+                              f"objectives; this system has {NUM_ACTIONS} and 2")
+
+
+def load_state(module, state: dict, path: str | Path = "checkpoint") -> None:
+    """``module.load_state_dict(state)``, a mismatch of names or shapes reported as :class:`CheckpointError`."""
+    try:
+        module.load_state_dict(state)
+    except (RuntimeError, KeyError, TypeError, ValueError) as err:
+        first = next((line.strip() for line in str(err).splitlines() if "size mismatch" in line or "Missing" in line
+                      or "Unexpected" in line), str(err))
+        raise CheckpointError(f"{path}: its tensors do not fit the network its metadata describes "
+                              f"({quote(first, 160)})") from None
 
 
 def policy_metadata(scenario: Scenario, hidden: list[int], algorithm: str, step: int) -> dict[str, Any]:
@@ -45,23 +83,28 @@ def load(path: str | Path) -> dict[str, Any]:
     try:
         return torch.load(path, map_location="cpu", weights_only=True)
     except Exception as err:  # torch raises several types for corrupt or unsafe files
-        raise ValueError(f"{path}: not a readable uav_morl checkpoint ({type(err).__name__}: {err})") from None
+        raise CheckpointError(f"{path}: not a readable uav_morl checkpoint ({type(err).__name__}: "
+                              f"{quote(str(err), 120)})") from None
 
 
 def check_compatible(meta: dict[str, Any], scenario: Scenario, path: str | Path = "checkpoint") -> None:
     """Raise :class:`CheckpointMismatch` naming every difference between the checkpoint and ``scenario``."""
     if meta.get("format") != FORMAT:
-        raise CheckpointMismatch(f"{path}: format {meta.get('format')!r}, expected {FORMAT!r}")
+        raise CheckpointMismatch(f"{path}: format {quote(meta.get('format'))}, expected {FORMAT!r}")
+    check_metadata(meta, path)
     problems = []
     if meta["num_devices"] != scenario.num_devices:
         problems.append(f"K = {meta['num_devices']} in the checkpoint, {scenario.num_devices} in the scenario")
     if meta["observation_layout"] != observation_names(scenario.num_devices):
         problems.append("the observation layout differs")
-    if meta["scenario_fingerprint"] != scenario.fingerprint():
+    # either fingerprint: the city's content (today's), or the path-spelling one that older checkpoints carry
+    # (the shipped policy among them), recomputed with the checkpoint's own spelling of city_file
+    if meta["scenario_fingerprint"] not in scenario.fingerprints(meta["scenario"].get("city_file")):
         current = scenario.parameters()
         for key, value in meta["scenario"].items():
-            if current.get(key) != value:
-                problems.append(f"{key} = {value!r} in the checkpoint, {current.get(key)!r} in the scenario")
+            if key != "city_file" and current.get(key) != value:
+                problems.append(f"{key} = {quote(value)} in the checkpoint, {quote(current.get(key))} in the "
+                                f"scenario")
         if not problems:
             problems.append("the city differs (same parameters, different city file contents)")
     if problems:

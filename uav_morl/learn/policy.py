@@ -29,14 +29,15 @@ class MosacPolicy:
         payload = checkpoint.load(path)
         meta = payload.get("meta")
         if not isinstance(meta, dict) or "actor" not in payload:
-            raise ValueError(f"{path}: not a uav_morl policy checkpoint (no 'meta'/'actor' entries)")
+            raise checkpoint.CheckpointError(f"{path}: not a uav_morl policy checkpoint (no 'meta'/'actor' entries)")
+        checkpoint.check_metadata(meta, path)
         if scenario is not None:
             checkpoint.check_compatible(meta, scenario, path)
         obs_dim = len(meta["observation_layout"])
         serving = ServingOffsets.like(payload["actor"]) if meta.get("serving_points", False) else None
         actor = Actor(obs_dim, meta["num_objectives"], meta["num_actions"], meta["hidden"],
                       meta.get("device_order", "fixed"), serving)
-        actor.load_state_dict(payload["actor"])
+        checkpoint.load_state(actor, payload["actor"], path)
         return cls(actor, meta, greedy, seed)
 
     def with_mode(self, greedy: bool) -> "MosacPolicy":

@@ -243,7 +243,7 @@ class Trainer:
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        if state["scenario_fingerprint"] != self.scenario.fingerprint():
+        if state["scenario_fingerprint"] not in self.scenario.fingerprints():     # by content, or the legacy one
             raise checkpoint.CheckpointMismatch("trainer state was saved for another scenario")
         self.agent.load_state_dict(state["agent"])
         self.agent.critic_opt.load_state_dict(state["optimizers"]["critic"])

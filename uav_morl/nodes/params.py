@@ -1,24 +1,31 @@
 """The nodes' parameters, read from a ROS 2 parameter file (``params/mission.yaml``) and validated at load.
 
 Each node has its section (``sim_node``, ``device_node``, ``scheduler_node``, ``policy_node``) and shares ``/**``.
-Relative paths (``scenario``, ``policy``) are relative to the parameter file's folder. A bad value fails naming
-the node, the key and the value.
+Relative paths (``scenario``, ``policy``) are relative to the parameter file's folder. Every value is checked
+for its type and range at load; a bad one fails naming the node, the key, what is allowed and the value (quoted to
+a short prefix).
 """
 
 import dataclasses
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from msg_adapters.quoting import quote
+from uav_morl import UserError
 from uav_morl.ros_params import node_parameters
 from uav_morl.scenario import PARAMS_DIR
 
 DEFAULT_MISSION_FILE = PARAMS_DIR / "mission.yaml"
 
 
-class NodeParameterError(ValueError):
+class NodeParameterError(UserError, ValueError):
     pass
+
+
+NODE_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,63}")
 
 
 @dataclass(frozen=True)
@@ -37,13 +44,36 @@ class NodeParams:
         return self.path(self.scenario)
 
     def fail(self, key: str, why: str) -> None:
-        raise NodeParameterError(f"{self.node}: parameter {key!r} {why}, got {getattr(self, key)!r}")
+        raise NodeParameterError(f"{self.node}: parameter {key!r} {why}, got {quote(getattr(self, key))}")
 
-    def _positive(self, *keys: str) -> None:
+    def __post_init__(self):
+        self._paths("scenario")
+
+    def _positive(self, *keys: str, most: float = 1e6) -> None:
         for key in keys:
             v = getattr(self, key)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-                self.fail(key, "must be a positive number")
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not 0 < v <= most:
+                self.fail(key, f"must be a number in (0, {most:g}]")
+
+    def _between(self, key: str, low: float, high: float) -> None:
+        v = getattr(self, key)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not low <= v <= high:
+            self.fail(key, f"must be a number in [{low:g}, {high:g}]")
+
+    def _integer(self, key: str, low: int, high: int) -> None:
+        v = getattr(self, key)
+        if isinstance(v, bool) or not isinstance(v, int) or not low <= v <= high:
+            self.fail(key, f"must be an integer in {low}..{high:,}")
+
+    def _flag(self, key: str) -> None:
+        if not isinstance(getattr(self, key), bool):
+            self.fail(key, "must be true or false")
+
+    def _paths(self, *keys: str, empty: bool = False) -> None:
+        for key in keys:
+            v = getattr(self, key)
+            if not isinstance(v, str) or len(v) > 4096 or not (v or empty) or "\0" in v:
+                self.fail(key, "must be a path (a string)" + (", or empty" if empty else ""))
 
 
 @dataclass(frozen=True)
@@ -74,20 +104,22 @@ class SimParams(NodeParams):
     """Slots between two /mission/status reports (and one at each mission's start and end)."""
 
     def __post_init__(self):
+        super().__post_init__()
         if self.mode not in ("lockstep", "realtime"):
             self.fail("mode", "must be 'lockstep' or 'realtime'")
-        self._positive("rate_hz", "command_timeout", "startup_timeout", "status_every")
-        if not isinstance(self.repeat_seed, bool):
-            self.fail("repeat_seed", "must be true or false")
-        if isinstance(self.mission_pause, bool) or not isinstance(self.mission_pause, (int, float)) \
-                or not self.mission_pause >= 0:
-            self.fail("mission_pause", "must be a number of seconds ≥ 0")
-        if isinstance(self.pace_hz, bool) or not isinstance(self.pace_hz, (int, float)) or not self.pace_hz >= 0:
-            self.fail("pace_hz", "must be a number ≥ 0")
-        for key in ("seed", "missions"):
-            v = getattr(self, key)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-                self.fail(key, "must be a non-negative integer")
+        self._positive("rate_hz", most=1000.0)
+        self._positive("command_timeout", "startup_timeout", most=3600.0)
+        self._integer("status_every", 1, 100_000)
+        self._flag("repeat_seed")
+        self._between("mission_pause", 0.0, 3600.0)
+        self._between("settle", 0.0, 600.0)
+        self._between("pace_hz", 0.0, 1000.0)
+        self._integer("seed", 0, 2 ** 63 - 1)
+        self._integer("missions", 0, 10 ** 9)
+        if not isinstance(self.wait_for, (list, tuple)) or len(self.wait_for) > 64 \
+                or not all(isinstance(n, str) and NODE_NAME.fullmatch(n) for n in self.wait_for):
+            self.fail("wait_for", "must be a list of node names (letters, digits, underscores), e.g. "
+                                  "[device_node, scheduler_node, policy_node]")
 
 
 @dataclass(frozen=True)
@@ -113,12 +145,16 @@ class PolicyParams(NodeParams):
     seed: int = 0
 
     def __post_init__(self):
+        super().__post_init__()
         w = self.preference
         if (not isinstance(w, (list, tuple)) or len(w) != 2
-                or not all(isinstance(v, (int, float)) and math.isfinite(v) and v >= 0 for v in w) or sum(w) <= 0):
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0
+                           for v in w) or sum(w) <= 0):
             self.fail("preference", "must be two finite non-negative numbers with a positive sum")
-        if not isinstance(self.greedy, bool):
-            self.fail("greedy", "must be true or false")
+        self._flag("greedy")
+        self._paths("policy")
+        self._integer("naive_devices", 0, 64)
+        self._integer("seed", 0, 2 ** 63 - 1)
 
 
 @dataclass(frozen=True)
@@ -141,13 +177,18 @@ class RecorderParams(NodeParams):
     6–7 %."""
 
     def __post_init__(self):
+        super().__post_init__()
         from msg_adapters.topics import TOPICS
+        self._paths("path")
+        if not isinstance(self.topics, (list, tuple)) or not all(isinstance(t, str) for t in self.topics):
+            self.fail("topics", f"must be a list of topic names (the graph's are {', '.join(TOPICS)})")
         unknown = [t for t in self.topics if t not in TOPICS]
         if unknown:
-            self.fail("topics", f"names unknown topics {unknown}; the graph's are {list(TOPICS)}")
+            self.fail("topics", f"names unknown topics ({quote(unknown[0])} ...); the graph's are "
+                                f"{', '.join(TOPICS)}")
         if self.compression not in ("zstd", "lz4", "none"):
             self.fail("compression", "must be zstd, lz4 or none")
-        self._positive("chunk_size")
+        self._integer("chunk_size", 1024, 1 << 30)
         if isinstance(self.batch_ms, bool) or not (isinstance(self.batch_ms, (int, float)) and 0 <= self.batch_ms <= 1000):
             self.fail("batch_ms", "must lie in [0, 1000]")
         if isinstance(self.nice, bool) or not isinstance(self.nice, int) or not 0 <= self.nice <= 19:
@@ -159,6 +200,10 @@ class RerunParams(NodeParams):
     save: str = ""
     """An .rrd file to write; empty: spawn a Rerun viewer and stream to it."""
 
+    def __post_init__(self):
+        super().__post_init__()
+        self._paths("save", empty=True)
+
 
 PARAMS = {"sim_node": SimParams, "device_node": DeviceParams, "scheduler_node": SchedulerParams,
           "policy_node": PolicyParams, "recorder_node": RecorderParams,
@@ -168,11 +213,15 @@ PARAMS = {"sim_node": SimParams, "device_node": DeviceParams, "scheduler_node": 
 def load_node_params(node: str, path: str | Path | None = None, overrides: dict[str, Any] | None = None):
     """The parameters of ``node`` from ``path`` (default ``params/mission.yaml``), then ``overrides``."""
     cls = PARAMS[node]
+    if path is not None and not Path(path).is_file():
+        raise NodeParameterError(f"{node}: parameter file not found: {path}")
     path = Path(path) if path is not None else DEFAULT_MISSION_FILE
     values = dict(node_parameters(path, node)) if path.exists() else {}
     values.update(overrides or {})
     known = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(values) - known)
+    allowed = known - {"node", "base_dir"}
+    unknown = sorted(set(values) - allowed, key=str)
     if unknown:
-        raise NodeParameterError(f"{node}: unknown parameter {unknown[0]!r} (value {values[unknown[0]]!r}) in {path}")
+        raise NodeParameterError(f"{node}: unknown parameter {quote(unknown[0])} (value {quote(values[unknown[0]])}) "
+                                 f"in {path}; known: {', '.join(sorted(allowed))}")
     return cls(node=node, base_dir=str(path.resolve().parent), **values)

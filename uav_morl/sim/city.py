@@ -20,9 +20,15 @@ from pathlib import Path
 
 import numpy as np
 
+from uav_morl import UserError
+
 CELL = 5.0
 """Side of a height-map cell, m."""
 FORMAT_VERSION = 1
+
+
+class CityFileError(UserError, ValueError):
+    """A ``city_file`` that is not a city."""
 
 
 @dataclass(frozen=True)
@@ -101,14 +107,33 @@ class City:
 
     @classmethod
     def load(cls, path: str | Path) -> "City":
+        """The city of an ``.npz`` written by :meth:`save`; a file that is not one is a :class:`CityFileError`
+        saying so (NumPy's own message for, say, a text file speaks of pickled data)."""
         path = Path(path)
         if not path.exists():
             raise FileNotFoundError(f"city file not found: {path} (create it with `uav-morl city --seed S`)")
-        with np.load(path, allow_pickle=False) as data:
-            if int(data["version"]) != FORMAT_VERSION or float(data["cell"]) != CELL:
-                raise ValueError(f"{path}: city format version {int(data['version'])}, cell {float(data['cell'])} "
-                                 f"m; expected version {FORMAT_VERSION}, cell {CELL} m")
-            return cls(heights=data["heights"].astype(np.float64), seed=int(data["seed"]))
+        what = f"{path} is not a city file (an .npz of heights, cell, seed and version written by `uav-morl city`)"
+        with open(path, "rb") as fh:
+            if fh.read(4) != b"PK\x03\x04":
+                raise CityFileError(f"{what}: it is not an .npz archive")
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                missing = [k for k in ("heights", "cell", "seed", "version") if k not in data.files]
+                if missing:
+                    raise CityFileError(f"{what}: it lacks {', '.join(missing)}")
+                version, cell, heights = int(data["version"]), float(data["cell"]), data["heights"]
+                seed = int(data["seed"])
+        except CityFileError:
+            raise
+        except Exception as err:                     # a broken archive, an array of objects, ...
+            raise CityFileError(f"{what}: {type(err).__name__}: {str(err)[:80]}") from None
+        if version != FORMAT_VERSION or cell != CELL:
+            raise CityFileError(f"{path}: city format version {version}, cell {cell} m; expected version "
+                                f"{FORMAT_VERSION}, cell {CELL} m")
+        if heights.ndim != 2 or heights.dtype.kind not in "uif" or not np.all(np.isfinite(heights)) \
+                or heights.min(initial=0) < 0:
+            raise CityFileError(f"{what}: its heights are not a 2-D array of non-negative numbers")
+        return cls(heights=heights.astype(np.float64), seed=seed)
 
     # --- generation ---------------------------------------------------------------------------------------
     @classmethod

@@ -9,7 +9,9 @@ first, a measure-zero choice.
 
 Devices stand on free cells and the UAV on the c-lattice, so every possible link is known before any episode:
 :func:`los_table` computes the table ``[free cell, lattice point]`` once per (city, altitude, lattice), which
-makes a reset with a new placement a gather of K rows. It is cached on disk (``~/.cache/uav_morl``).
+makes a reset with a new placement a gather of K rows. It is cached on disk (``~/.cache/uav_morl``), and a cached
+table is used only when it carries the content hash of the city and the lattice it was computed for and its own
+checksum.
 """
 
 import hashlib
@@ -93,25 +95,34 @@ def _cache_dir() -> Path:
 
 
 def los_table(city: City, altitude: float, lattice_shape: tuple[int, int], step: float) -> np.ndarray:
-    """:func:`compute_los_table`, memoised on disk by a hash of the heights and the geometry."""
+    """:func:`compute_los_table`, memoised on disk by a hash of the heights and the geometry.
+
+    The cache file carries that hash and a SHA-256 of the table itself, and is used only when both match: a file
+    replaced by another city's table, by zeros of the right shape, or cut short, is recomputed (a table of zeros
+    had made every link NLoS, silently). Files of the older layout (the bare table) are not trusted either."""
     key = hashlib.sha256(city.heights.astype(np.uint8).tobytes())
-    key.update(repr((ALGORITHM_VERSION, float(altitude), tuple(lattice_shape), float(step), CELL)).encode())
+    key.update(repr((ALGORITHM_VERSION, float(altitude), tuple(lattice_shape), float(step), CELL,
+                     city.heights.shape)).encode())
     path = _cache_dir() / f"los-{key.hexdigest()[:20]}.npy"
-    n_free = int(city.free_mask.sum())
+    n_free, points = int(city.free_mask.sum()), lattice_shape[0] * lattice_shape[1]
+    row = (points + 7) // 8
     if path.exists():
         try:
-            packed = np.load(path, allow_pickle=False)
-            table = np.unpackbits(packed, axis=1, count=lattice_shape[0] * lattice_shape[1]).astype(bool)
-            if table.shape[0] == n_free:
-                return table
+            stored = np.load(path, allow_pickle=False)
+            head, packed = stored[:64].tobytes(), stored[64:]
+            if (stored.dtype == np.uint8 and stored.ndim == 1 and packed.size == n_free * row
+                    and head == key.digest() + hashlib.sha256(packed.tobytes()).digest()):
+                return np.unpackbits(packed.reshape(n_free, row), axis=1, count=points).astype(bool)
         except (OSError, ValueError):
             pass  # a broken cache entry is recomputed below
     table = compute_los_table(city, altitude, lattice_shape, step)
+    packed = np.packbits(table, axis=1).ravel()
+    head = np.frombuffer(key.digest() + hashlib.sha256(packed.tobytes()).digest(), np.uint8)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".{os.getpid()}.tmp")
         with open(tmp, "wb") as fh:
-            np.save(fh, np.packbits(table, axis=1), allow_pickle=False)
+            np.save(fh, np.concatenate([head, packed]), allow_pickle=False)
         os.replace(tmp, path)
     except OSError:
         pass  # a read-only cache only costs the recomputation next time
