@@ -1,10 +1,19 @@
-"""``uav-morl``: the project's command line."""
+"""``uav-morl``: the project's command line.
+
+A user error — a bad parameter file or option, a checkpoint that does not fit the scenario or lacks a key, a bad
+``ROS_DOMAIN_ID`` or ``CYCLONEDDS_URI``, a file that is not there — is one line on stderr naming what is wrong and
+what is allowed, and exit status 2 (:class:`uav_morl.UserError`); anything else is a bug and keeps its traceback.
+A command that fails leaves no partial output file behind.
+"""
 
 import argparse
+import math
+import os
 import sys
 import time
 from pathlib import Path
 
+from uav_morl import UserError
 from uav_morl.scenario import DEFAULT_SCENARIO_FILE
 
 
@@ -146,14 +155,24 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_collect(args: argparse.Namespace) -> int:
-    from uav_morl.drivers.collect import behaviour, collect
+    from uav_morl.drivers.collect import bag_path, behaviour, collect
     from uav_morl.scenario import Scenario
     from uav_morl.sim.world import world_for
 
+    if args.preference is not None and sum(args.preference) <= 0:
+        raise UsageError(f"collect --preference W_DATA W_ENERGY: two finite numbers ≥ 0 with a positive sum, got "
+                         f"{args.preference[0]:g} {args.preference[1]:g}")
     scenario = Scenario.load(args.params)
     act = behaviour(args.policy, scenario, greedy=args.greedy, temperature=args.temperature, seed=args.seed)
-    r = collect(world_for(scenario), act, args.episodes, args.out, num_envs=args.num_envs, seed=args.seed,
-                preference=args.preference, lean=args.lean)
+    final = bag_path(args.out, args.seed)
+    partial = final.with_name(f".{final.name}.{os.getpid()}.partial.mcap")
+    try:                                          # written beside its place, moved there once complete
+        r = collect(world_for(scenario), act, args.episodes, partial, num_envs=args.num_envs, seed=args.seed,
+                    preference=args.preference, lean=args.lean)
+        os.replace(partial, final)
+    finally:
+        partial.unlink(missing_ok=True)
+    r["path"] = str(final)
     print(f"wrote {r['path']}: {r['missions']:,} missions, {r['slots']:,} slots, {r['messages']:,} messages in "
           f"{r['seconds']:.1f} s ({r['slots'] / r['seconds']:,.0f} slots/s)")
     return 0
@@ -169,6 +188,8 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     counts = replay(args.bag, Scenario.load(args.params), save=args.save, spawn=args.spawn, damage=damage)
     for d in damage:
         print(f"warning: {d}; replayed up to there", file=sys.stderr)
+    if counts["refused"]:
+        print(f"warning: {counts['refused']:,} message(s) skipped (first: {counts['refusals'][0]})", file=sys.stderr)
     where = f"wrote {args.save}" if args.save else "sent to the viewer"
     print(f"{where}: {counts['missions']} mission(s), {counts['slots']:,} slots, {counts['buildings']} buildings"
           + (f"; open it with: rerun {args.save}" if args.save else ""))
@@ -207,7 +228,20 @@ def _cmd_planner(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bag(args: argparse.Namespace) -> int:
+    from uav_morl.bags.recover import recover
+
+    r = recover(args.source, args.target)
+    damage = r["damage"]
+    how = (f"{args.source} broke at byte {damage.offset:,} ({damage.cause}); what came before" if damage
+           else f"{args.source} was complete; its")
+    print(f"{how}: {r['messages']:,} messages on {r['channels']} channel(s) rewritten into {args.target}"
+          + (f" ({r['dropped']:,} on undeclared channels dropped)" if r["dropped"] else ""))
+    return 0
+
+
 def _cmd_launch(args: argparse.Namespace) -> int:
+    from uav_morl.runtime.dds import check_cyclonedds_uri, domain_id
     from uav_morl.runtime.launcher import launch
 
     overrides: dict[str, dict] = {"sim_node": {}, "policy_node": {}}
@@ -231,6 +265,9 @@ def _cmd_launch(args: argparse.Namespace) -> int:
         peers = load_node_params("sim_node", args.params).wait_for
         overrides["sim_node"]["wait_for"] = list(peers) + extra
         nodes = tuple(extra) + NODES
+    domain_id(), check_cyclonedds_uri()           # what each node would fail on, said once, before any starts
+    for node in nodes:
+        load_node_params(node, args.params, overrides.get(node))
     return launch(args.params, overrides, nodes=nodes)
 
 
@@ -255,8 +292,44 @@ def _cmd_topics(args: argparse.Namespace) -> int:
     return tools.echo_topic(args.name, count=args.count)
 
 
+class UsageError(UserError, ValueError):
+    """A command-line option out of its range."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors on one line (what is wrong and what is allowed), exit status 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: {' '.join(message.split())} (see {self.prog} --help)\n")
+
+
+def _count(low: int, high: int = 2 ** 31 - 1):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"an integer in {low:,}..{high:,}, got {text[:40]!r}") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"an integer in {low:,}..{high:,}, got {value:,}")
+        return value
+    return parse
+
+
+def _number(low: float, high: float = math.inf, open_low: bool = False):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not (low < value <= high if open_low else low <= value <= high):
+            raise argparse.ArgumentTypeError(f"a finite number {'>' if open_low else '≥'} {low:g}"
+                                             + (f" and ≤ {high:g}" if high < math.inf else "") + f", got {text[:40]!r}")
+        return value
+    return parse
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="uav-morl", description=__doc__)
+    parser = _Parser(prog="uav-morl", description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
 
     city = sub.add_parser("city", help="generate the city height map (params/city.npz) and its PNG")
@@ -343,14 +416,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     collect_ = sub.add_parser("collect", help="fly missions in the batched simulator and write them as MCAP bags")
     collect_.add_argument("--policy", default="random", help="a MOSAC checkpoint, or 'random' (valid actions)")
-    collect_.add_argument("--episodes", type=int, required=True, help="missions to write")
+    collect_.add_argument("--episodes", type=_count(1), required=True, help="missions to write (≥ 1)")
     collect_.add_argument("--out", required=True, help="a folder (collect_<seed>.mcap inside) or a .mcap path")
-    collect_.add_argument("--num-envs", dest="num_envs", type=int, default=16)
-    collect_.add_argument("--seed", type=int, default=0, help="placements, preferences and sampling")
-    collect_.add_argument("--preference", type=float, nargs=2, default=None, help="fixed [w_data w_energy] "
+    collect_.add_argument("--num-envs", dest="num_envs", type=_count(1, 4096), default=16)
+    collect_.add_argument("--seed", type=_count(0), default=0, help="placements, preferences and sampling")
+    collect_.add_argument("--preference", type=_number(0.0, 1e30), nargs=2, default=None,
+                          metavar=("W_DATA", "W_ENERGY"), help="fixed [w_data w_energy], finite, ≥ 0, positive sum "
                           "(default: drawn uniformly on the simplex per mission)")
     collect_.add_argument("--greedy", action="store_true", help="MOSAC: the most likely action, not a sample")
-    collect_.add_argument("--temperature", type=float, default=1.0, help="MOSAC: sample from softmax(l/τ)")
+    collect_.add_argument("--temperature", type=_number(0.0, 1e6, open_low=True), default=1.0,
+                          help="MOSAC: sample from softmax(l/τ), τ > 0")
     collect_.add_argument("--lean", action="store_true", help="only what training needs (positions, transitions)")
     collect_.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")
     collect_.set_defaults(func=_cmd_collect)
@@ -386,6 +461,14 @@ def build_parser() -> argparse.ArgumentParser:
     replay_.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")
     replay_.set_defaults(func=_cmd_replay)
 
+    bag = sub.add_parser("bag", help="repair bags")
+    bag_sub = bag.add_subparsers(dest="bag_command", required=True)
+    recover_ = bag_sub.add_parser("recover", help="rewrite a bag a killed recorder left (no summary, a last chunk "
+                                                  "cut short) into a complete MCAP file every reader takes")
+    recover_.add_argument("source", metavar="IN", help="the damaged bag")
+    recover_.add_argument("target", metavar="OUT", help="the complete bag to write (not IN)")
+    recover_.set_defaults(func=_cmd_bag)
+
     preference = sub.add_parser("preference", help="publish a preference [w_data, w_energy] on /preference")
     preference.add_argument("weights", type=float, nargs="+", metavar="W", help="w_data w_energy")
     preference.add_argument("--wait", type=float, default=5.0, help="seconds to wait for the policy node")
@@ -402,7 +485,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    return args.func(args)
+    try:
+        return args.func(args)
+    except (UserError, FileNotFoundError) as err:
+        text = " ".join(str(err).split()) or type(err).__name__
+        print(f"uav-morl {args.command}: {text}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -93,8 +93,7 @@ def collect(world: World, act: Callable, episodes: int, out: str | Path, num_env
     ``on_transition(obs, action, reward, next_obs, terminated, mask, next_mask)`` sees what a replay buffer would
     store, batch by batch (the round-trip test compares it with what the bag gives back)."""
     s = world.scenario
-    out = Path(out)
-    path = out if out.suffix == ".mcap" else out / f"collect_{seed}.mcap"
+    path = bag_path(out, seed)
     rng = np.random.default_rng(seed + 7)
     batch = HarvestBatch(num_envs, world=world)
     obs, info = batch.reset(seed=seed)
@@ -145,6 +144,12 @@ def collect(world: World, act: Callable, episodes: int, out: str | Path, num_env
     written["seconds"] = time.perf_counter() - started
     written["path"] = str(path)
     return written
+
+
+def bag_path(out: str | Path, seed: int) -> Path:
+    """The bag ``collect`` writes: ``out`` itself when it names a .mcap file, else ``out/collect_<seed>.mcap``."""
+    out = Path(out)
+    return out if out.suffix == ".mcap" else out / f"collect_{seed}.mcap"
 
 
 class MissionWriter:
