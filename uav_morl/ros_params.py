@@ -11,6 +11,7 @@ keep the last silently). The loader is :class:`yaml.SafeLoader` with those refus
 tags beyond YAML's own. Error messages quote values to a short prefix (:func:`msg_adapters.quoting.quote`).
 """
 
+import re
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +30,12 @@ class ParameterFileError(UserError, ValueError):
 
 
 class BoundedLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that refuses aliases (``*name``) and keys given twice."""
+    """``yaml.SafeLoader`` that refuses aliases (``*name``) and keys given twice, and reads ``1e12`` as a number
+    (YAML 1.2 and ROS 2's own parameter parser do; PyYAML's YAML 1.1 wants ``1.0e+12`` and reads ``1e12`` as a
+    string)."""
+
+    yaml_implicit_resolvers = {first: list(resolvers) for first, resolvers in
+                               yaml.SafeLoader.yaml_implicit_resolvers.items()}
 
     def compose_node(self, parent, index):
         if self.check_event(yaml.AliasEvent):
@@ -51,6 +57,11 @@ class BoundedLoader(yaml.SafeLoader):
                                                         f"mapping", key_node.start_mark)
             seen.add(key)
         return super().construct_mapping(node, deep)
+
+
+BoundedLoader.add_implicit_resolver("tag:yaml.org,2002:float",
+                                    re.compile(r"^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$"),
+                                    list("-+0123456789."))
 
 
 def load_yaml(path: str | Path, what: str = "parameter file"):

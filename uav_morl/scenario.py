@@ -257,6 +257,10 @@ def city_digest(path: Path) -> bytes:
     file yet (``uav-morl city`` writes it after reading the scenario)."""
     if not path.exists():
         return hashlib.sha256(b"no city").digest()
+    with open(path, "rb") as fh:
+        if fh.read(4) != b"PK\x03\x04":
+            raise ScenarioError(f"scenario parameter 'city_file' names {path}, which is not a city file (an .npz "
+                                f"written by `uav-morl city`): it is not an .npz archive")
     try:
         with np.load(path, allow_pickle=False) as data:
             heights = np.ascontiguousarray(data["heights"])

@@ -198,6 +198,8 @@ def replay(bag: str | Path, scenario: Scenario | None = None, save: str | Path |
                 logger.refuse(f"{m.topic} logged at {m.log_time_ns} ns: {err}")
         for u in undecodable:
             logger.refuse(str(u))
+        if damage and damage[-1].offset == 0:                   # not a bag at all: nothing to show
+            raise damage[-1]
         rec.flush()
         if save is not None:
             rec.disconnect()
