@@ -176,3 +176,50 @@ def test_a_4_mb_preference_over_dds_is_refused_without_missing_a_slot():
     assert max(len(line) for line in g.output().splitlines()) < 1000
     assert max(len(v) for v in policy.values()) < 400
     assert float(policy["latency_p99_ms"]) < 500
+
+
+def test_the_decision_latency_counts_from_the_last_inputs_arrival_queueing_included():
+    """Today it is timed from the moment the policy starts deciding: time the input spent waiting behind another
+    message's handling is not counted."""
+    import json
+    import time
+    g = local_graph()
+    commands = []
+    g.tap("/uav/cmd", lambda m: commands.append(json.loads(m.data)))
+    slow = {"left": 5}
+
+    def busy(_msg):                           # another node's work between the SNR's arrival and its handling
+        if slow["left"] and len(g.transitions) >= 3:
+            slow["left"] -= 1
+            time.sleep(0.06)
+    g.tap("/uav/battery", busy)
+    g.start()
+    g.run()
+    delayed = [c for c in commands if c["latency_ms"] >= 60]
+    assert len(delayed) == 5, [round(c["latency_ms"], 1) for c in commands[:12]]
+    assert g.by_name["sim_node"].counters["timeouts"] == 0
+
+
+@pytest.mark.graph
+def test_topics_echo_skips_a_sample_that_does_not_decode(capsys):
+    """Today ``uav-morl topics echo`` dies on it, like the nodes did."""
+    import os
+    import threading
+    import time
+
+    from uav_morl.runtime.tools import echo_topic
+    domain = next(DOMAINS)
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    probe = p.DdsProbe(domain)
+    done = {}
+    thread = threading.Thread(target=lambda: done.setdefault("rc", echo_topic("/uav/pose", count=1, wait=20)))
+    thread.start()
+    deadline = time.monotonic() + 15
+    while probe.matched("/uav/pose") < 1 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert probe.send("/uav/pose", p.pose_stamped(3, 1.0, 2.0, frame=p.NOT_UTF8))
+    assert probe.send("/uav/pose", p.pose_stamped(4, 5.0, 6.0))
+    thread.join(30)
+    captured = capsys.readouterr()
+    assert done.get("rc") == 0 and '"x": 5.0' in captured.out, captured
+    assert "do not decode (UnicodeDecodeError" in captured.err and "1 sample(s)" in captured.err

@@ -118,6 +118,22 @@ class DdsParticipant:
     def reader(self, name: str, lossless: bool = False) -> DataReader:
         return DataReader(self.dp, self.topic(name), qos=_qos(name, reader_depth(name, lossless), False))
 
+    def take(self, reader: DataReader, topic: str, n: int = 256) -> tuple[list, list[Exception]]:
+        """Up to ``n`` samples of ``topic``, decoded one by one (``DataReader.take`` would raise on the first that
+        does not decode, losing the others), and the errors of those that did not."""
+        from cyclonedds._clayer import ddspy_take
+        got = ddspy_take(reader._ref, SampleState.Any | ViewState.Any | InstanceState.Any, n)
+        if isinstance(got, int):
+            raise DDSException(got, f"taking {topic}")
+        decoded, errors = [], []
+        for data, info in got:
+            if info.valid_data:
+                try:
+                    decoded.append(TOPICS[topic].type.deserialize(data))
+                except Exception as err:
+                    errors.append(err)
+        return decoded, errors
+
     def publish(self, topic: str, msg) -> None:
         if isinstance(msg, Encoded):                      # bytes made already: written as they are
             from cyclonedds._clayer import ddspy_write

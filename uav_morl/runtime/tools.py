@@ -13,6 +13,7 @@ from cyclonedds.core import InstanceState, ReadCondition, SampleState, ViewState
 from cyclonedds.util import duration
 
 from msg_adapters.conversions import parse_preference, preference_message
+from msg_adapters.quoting import quote
 from msg_adapters.topics import PREFERENCE, TOPICS
 from uav_morl.runtime.dds import DdsParticipant, dds_topic_name, domain_id
 
@@ -69,27 +70,33 @@ def echo_topic(name: str, count: int = 0, wait: float = 0.0, out=sys.stdout) -> 
     if not name.startswith("/"):
         name = "/" + name
     if name not in TOPICS:
-        print(f"unknown topic {name!r}; the graph's topics: {', '.join(TOPICS)}", file=sys.stderr)
+        print(f"unknown topic {quote(name)}; the graph's topics: {', '.join(TOPICS)}", file=sys.stderr)
         return 2
     p = DdsParticipant()
     reader = p.reader(name)
     ws = WaitSet(p.dp)
     ws.attach(ReadCondition(reader, SampleState.Any | ViewState.Any | InstanceState.Any))
-    printed = 0
+    printed, skipped = 0, 0
     end = time.monotonic() + wait if wait else None
     try:
         while not count or printed < count:
             if end is not None and time.monotonic() > end:
                 break
             ws.wait(duration(seconds=0.2))
-            for sample in reader.take(N=64):
-                if isinstance(sample, TOPICS[name].type):
-                    print(json.dumps(dataclasses.asdict(sample), default=str), file=out, flush=True)
-                    printed += 1
-                    if count and printed >= count:
-                        break
+            samples, errors = p.take(reader, name, 64)
+            if errors and not skipped:                       # said once; counted at the end
+                print(f"skipping samples of {name} that do not decode ({type(errors[0]).__name__}: "
+                      f"{quote(str(errors[0]))})", file=sys.stderr)
+            skipped += len(errors)
+            for sample in samples:
+                print(json.dumps(dataclasses.asdict(sample), default=str), file=out, flush=True)
+                printed += 1
+                if count and printed >= count:
+                    break
     except KeyboardInterrupt:
         pass
+    if skipped:
+        print(f"{skipped:,} sample(s) of {name} did not decode and were skipped", file=sys.stderr)
     return 0
 
 
