@@ -37,6 +37,14 @@ def local_graph(seed: int = SEED, sim: dict | None = None, policy: dict | None =
     return g
 
 
+def inject(g, topic: str, cdr: bytes) -> None:
+    """The probe's bytes onto the in-process bus as a publisher's ready-made CDR would go (what the bus decodes on
+    delivery, as DDS readers do)."""
+    from msg_adapters.encoded import Encoded
+    from msg_adapters.topics import TOPICS
+    g.inject(topic, Encoded(TOPICS[topic].type, cdr))
+
+
 def refusals(node) -> int:
     return sum(node.counters.get(k, 0) for k in REFUSALS)
 

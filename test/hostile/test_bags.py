@@ -13,10 +13,11 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from hostile import probe as p
-from uav_morl.bags.reader import MAGIC, BagDamage, read_bag
+from uav_morl.bags.reader import BagDamage, read_bag
 from uav_morl.bags.writer import BagWriter
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
+MAGIC = b"\x89MCAP0\r\n"
 
 
 def poses_bag(path, n=400, chunk_size=2048, bad_at=(), close=True):
@@ -211,3 +212,42 @@ def test_bag_recover_refuses_what_is_no_bag_in_one_line(tmp_path, capsys):
     assert main(["bag", "recover", str(path), str(path)]) == 2
     shutil.copy(path, tmp_path / "c.mcap")
     assert zlib.crc32((tmp_path / "c.mcap").read_bytes()) == zlib.crc32(path.read_bytes())     # IN untouched
+
+
+@pytest.mark.graph
+def test_bag_recover_on_a_recorder_process_killed_with_sigkill(tmp_path):
+    """The recorder node as it runs, fed by the probe over DDS, then SIGKILLed; its bag recovered."""
+    import os
+    import subprocess
+    import sys
+
+    from hostile.support import DOMAINS
+    from uav_morl.bags.recover import recover
+    domain = next(DOMAINS)
+    path = tmp_path / "rec.mcap"
+    probe = p.DdsProbe(domain)
+    env = {**os.environ, "ROS_DOMAIN_ID": str(domain), "CYCLONEDDS_URI": os.environ["CYCLONEDDS_URI"]}
+    proc = subprocess.Popen([sys.executable, "-m", "uav_morl.runtime.main", "recorder_node", "--runtime", "dds",
+                             "-p", f"path:={path}", "-p", "chunk_size:=4096", "-p", "nice:=0",
+                             "-p", "topics:=[/uav/pose]"], env=env, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 30
+        while probe.matched("/uav/pose") < 1 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(0.5)
+        for i in range(1500):
+            assert probe.send("/uav/pose", p.pose_stamped(i, float(i), 0.0))
+            if i % 50 == 0:
+                time.sleep(0.005)
+        time.sleep(1.0)
+    finally:
+        proc.kill()
+        proc.wait(timeout=10)
+    damage = []
+    kept = [m.msg.pose.position.x for m in read_bag(path, damage=damage)]
+    assert damage and len(kept) > 1000
+    r = recover(path, tmp_path / "fixed.mcap")
+    assert r["messages"] == len(kept) and r["damage"].offset == damage[0].offset
+    with AnyReader([tmp_path / "fixed.mcap"], default_typestore=STORE) as reader:
+        assert [reader.deserialize(raw, c.msgtype).pose.position.x for c, _, raw in reader.messages()] == kept
+    assert sum(1 for _ in make_reader(open(tmp_path / "fixed.mcap", "rb")).iter_messages()) == len(kept)

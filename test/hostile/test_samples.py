@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from hostile import probe as p
-from hostile.support import DOMAINS, DdsGraph, flown, last_status, local_graph, refusals
+from hostile.support import DOMAINS, DdsGraph, flown, inject, last_status, local_graph, refusals
 
 KINDS = ("non-utf8", "truncated", "wrong-typed")
 
@@ -42,7 +42,7 @@ def test_undecodable_samples_on_the_local_bus_are_refused_counted_and_the_missio
     g.run(until=lambda: len(g.transitions) >= 5)
     before = {n: refusals(g.by_name[n]) for n in p.SUBSCRIBERS[topic]}
     for kind in KINDS:
-        g.inject(topic, p.hostile(topic)[kind])
+        inject(g, topic, p.hostile(topic)[kind])
     g.run()
     assert flown(g) == clean
     for name in p.SUBSCRIBERS[topic]:
@@ -58,7 +58,7 @@ def test_latched_undecodable_samples_do_not_stop_a_new_graph(topic, clean):
     """Latched: every node that joins later gets them first, before any good message."""
     g = local_graph()
     for kind in KINDS:
-        g.inject(topic, p.hostile(topic)[kind])
+        inject(g, topic, p.hostile(topic)[kind])
     g.start()
     g.run()
     assert flown(g) == clean
@@ -72,8 +72,8 @@ def test_a_refusal_is_logged_once_per_kind_and_then_rate_limited():
     g.start()
     g.run(until=lambda: len(g.transitions) >= 3)
     for _ in range(50):
-        g.inject("/uav/cmd", p.non_utf8("/uav/cmd"))
-        g.inject("/uav/cmd", p.truncated(p.string_msg(b"x" * 40)))
+        inject(g, "/uav/cmd", p.non_utf8("/uav/cmd"))
+        inject(g, "/uav/cmd", p.truncated(p.string_msg(b"x" * 40)))
     g.run()
     about = [text for node, text in lines if node == "sim_node" and "/uav/cmd" in text]
     assert g.by_name["sim_node"].counters["undecodable"] == 100
@@ -96,7 +96,7 @@ def test_a_slot_outside_the_mission_is_refused_counted_and_not_adopted(attack, c
                                       ("/channel/snr", p.device_array([30.0] * 6, far))],
             "positions": [("/devices/positions", p.pose_array(far, [(100.0, 100.0)] * 6))]}[attack]
     for topic, cdr in sent:
-        g.inject(topic, cdr)
+        inject(g, topic, cdr)
     g.run()
     assert flown(g) == clean
     receivers = {name for topic, _ in sent for name in p.SUBSCRIBERS[topic]}
@@ -110,7 +110,7 @@ def test_a_4_mb_preference_is_refused_quoted_short_and_costs_no_slot_on_the_loca
     g = local_graph(log=lambda node, level, text: lines.append(text))
     g.start()
     g.run(until=lambda: len(g.transitions) >= 5)
-    g.inject("/preference", p.preference([0.5] * 1_000_000))
+    inject(g, "/preference", p.preference([0.5] * 1_000_000))
     g.run()
     pol = g.by_name["policy_node"]
     assert pol.counters["preferences_refused"] == 1
