@@ -186,17 +186,17 @@ def test_the_decision_latency_counts_from_the_last_inputs_arrival_queueing_inclu
     g = local_graph()
     commands = []
     g.tap("/uav/cmd", lambda m: commands.append(json.loads(m.data)))
-    slow = {"left": 5}
+    slowed = []
 
-    def busy(_msg):                           # another node's work between the SNR's arrival and its handling
-        if slow["left"] and len(g.transitions) >= 3:
-            slow["left"] -= 1
+    def busy(msg):                            # another node's work between the SNR's arrival and its handling
+        if len(slowed) < 5 and len(g.transitions) >= 3:
+            slowed.append(msg.header.stamp.sec)
             time.sleep(0.06)
     g.tap("/uav/battery", busy)
     g.start()
     g.run()
-    delayed = [c for c in commands if c["latency_ms"] >= 60]
-    assert len(delayed) == 5, [round(c["latency_ms"], 1) for c in commands[:12]]
+    latency = {c["slot"]: c["latency_ms"] for c in commands}
+    assert len(slowed) == 5 and all(latency[slot] >= 60 for slot in slowed), (slowed, latency)
     assert g.by_name["sim_node"].counters["timeouts"] == 0
 
 

@@ -18,8 +18,9 @@ from msg_adapters.topics import PREFERENCE, TOPICS
 from uav_morl.runtime.dds import DdsParticipant, dds_topic_name, domain_id
 
 
-def publish_preference(weights: list[float], wait: float = 5.0, out=sys.stdout) -> int:
+def publish_preference(weights: list[float], wait: float = 5.0, out=None) -> int:
     """Publish ``[w_data, w_energy]`` once on /preference, after the policy node has been discovered."""
+    out = out or sys.stdout                 # looked up now: a default bound at import would outlive a redirection
     msg = preference_message(weights)
     try:
         w = parse_preference(msg)
@@ -43,8 +44,9 @@ def publish_preference(weights: list[float], wait: float = 5.0, out=sys.stdout) 
     return 0
 
 
-def list_topics(wait: float = 1.5, out=sys.stdout) -> int:
+def list_topics(wait: float = 1.5, out=None) -> int:
     """Topics with a writer on the domain (ROS 2 names and types), discovered for ``wait`` seconds."""
+    out = out or sys.stdout
     p = DdsParticipant()
     reader = BuiltinDataReader(p.dp, BuiltinTopicDcpsPublication)
     seen: dict[str, set] = {}
@@ -65,8 +67,9 @@ def list_topics(wait: float = 1.5, out=sys.stdout) -> int:
     return 0
 
 
-def echo_topic(name: str, count: int = 0, wait: float = 0.0, out=sys.stdout) -> int:
+def echo_topic(name: str, count: int = 0, wait: float = 0.0, out=None) -> int:
     """Print each message of one of the graph's topics as JSON (``count`` = 0: until Ctrl-C)."""
+    out = out or sys.stdout
     if not name.startswith("/"):
         name = "/" + name
     if name not in TOPICS:
