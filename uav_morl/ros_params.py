@@ -7,8 +7,8 @@ format.
 Loading is bounded, whatever the file holds: a file over ``MAX_BYTES`` is refused before it is parsed (a 35 MB
 file took minutes to reject), YAML aliases are refused (an alias bomb of a kilobyte expands to gigabytes, and the
 error message that printed the value ran out of memory), and so is a key given twice in one mapping (YAML would
-keep the last silently). The loader is :class:`yaml.SafeLoader` with those refusals added: no Python objects, no
-tags beyond YAML's own. Error messages quote values to a short prefix (:func:`msg_adapters.quoting.quote`).
+keep the last silently). The loader is PyYAML's safe loader with those refusals added: no Python objects, no tags
+beyond YAML's own. Error messages quote values to a short prefix (:func:`msg_adapters.quoting.quote`).
 """
 
 import re
@@ -21,28 +21,22 @@ from msg_adapters.quoting import quote
 from uav_morl import UserError
 
 WILDCARD = "/**"
-MAX_BYTES = 1 << 20
-"""A parameter file is a few kilobytes; one over 1 MiB is refused unread."""
+MAX_BYTES = 64 << 10
+"""A parameter file is a few kilobytes (the largest shipped, 4 KB); one over 64 KiB is refused unread. YAML is
+slow to build: a 1 MiB list of numbers takes seconds even with libyaml."""
 
 
 class ParameterFileError(UserError, ValueError):
     """A parameter file that cannot be read or has the wrong shape."""
 
 
-class BoundedLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that refuses aliases (``*name``) and keys given twice, and reads ``1e12`` as a number
-    (YAML 1.2 and ROS 2's own parameter parser do; PyYAML's YAML 1.1 wants ``1.0e+12`` and reads ``1e12`` as a
-    string)."""
+class BoundedLoader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):
+    """``yaml.SafeLoader`` (libyaml's where PyYAML has it) that refuses keys given twice and reads ``1e12`` as a
+    number (YAML 1.2 and ROS 2's own parameter parser do; PyYAML's YAML 1.1 wants ``1.0e+12`` and reads ``1e12`` as
+    a string). Aliases are refused by :func:`_load` once the document is composed, before anything is built."""
 
     yaml_implicit_resolvers = {first: list(resolvers) for first, resolvers in
                                yaml.SafeLoader.yaml_implicit_resolvers.items()}
-
-    def compose_node(self, parent, index):
-        if self.check_event(yaml.AliasEvent):
-            event = self.peek_event()
-            raise yaml.constructor.ConstructorError(None, None, f"YAML aliases (*{event.anchor[:40]}) are not "
-                                                    f"accepted in parameter files", event.start_mark)
-        return super().compose_node(parent, index)
 
     def construct_mapping(self, node, deep=False):
         seen = set()
@@ -57,6 +51,27 @@ class BoundedLoader(yaml.SafeLoader):
                                                         f"mapping", key_node.start_mark)
             seen.add(key)
         return super().construct_mapping(node, deep)
+
+
+def _load(text: str):
+    """The document, composed, checked for aliases (a node reached twice), then built."""
+    loader = BoundedLoader(text)
+    try:
+        root = loader.get_single_node()
+        seen, stack = set(), [root] if root is not None else []
+        while stack:
+            node = stack.pop()
+            if id(node) in seen:                          # an alias: the bomb is in the sharing, not the text
+                raise yaml.constructor.ConstructorError(None, None, "YAML aliases (*name) are not accepted in "
+                                                        "parameter files", node.start_mark)
+            seen.add(id(node))
+            if isinstance(node, yaml.SequenceNode):
+                stack.extend(node.value)
+            elif isinstance(node, yaml.MappingNode):
+                stack.extend(n for pair in node.value for n in pair)
+        return None if root is None else loader.construct_document(root)
+    finally:
+        loader.dispose()
 
 
 BoundedLoader.add_implicit_resolver("tag:yaml.org,2002:float",
@@ -77,7 +92,7 @@ def load_yaml(path: str | Path, what: str = "parameter file"):
     if len(raw) > MAX_BYTES:
         raise ParameterFileError(f"{path}: over {MAX_BYTES:,} bytes; a {what} is a few kilobytes")
     try:
-        return yaml.load(raw.decode("utf-8"), Loader=BoundedLoader)
+        return _load(raw.decode("utf-8"))
     except UnicodeDecodeError as err:
         raise ParameterFileError(f"{path}: not UTF-8 text (byte {err.start:,})") from None
     except yaml.YAMLError as err:

@@ -29,7 +29,7 @@ def test_a_huge_parameter_file_is_refused_unread(tmp_path):
         fh.write("1.0]\n")
     assert path.stat().st_size > 35e6
     started = time.perf_counter()
-    with pytest.raises(ParameterFileError, match=r"over 1,048,576 bytes"):
+    with pytest.raises(ParameterFileError, match=r"over 65,536 bytes"):
         Scenario.load(path)
     assert time.perf_counter() - started < 1.0
 
@@ -41,7 +41,7 @@ def test_a_yaml_alias_bomb_is_refused_without_expanding_it(tmp_path):
     path = scenario_file(tmp_path, "\n".join(lines) + "\n")
     assert path.stat().st_size < 1400
     started = time.perf_counter()
-    with pytest.raises(ParameterFileError, match=r"YAML aliases \(\*a0\) are not accepted .*line 4"):
+    with pytest.raises(ParameterFileError, match=r"YAML aliases \(\*name\) are not accepted .*\(line \d+"):
         Scenario.load(path)
     assert time.perf_counter() - started < 1.0
 
@@ -109,10 +109,10 @@ def test_every_node_value_is_type_and_range_checked_naming_node_and_key(tmp_path
 
 @pytest.mark.parametrize("where", ["a value", "an unknown key's value", "an unknown node parameter's value"])
 def test_errors_quote_no_more_than_a_short_prefix_of_a_value(tmp_path, where):
-    """Today an error formats the whole value (a 100 000-character string, a list of 100 000 numbers)."""
-    long = "x" * 100_000
+    """Today an error formats the whole value (a 50 000-character string, a list of 20 000 numbers)."""
+    long = "x" * 50_000
     body = {"a value": f"    city_file: [{long}]\n", "an unknown key's value": f"    batery: {long}\n",
-            "an unknown node parameter's value": f"    sed: [{', '.join(['1'] * 100_000)}]\n"}[where]
+            "an unknown node parameter's value": f"    sed: [{', '.join(['1'] * 20_000)}]\n"}[where]
     path = scenario_file(tmp_path, body)
     with pytest.raises((ScenarioError, NodeParameterError)) as err:
         Scenario.load(path) if "node" not in where else load_node_params("sim_node", path)
