@@ -59,6 +59,12 @@ TOPICS: dict[str, Topic] = {
 }
 
 
+MAX_SAMPLE_BYTES = 64 * 1024
+"""The largest sample a node decodes. The graph's messages that nodes read are small (a 64-device transition record
+is 1.8 KB, a status under 1 KB); a larger one is refused undecoded, so that a 4 MB array costs its receiver no
+slot. A recorder takes the bytes as they are, whatever their size."""
+
+
 # ---- history depths, one rule for every runtime ----------------------------------------------------------------
 WRITER_DEPTH = 10                 # rclpy's default; a latched writer keeps its last sample only
 LATCHED_READER_DEPTH = 32

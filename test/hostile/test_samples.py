@@ -105,18 +105,19 @@ def test_a_slot_outside_the_mission_is_refused_counted_and_not_adopted(attack, c
         assert "implausible_slots" in last_status(g, name)
 
 
-def test_a_4_mb_preference_is_refused_quoted_short_and_costs_no_slot_on_the_local_bus():
+def test_a_4_mb_preference_is_refused_undecoded_and_a_60_kb_one_quoted_short_on_the_local_bus():
     lines = []
     g = local_graph(log=lambda node, level, text: lines.append(text))
     g.start()
     g.run(until=lambda: len(g.transitions) >= 5)
     inject(g, "/preference", p.preference([0.5] * 1_000_000))
+    inject(g, "/preference", p.preference([0.5] * 15_000))              # under the size limit: parsed, refused
     g.run()
     pol = g.by_name["policy_node"]
-    assert pol.counters["preferences_refused"] == 1
+    assert pol.counters["oversized"] == 1 and pol.counters["preferences_refused"] == 1
     assert max(len(line) for line in lines) < 1000
     status = last_status(g, "policy_node")
-    assert max(len(v) for v in status.values()) < 400 and "1,000,000" in status["last_refusal"]
+    assert max(len(v) for v in status.values()) < 400 and "got 15,000" in status["last_refusal"]
     assert g.by_name["sim_node"].counters["timeouts"] == 0
 
 
@@ -163,13 +164,16 @@ def test_latched_bad_samples_left_on_the_domain_do_not_stop_a_new_graph(clean):
 @pytest.mark.graph
 def test_a_4_mb_preference_over_dds_is_refused_without_missing_a_slot():
     """Today its text is copied whole into a 5 MB log line and into every later status, and the slot it arrives
-    in misses its command (628 ms; the timeout is 0.5 s)."""
+    in misses its command (628 ms; the timeout is 0.5 s). Now it is refused undecoded (over 64 KiB), and one of
+    60 KB is parsed, refused and quoted short."""
     with DdsGraph(next(DOMAINS), sim={"pace_hz": 20.0}, policy={"policy": "naive"}) as g:
         assert g.wait(lambda: len(g.transitions) >= 5, 60), g.output()
         assert g.wait(lambda: g.probe.matched("/preference") >= 1, 10), g.output()
         for _ in range(2):
             g.probe.send("/preference", p.preference([0.25] * 1_000_000))
-        assert g.wait(lambda: g.status("policy_node").get("preferences_refused") == "2", 30), g.output()
+        g.probe.send("/preference", p.preference([0.25] * 15_000))
+        assert g.wait(lambda: g.status("policy_node").get("oversized") == "2"
+                      and g.status("policy_node").get("preferences_refused") == "1", 30), g.output()
         g.finish()
         policy = g.status("policy_node")
     assert int(g.status("sim_node")["timeouts"]) == 0, g.output()

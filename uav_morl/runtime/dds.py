@@ -17,7 +17,7 @@ Samples are taken as the bytes that came off the wire and decoded one at a time 
 cyclonedds' ``DataReader.take`` decodes a whole take at once, outside any handler, so one sample that does not
 decode (a string that is not UTF-8, truncated CDR, another type's bytes) would raise out of the loop and end the
 node with the take's other samples. Here such a sample is refused and counted (:meth:`Node.refused_sample`) and
-the others are handled.
+the others are handled; one over ``MAX_SAMPLE_BYTES`` is refused without decoding (``oversized``).
 """
 
 import os
@@ -37,7 +37,7 @@ from msg_adapters.conversions import MalformedMessage
 from msg_adapters.encoded import Encoded
 from uav_morl.nodes.node import Node
 from msg_adapters.quoting import quote
-from msg_adapters.topics import TOPICS, reader_depth, writer_depth
+from msg_adapters.topics import MAX_SAMPLE_BYTES, TOPICS, reader_depth, writer_depth
 from uav_morl import UserError
 
 LOOPBACK_CONFIG = (
@@ -239,6 +239,10 @@ class DdsRuntime(DdsParticipant):
                 try:
                     if self.node.raw:
                         handler(bytes(data), info.source_timestamp)
+                        continue
+                    if len(data) > MAX_SAMPLE_BYTES:                # refused undecoded: decoding costs a slot
+                        self.node.refuse(topic, "oversized", f"a sample of {len(data):,} bytes, more than "
+                                                             f"{MAX_SAMPLE_BYTES:,}", what="a sample")
                         continue
                     try:
                         msg = cls.deserialize(data)

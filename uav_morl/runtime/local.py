@@ -4,8 +4,8 @@ Not a middleware — the logic's test bench and the fast path when no process bo
 is serialised to CDR on its way and decoded on delivery, as DDS would, so a node can never share an object with
 another node's publisher. Decoding happens inside the per-delivery guard: bytes that do not decode (injected with
 :meth:`LocalGraph.inject`) are refused and counted by each subscribing node (:meth:`Node.refused_sample`), as the
-DDS runtime does. When the queue is empty the virtual clock jumps to the earliest time a node asked to be ticked
-at, so lockstep timeouts cost no wall-clock time.
+DDS runtime does, and so are samples over ``MAX_SAMPLE_BYTES``. When the queue is empty the virtual clock jumps to
+the earliest time a node asked to be ticked at, so lockstep timeouts cost no wall-clock time.
 """
 
 import time
@@ -15,7 +15,7 @@ from typing import Any, Callable
 from msg_adapters.conversions import MalformedMessage
 from msg_adapters.encoded import Encoded
 from uav_morl.nodes.node import Node
-from msg_adapters.topics import TOPICS
+from msg_adapters.topics import MAX_SAMPLE_BYTES, TOPICS
 
 
 class LocalGraph:
@@ -83,6 +83,14 @@ class LocalGraph:
                 self.now = max(self.now, min(self.wake.values()))
 
     def _deliver(self, topic: str, cdr: bytes, sent: int, handlers: list[tuple[Node, Callable]]) -> None:
+        if len(cdr) > MAX_SAMPLE_BYTES:                # refused undecoded, as the DDS runtime does
+            for node, handler in handlers:
+                if node.raw:
+                    handler(cdr)
+                else:
+                    node.refuse(topic, "oversized", f"a sample of {len(cdr):,} bytes, more than "
+                                                    f"{MAX_SAMPLE_BYTES:,}", what="a sample")
+            return
         try:
             msg = TOPICS[topic].type.deserialize(cdr)
         except Exception as err:                       # not this type's CDR: every subscriber refuses it
