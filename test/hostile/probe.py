@@ -360,8 +360,9 @@ class DdsProbe:
 
     def send(self, topic: str, cdr: bytes) -> bool:
         """The bytes as they are (padded to 4, as DDS requires), no serialiser in between. False when Cyclone
-        refused to send them: it checks the CDR's framing (lengths, bounds) against the type on write, as its
-        readers do on receipt, so truncated CDR never crosses DDS — strings that are not UTF-8 do."""
+        refused to send them: its writer checks the CDR's framing (lengths, bounds) against the type, so this
+        probe cannot put truncated CDR on the wire (the nodes' guard against it is exercised on the in-process
+        bus) — strings that are not UTF-8 pass that check and reach the readers."""
         from cyclonedds._clayer import ddspy_write
         cdr = cdr.ljust((len(cdr) + 3) & ~3, b"\0")
         return ddspy_write(self.writer(topic)._ref, cdr) >= 0
