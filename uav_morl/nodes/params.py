@@ -1,8 +1,9 @@
 """The nodes' parameters, read from a ROS 2 parameter file (``params/mission.yaml``) and validated at load.
 
 Each node has its section (``sim_node``, ``device_node``, ``scheduler_node``, ``policy_node``) and shares ``/**``.
-Relative paths (``scenario``, ``policy``) are relative to the parameter file's folder. A bad value fails naming
-the node, the key and the value.
+Relative paths (``scenario``, ``policy``) are relative to the parameter file's folder. Every value is checked
+for its type and range at load; a bad one fails naming the node, the key, what is allowed and the value (quoted to
+a short prefix).
 
 Every parameter is declared once, with what a ROS 2 parameter descriptor says about it (:func:`param`): its
 description, the range it must lie in, and whether it may change while the node runs. The rclpy runtime turns
@@ -12,11 +13,14 @@ refused under rclpy is refused over Cyclone DDS too.
 
 import dataclasses
 import math
+import re
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from msg_adapters.quoting import quote
+from uav_morl import UserError
 from uav_morl.ros_params import node_parameters
 from uav_morl.scenario import PARAMS_DIR
 
@@ -24,7 +28,7 @@ DEFAULT_MISSION_FILE = PARAMS_DIR / "mission.yaml"
 INT_MAX = 2**63 - 1                 # a ROS 2 integer parameter is an int64
 
 
-class NodeParameterError(ValueError):
+class NodeParameterError(UserError, ValueError):
     pass
 
 
@@ -44,15 +48,18 @@ def declared(cls) -> list[dataclasses.Field]:
     return [f for f in dataclasses.fields(cls) if f.metadata]
 
 
+_KIND_WORDS = {float: "numbers", int: "integers", str: "strings", bool: "true/false values"}
+
+
 def _type_error(kind, value) -> str | None:
     """Why ``value`` is not of the parameter type ``kind`` (None when it is). Integers pass as floats, as in YAML;
     booleans are not numbers."""
     if typing.get_origin(kind) is list:
         if not isinstance(value, (list, tuple)):
-            return f"must be a list of {typing.get_args(kind)[0].__name__}"
+            return f"must be a list of {_KIND_WORDS[typing.get_args(kind)[0]]}"
         item = typing.get_args(kind)[0]
         bad = [v for v in value if _type_error(item, v)]
-        return f"must be a list of {item.__name__}" if bad else None
+        return f"must be a list of {_KIND_WORDS[item]}" if bad else None
     if kind is bool:
         return None if isinstance(value, bool) else "must be true or false"
     if isinstance(value, bool):
@@ -64,6 +71,9 @@ def _type_error(kind, value) -> str | None:
     if kind is str:
         return None if isinstance(value, str) else "must be a string"
     return None
+
+
+NODE_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,63}")
 
 
 @dataclass(frozen=True)
@@ -85,6 +95,7 @@ class NodeParams:
             if bounded and isinstance(value, (int, float)) and not isinstance(value, bool):
                 if not (math.isfinite(value) and (low is None or value >= low) and (high is None or value <= high)):
                     self.fail(f.name, f"must lie in [{_number(low)}, {_number(high)}]")
+        self._paths("scenario")
 
     def path(self, value: str) -> Path:
         p = Path(value).expanduser()
@@ -95,13 +106,33 @@ class NodeParams:
         return self.path(self.scenario)
 
     def fail(self, key: str, why: str) -> None:
-        raise NodeParameterError(f"{self.node}: parameter {key!r} {why}, got {getattr(self, key)!r}")
+        raise NodeParameterError(f"{self.node}: parameter {key!r} {why}, got {quote(getattr(self, key))}")
 
-    def _positive(self, *keys: str) -> None:
+    def _positive(self, *keys: str, most: float = 1e6) -> None:
         for key in keys:
             v = getattr(self, key)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-                self.fail(key, "must be a positive number")
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not 0 < v <= most:
+                self.fail(key, f"must be a number in (0, {most:g}]")
+
+    def _between(self, key: str, low: float, high: float) -> None:
+        v = getattr(self, key)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not low <= v <= high:
+            self.fail(key, f"must be a number in [{low:g}, {high:g}]")
+
+    def _integer(self, key: str, low: int, high: int) -> None:
+        v = getattr(self, key)
+        if isinstance(v, bool) or not isinstance(v, int) or not low <= v <= high:
+            self.fail(key, f"must be an integer in {low}..{high:,}")
+
+    def _flag(self, key: str) -> None:
+        if not isinstance(getattr(self, key), bool):
+            self.fail(key, "must be true or false")
+
+    def _paths(self, *keys: str, empty: bool = False) -> None:
+        for key in keys:
+            v = getattr(self, key)
+            if not isinstance(v, str) or len(v) > 4096 or not (v or empty) or "\0" in v:
+                self.fail(key, "must be a path (a string)" + (", or empty" if empty else ""))
 
 
 def _number(v) -> str:
@@ -139,7 +170,19 @@ class SimParams(NodeParams):
         super().__post_init__()
         if self.mode not in ("lockstep", "realtime"):
             self.fail("mode", "must be 'lockstep' or 'realtime'")
-        self._positive("rate_hz", "command_timeout", "startup_timeout")
+        self._positive("rate_hz", most=1000.0)
+        self._positive("command_timeout", "startup_timeout", most=3600.0)
+        self._integer("status_every", 1, 100_000)
+        self._flag("repeat_seed")
+        self._between("mission_pause", 0.0, 3600.0)
+        self._between("settle", 0.0, 600.0)
+        self._between("pace_hz", 0.0, 1000.0)
+        self._integer("seed", 0, 2 ** 63 - 1)
+        self._integer("missions", 0, 10 ** 9)
+        if not isinstance(self.wait_for, (list, tuple)) or len(self.wait_for) > 64 \
+                or not all(isinstance(n, str) and NODE_NAME.fullmatch(n) for n in self.wait_for):
+            self.fail("wait_for", "must be a list of node names (letters, digits, underscores), e.g. "
+                                  "[device_node, scheduler_node, policy_node]")
 
 
 @dataclass(frozen=True)
@@ -170,8 +213,14 @@ class PolicyParams(NodeParams):
     def __post_init__(self):
         super().__post_init__()
         w = self.preference
-        if (len(w) != 2 or not all(math.isfinite(v) and v >= 0 for v in w) or sum(w) <= 0):
+        if (not isinstance(w, (list, tuple)) or len(w) != 2
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0
+                           for v in w) or sum(w) <= 0):
             self.fail("preference", "must be two finite non-negative numbers with a positive sum")
+        self._flag("greedy")
+        self._paths("policy")
+        self._integer("naive_devices", 0, 64)
+        self._integer("seed", 0, 2 ** 63 - 1)
 
 
 @dataclass(frozen=True)
@@ -192,16 +241,29 @@ class RecorderParams(NodeParams):
     def __post_init__(self):
         super().__post_init__()
         from msg_adapters.topics import TOPICS
+        self._paths("path")
+        if not isinstance(self.topics, (list, tuple)) or not all(isinstance(t, str) for t in self.topics):
+            self.fail("topics", f"must be a list of topic names (the graph's are {', '.join(TOPICS)})")
         unknown = [t for t in self.topics if t not in TOPICS]
         if unknown:
-            self.fail("topics", f"names unknown topics {unknown}; the graph's are {list(TOPICS)}")
+            self.fail("topics", f"names unknown topics ({quote(unknown[0])} ...); the graph's are "
+                                f"{', '.join(TOPICS)}")
         if self.compression not in ("zstd", "lz4", "none"):
             self.fail("compression", "must be zstd, lz4 or none")
+        self._integer("chunk_size", 1024, 1 << 30)
+        if isinstance(self.batch_ms, bool) or not (isinstance(self.batch_ms, (int, float)) and 0 <= self.batch_ms <= 1000):
+            self.fail("batch_ms", "must lie in [0, 1000]")
+        if isinstance(self.nice, bool) or not isinstance(self.nice, int) or not 0 <= self.nice <= 19:
+            self.fail("nice", "must be an integer in 0..19")
 
 
 @dataclass(frozen=True)
 class RerunParams(NodeParams):
     save: str = param("", "An .rrd file to write; empty: spawn a Rerun viewer and stream to it")
+
+    def __post_init__(self):
+        super().__post_init__()
+        self._paths("save", empty=True)
 
 
 PARAMS = {"sim_node": SimParams, "device_node": DeviceParams, "scheduler_node": SchedulerParams,
@@ -220,11 +282,14 @@ def params_class(node: str):
 def load_node_params(node: str, path: str | Path | None = None, overrides: dict[str, Any] | None = None):
     """The parameters of ``node`` from ``path`` (default ``params/mission.yaml``), then ``overrides``."""
     cls = params_class(node)
+    if path is not None and not Path(path).is_file():
+        raise NodeParameterError(f"{node}: parameter file not found: {path}")
     path = Path(path) if path is not None else DEFAULT_MISSION_FILE
     values = dict(node_parameters(path, node)) if path.exists() else {}
     values.update(overrides or {})
     known = {f.name for f in declared(cls)}
-    unknown = sorted(set(values) - known)
+    unknown = sorted(set(values) - known, key=str)
     if unknown:
-        raise NodeParameterError(f"{node}: unknown parameter {unknown[0]!r} (value {values[unknown[0]]!r}) in {path}")
+        raise NodeParameterError(f"{node}: unknown parameter {quote(unknown[0])} (value {quote(values[unknown[0]])}) "
+                                 f"in {path}; known: {', '.join(sorted(known))}")
     return cls(node=node, base_dir=str(path.resolve().parent), **values)

@@ -32,6 +32,8 @@ import os
 import sys
 from pathlib import Path
 
+from uav_morl import UserError
+
 RANGES = ("LOCALHOST", "SUBNET", "OFF", "SYSTEM_DEFAULT")
 DEFAULT_RANGE = "LOCALHOST"
 MAX_DOMAIN_ID = 232                # the highest domain whose RTPS ports fit in 16 bits on Linux
@@ -43,7 +45,7 @@ MAX_PARTICIPANT_INDEX = 32
 a unicast announcement goes to each of the 33 ports."""
 
 
-class DiscoveryError(ValueError):
+class DiscoveryError(UserError, ValueError):
     """An environment variable of ROS 2's discovery with a value outside the allowed ones."""
 
 

@@ -13,22 +13,20 @@ from cyclonedds.core import InstanceState, ReadCondition, SampleState, ViewState
 from cyclonedds.util import duration
 
 from msg_adapters.conversions import parse_preference, preference_message
+from msg_adapters.quoting import quote
 from msg_adapters.topics import PREFERENCE, TOPICS
 from uav_morl.runtime.dds import DdsParticipant, domain_id
-from uav_morl.runtime.discovery import DiscoveryError
 
 
 def _participant() -> DdsParticipant:
-    """The tools' participant; a bad ROS_DOMAIN_ID or discovery range ends the command with one line, status 2."""
-    try:
-        return DdsParticipant()
-    except DiscoveryError as err:
-        print(f"uav-morl: {err}", file=sys.stderr)
-        raise SystemExit(2) from None
+    """The tools' participant; a bad ROS_DOMAIN_ID or discovery range raises a
+    :class:`~uav_morl.runtime.discovery.DiscoveryError`, which the CLI prints on one line with status 2."""
+    return DdsParticipant()
 
 
-def publish_preference(weights: list[float], wait: float = 5.0, out=sys.stdout) -> int:
+def publish_preference(weights: list[float], wait: float = 5.0, out=None) -> int:
     """Publish ``[w_data, w_energy]`` once on /preference, after the policy node has been discovered."""
+    out = out or sys.stdout                 # looked up now: a default bound at import would outlive a redirection
     msg = preference_message(weights)
     try:
         w = parse_preference(msg)
@@ -52,8 +50,9 @@ def publish_preference(weights: list[float], wait: float = 5.0, out=sys.stdout) 
     return 0
 
 
-def list_topics(wait: float = 1.5, out=sys.stdout) -> int:
+def list_topics(wait: float = 1.5, out=None) -> int:
     """Topics with a writer on the domain (ROS 2 names and types), discovered for ``wait`` seconds."""
+    out = out or sys.stdout
     p = _participant()
     reader = BuiltinDataReader(p.dp, BuiltinTopicDcpsPublication)
     seen: dict[str, set] = {}
@@ -74,32 +73,39 @@ def list_topics(wait: float = 1.5, out=sys.stdout) -> int:
     return 0
 
 
-def echo_topic(name: str, count: int = 0, wait: float = 0.0, out=sys.stdout) -> int:
+def echo_topic(name: str, count: int = 0, wait: float = 0.0, out=None) -> int:
     """Print each message of one of the graph's topics as JSON (``count`` = 0: until Ctrl-C)."""
+    out = out or sys.stdout
     if not name.startswith("/"):
         name = "/" + name
     if name not in TOPICS:
-        print(f"unknown topic {name!r}; the graph's topics: {', '.join(TOPICS)}", file=sys.stderr)
+        print(f"unknown topic {quote(name)}; the graph's topics: {', '.join(TOPICS)}", file=sys.stderr)
         return 2
     p = _participant()
     reader = p.reader(name)
     ws = WaitSet(p.dp)
     ws.attach(ReadCondition(reader, SampleState.Any | ViewState.Any | InstanceState.Any))
-    printed = 0
+    printed, skipped = 0, 0
     end = time.monotonic() + wait if wait else None
     try:
         while not count or printed < count:
             if end is not None and time.monotonic() > end:
                 break
             ws.wait(duration(seconds=0.2))
-            for sample in reader.take(N=64):
-                if isinstance(sample, TOPICS[name].type):
-                    print(json.dumps(dataclasses.asdict(sample), default=str), file=out, flush=True)
-                    printed += 1
-                    if count and printed >= count:
-                        break
+            samples, errors = p.take(reader, name, 64)
+            if errors and not skipped:                       # said once; counted at the end
+                print(f"skipping samples of {name} that do not decode ({type(errors[0]).__name__}: "
+                      f"{quote(str(errors[0]))})", file=sys.stderr)
+            skipped += len(errors)
+            for sample in samples:
+                print(json.dumps(dataclasses.asdict(sample), default=str), file=out, flush=True)
+                printed += 1
+                if count and printed >= count:
+                    break
     except KeyboardInterrupt:
         pass
+    if skipped:
+        print(f"{skipped:,} sample(s) of {name} did not decode and were skipped", file=sys.stderr)
     return 0
 
 
