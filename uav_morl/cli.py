@@ -283,7 +283,13 @@ def _cmd_launch(args: argparse.Namespace) -> int:
     domain_id(), check_cyclonedds_uri()           # what each node would fail on, said once, before any starts
     for node in nodes:
         load_node_params(node, args.params, overrides.get(node))
-    return launch(args.params, overrides, nodes=nodes, runtime=args.runtime)
+    respawn = {}
+    for item in args.respawn:
+        node, _, count = item.partition("=")
+        if node not in nodes or not count.isdigit():
+            raise UsageError(f"--respawn {item!r}: NODE=N with NODE one of {', '.join(nodes)} and N ≥ 0 restarts")
+        respawn[node] = int(count)
+    return launch(args.params, overrides, nodes=nodes, runtime=args.runtime, respawn=respawn)
 
 
 def _cmd_preference(args: argparse.Namespace) -> int:
@@ -441,6 +447,8 @@ def build_parser() -> argparse.ArgumentParser:
     launch.add_argument("--record", default=None, metavar="BAG.mcap", help="record every topic to this MCAP file")
     launch.add_argument("--rerun", nargs="?", const="spawn", default=None, metavar="OUT.rrd",
                         help="a live Rerun view: a spawned viewer, or (with a path) an .rrd written as it flies")
+    launch.add_argument("--respawn", action="append", default=[], metavar="NODE=N",
+                        help="restart NODE up to N times if it dies (repeatable; default policy_node=3, 0: never)")
     launch.set_defaults(func=_cmd_launch)
 
     collect_ = sub.add_parser("collect", help="fly missions in the batched simulator and write them as MCAP bags")
