@@ -277,7 +277,7 @@ def test_launcher_stops_every_node_cleanly_on_ctrl_c():
     assert wait_until(lambda: len(seen) >= 5, 60, lambda: seen.extend(reader.take(N=64)))
     launcher.send_signal(signal.SIGINT)
     out, _ = launcher.communicate(timeout=20)
-    assert launcher.returncode == 0, out
+    assert launcher.returncode == 128 + signal.SIGINT, out         # the missions were interrupted: not a success
     children = subprocess.run(["pgrep", "-f", f"uav_morl.runtime.main .*"], capture_output=True, text=True).stdout
     mine = [pid for pid in children.split() if f"ROS_DOMAIN_ID={domain}" in _environ_of(pid)]
     assert not mine, out

@@ -235,11 +235,11 @@ def test_a_node_with_a_bad_parameter_file_says_why_on_one_line_and_the_launcher_
     started = time.monotonic()
     run = subprocess.run([sys.executable, "-m", "uav_morl.cli", "launch", "--runtime", runtime, "--params", str(bad),
                           "--policy", "naive"], env=env, capture_output=True, text=True, timeout=120)
-    errors = [line for line in run.stderr.splitlines() if "cannot start" in line]
+    errors = [line for line in run.stderr.splitlines() if "cannot start" in line and not line.startswith("launch:")]
     assert run.returncode == 2, run.stderr
     assert len(errors) == 1 and "[policy_node]" in errors[0] and "naive_devices" in errors[0] \
         and "six" in errors[0], run.stderr
-    assert "policy_node failed (exit 2); stopped the others" in run.stderr
+    assert f"launch: policy_node could not start (exit 2): {errors[0]}; stopping the graph" in run.stderr
     assert "Traceback" not in run.stderr
     assert time.monotonic() - started < 60             # not the simulator's startup timeout
 
