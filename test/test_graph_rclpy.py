@@ -232,16 +232,19 @@ def test_a_node_with_a_bad_parameter_file_says_why_on_one_line_and_the_launcher_
     bad.write_text(text.replace("naive_devices: 6", "naive_devices: six")
                    .replace("scenario: scenario.yaml", f"scenario: {scenario}"))
     env = {**os.environ, "ROS_DOMAIN_ID": str(ros_domain())}
+    # the node on its own: one line naming itself, the key and the value, exit 2
+    node = subprocess.run([sys.executable, "-m", "uav_morl.runtime.main", "policy_node", "--runtime", runtime,
+                           "--params", str(bad)], env=env, capture_output=True, text=True, timeout=120)
+    assert node.returncode == 2 and node.stderr.count("\n") == 1, node.stderr
+    assert "policy_node" in node.stderr and "naive_devices" in node.stderr and "six" in node.stderr, node.stderr
+    # the launcher checks every node's parameters before it starts any: the same line, nothing started
     started = time.monotonic()
     run = subprocess.run([sys.executable, "-m", "uav_morl.cli", "launch", "--runtime", runtime, "--params", str(bad),
                           "--policy", "naive"], env=env, capture_output=True, text=True, timeout=120)
-    errors = [line for line in run.stderr.splitlines() if "cannot start" in line and not line.startswith("launch:")]
-    assert run.returncode == 2, run.stderr
-    assert len(errors) == 1 and "[policy_node]" in errors[0] and "naive_devices" in errors[0] \
-        and "six" in errors[0], run.stderr
-    assert f"launch: policy_node could not start (exit 2): {errors[0]}; stopping the graph" in run.stderr
-    assert "Traceback" not in run.stderr
-    assert time.monotonic() - started < 60             # not the simulator's startup timeout
+    assert run.returncode == 2 and run.stderr.count("\n") == 1, run.stderr
+    assert "policy_node" in run.stderr and "naive_devices" in run.stderr and "six" in run.stderr, run.stderr
+    assert "Traceback" not in run.stderr and "starting" not in run.stdout
+    assert time.monotonic() - started < 30             # refused up front, not after the simulator's startup timeout
 
 
 @pytest.mark.parametrize("runtime", ["dds", "rclpy"])
