@@ -4,7 +4,7 @@ For slot ``t`` it needs the pose, the battery and the SNRs of ``t``, the mission
 devices hold. As the paper assumes, it does not read the buffers: it *infers* them from what was collected
 (``D^k = D0 − Σ collected``, subtracted slot by slot in the simulator's order, so the observation is the
 training simulator's bit for bit). A policy node that joins a mission late (restarted) takes the buffers once
-from ``/devices/buffers`` and infers from there on.
+from ``/devices/buffers`` and infers from there on; so does one that misses a collection report.
 
 It acts on the latest *valid* preference from ``/preference`` or from its ``preference`` parameter (set while it
 runs through ROS 2's parameter service); a malformed one (NaN, negative, wrong length, zero sum) is refused with a
@@ -76,7 +76,7 @@ class PolicyServer(Node):
         self.mask = np.zeros(NUM_ACTIONS, np.uint8)
         self.latencies_ms: list[float] = []
         self.counters = {"decisions": 0, "preferences_accepted": 0, "preferences_refused": 0, "malformed": 0,
-                         "resynchronised": 0}
+                         "resynchronised": 0, "missed_collections": 0}
         self.last_refusal = ""
         self._warm_up()
 
@@ -204,9 +204,25 @@ class PolicyServer(Node):
         while self.known_through < t:
             c = self.pending_collected.pop(self.known_through, None)
             if c is None:
-                return False
+                return self._collection_missed(t)
             self.remaining -= c                    # slot by slot, as the simulator subtracts
             self.known_through += 1
+        return True
+
+    def _collection_missed(self, t: int) -> bool:
+        """A collection report that never came (its writer not yet matched when it was sent, say) would stall the
+        inference for the rest of the mission. The devices publish it before their buffers of the next slot, so
+        with ``/devices/buffers`` of ``t`` here and a collection still missing, take the devices' account: the
+        same numbers the inference would give (each buffer less what it delivered, in the same order)."""
+        if t not in self.buffers:
+            return False
+        self.counters["missed_collections"] += 1
+        self.bus.log("warn", f"slot {t}: no collection report for slot {self.known_through}; buffers taken from "
+                             f"{tp.DEVICE_BUFFERS}")
+        self.remaining = self.buffers[t].copy()
+        self.known_through = t
+        for old in [s for s in self.pending_collected if s < t]:
+            del self.pending_collected[old]
         return True
 
     def _try_decide(self):
