@@ -56,8 +56,11 @@ def test_a_the_rclpy_graph_in_lockstep_reproduces_the_in_process_environment():
 def test_b_each_node_in_turn_on_the_other_runtime_flies_the_same_missions(scenario, odd, base):
     other = "rclpy" if base == "dds" else "dds"
     seeds = (1_000_020, 1_000_021)
+    # the simulator knows its own readers are matched, not that the others' are (the devices' writers to the
+    # policy, say): across the two middlewares matching takes longer, seconds on a loaded machine, so it settles
+    # longer before the first slot
     with RosGraphUnderTest(ros_domain(), runtime={odd: other}, default=base,
-                           sim={"seed": seeds[0], "missions": 2}, policy=NAIVE) as g:
+                           sim={"seed": seeds[0], "missions": 2, "settle": 2.0}, policy=NAIVE) as g:
         g.finish()
     for m, seed in enumerate(seeds):
         mine = [t for t in g.transitions if t["mission"] == m]
@@ -101,11 +104,13 @@ def test_c_a_plain_rclpy_node_joins_late_hears_the_pose_is_heard_and_decodes_the
                                  lambda: (g.poll(), ros.executor.spin_once(timeout_sec=0)))
             assert applied, f"preference not applied within 2 s of publishing:\n{g.output()}"
             assert time.monotonic() - sent <= 2.0
-            assert ros.spin_until(lambda: any(s.name == "uav_morl/sim_node" for m in statuses for s in m.status),
-                                  2.0)
-            sim = [s for m in statuses for s in m.status if s.name == "uav_morl/sim_node"][-1]
-            values = {kv.key: kv.value for kv in sim.values}
-            assert sim.hardware_id == "uav_morl" and int(values["slot"]) > 0 and "phase" in values
+            def sim_status():
+                found = [s for m in statuses for s in m.status if s.name == "uav_morl/sim_node"]
+                return {kv.key: kv.value for kv in found[-1].values} if found else {}
+            # the latched status first (maybe the mission's start, slot 0), then one every 10 slots
+            assert ros.spin_until(lambda: int(sim_status().get("slot", 0)) > 0, 5.0), statuses
+            values = sim_status()
+            assert values["phase"] == "flying" and int(values["slots"]) > 0 and "timeouts" in values
         finally:
             ros.close()
 
