@@ -31,7 +31,7 @@ def test_a_policy_that_misses_collection_reports_takes_the_devices_buffers_and_f
         if slot not in lost:
             heard(msg)
     handlers = g.handlers[tp.DEVICE_COLLECTED]
-    handlers[handlers.index(heard)] = on_collected
+    handlers[handlers.index((policy, heard))] = (policy, on_collected)
     g.run()
     assert policy.counters["missed_collections"] == len(lost)
     assert not any(t["timed_out"] for t in transitions) and sim.results[0]["arrived"]

@@ -251,7 +251,8 @@ class RecorderParams(NodeParams):
         if self.compression not in ("zstd", "lz4", "none"):
             self.fail("compression", "must be zstd, lz4 or none")
         self._integer("chunk_size", 1024, 1 << 30)
-        if isinstance(self.batch_ms, bool) or not (isinstance(self.batch_ms, (int, float)) and 0 <= self.batch_ms <= 1000):
+        batch_ms = self.batch_ms
+        if isinstance(batch_ms, bool) or not (isinstance(batch_ms, (int, float)) and 0 <= batch_ms <= 1000):
             self.fail("batch_ms", "must lie in [0, 1000]")
         if isinstance(self.nice, bool) or not isinstance(self.nice, int) or not 0 <= self.nice <= 19:
             self.fail("nice", "must be an integer in 0..19")
