@@ -104,6 +104,7 @@ def test_c_a_plain_rclpy_node_joins_late_hears_the_pose_is_heard_and_decodes_the
                                  lambda: (g.poll(), ros.executor.spin_once(timeout_sec=0)))
             assert applied, f"preference not applied within 2 s of publishing:\n{g.output()}"
             assert time.monotonic() - sent <= 2.0
+
             def sim_status():
                 found = [s for m in statuses for s in m.status if s.name == "uav_morl/sim_node"]
                 return {kv.key: kv.value for kv in found[-1].values} if found else {}
@@ -169,7 +170,8 @@ def test_d_the_preference_is_set_through_the_parameter_service_validated_as_the_
     codes = {n: p.returncode for n, p in g.graph.procs.items()}
     assert all(c == 0 for c in codes.values()), (codes, g.output())
     log = g.output()
-    assert "refused a preference (preference must be finite" in log and "counters: slots" in log
+    assert "refused a preference on /preference (preferences_refused): preference must be finite" in log
+    assert "counters: slots" in log and "Failed to publish" not in log
     assert "Traceback" not in log and "ExternalShutdownException" not in log
 
 

@@ -39,6 +39,7 @@ from uav_morl.nodes.node import Node
 from msg_adapters.topics import MAX_SAMPLE_BYTES, TOPICS, reader_depth, writer_depth
 from uav_morl import UserError
 from uav_morl.runtime.discovery import configure_cyclone, domain_id
+from uav_morl.runtime.log_format import console_line
 from msg_adapters.quoting import quote
 
 
@@ -56,21 +57,6 @@ def configure_environment() -> None:
     """Cyclone configured by ROS 2's discovery conventions unless the user configured it (:mod:`.discovery`);
     inherited by every child process."""
     configure_cyclone()
-
-
-def console_line(level: str, name: str, text: str) -> str:
-    """A log line as rclpy prints it: ``RCUTILS_CONSOLE_OUTPUT_FORMAT``, by default
-    ``[{severity}] [{time}] [{name}]: {message}``, so both runtimes' logs read (and grep) alike."""
-    fields = {"severity": level.upper(), "time": f"{time.time():.9f}", "name": name, "message": text}
-    return _CONSOLE_FORMAT.format_map(_Blank(fields))
-
-
-class _Blank(dict):
-    def __missing__(self, key):            # {function_name}, {line_number}, ...: nothing to say here
-        return ""
-
-
-_CONSOLE_FORMAT = os.environ.get("RCUTILS_CONSOLE_OUTPUT_FORMAT") or "[{severity}] [{time}] [{name}]: {message}"
 
 
 class DdsConfigurationError(UserError, ValueError):

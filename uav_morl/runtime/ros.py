@@ -22,6 +22,7 @@ is closed and its report logged, exit status 0.
 import array
 import importlib
 import os
+import sys
 import time
 import traceback
 import typing
@@ -35,6 +36,7 @@ from uav_morl.nodes.factory import build_node
 from uav_morl.nodes.node import Node
 from uav_morl.nodes.params import NodeParameterError, declared, params_class
 from uav_morl.runtime.discovery import configure_fastdds
+from uav_morl.runtime.log_format import console_line
 
 DRAIN_SECONDS = 1.0                 # after the node is finished, what has arrived is still handled (a recorder's)
 
@@ -308,7 +310,7 @@ def _plain(value):
 
 def run_with_rclpy(name: str, argv: list[str]) -> int:
     """``ros2 run uav_morl <name> --ros-args ...``: run the node until it is finished, Ctrl-C or SIGTERM."""
-    import rclpy.logging
+    import rclpy
     from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node as RosNode
@@ -343,10 +345,11 @@ def run_with_rclpy(name: str, argv: list[str]) -> int:
             pass                                       # Ctrl-C, SIGTERM, or the context shut down: stop cleanly
         finally:
             node.close()
+            for line in node.report():
+                if rclpy.ok():                         # finished: the node's logger, to the console and /rosout
+                    runtime.log("info", line)
+                else:                                  # a signal shut the context, and /rosout, down already
+                    print(console_line("info", node_name, line), file=sys.stderr, flush=True)
             executor.remove_node(ros)
             ros.destroy_node()
-            # logged after the node is gone: a signal has shut the context down, and /rosout with it
-            logger = rclpy.logging.get_logger(node_name)
-            for line in node.report():
-                logger.info(line)
     return 0
