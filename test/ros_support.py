@@ -9,6 +9,7 @@ import time
 import pytest
 
 from graph_support import wait_until
+from msg_adapters import topics as tp
 from test_graph_dds import PEERS, GraphUnderTest
 from uav_morl.runtime.launcher import Graph
 
@@ -36,6 +37,9 @@ class RosGraphUnderTest(GraphUnderTest):
         super().__init__(domain, sim=sim, policy=policy, nodes=nodes)
         self.graph = Graph(overrides=self.graph.overrides, domain=domain, stderr=self.log, nodes=self.graph.nodes,
                            runtime=runtime, default_runtime=default)
+        # every slot's record, even when this process is not scheduled for a while (keep last 10 lost two of a
+        # mission once, on a machine loaded 5 times over)
+        self.readers[tp.TRANSITION] = self.dds.reader(tp.TRANSITION, lossless=True)
 
 
 class PlainRosNode:
