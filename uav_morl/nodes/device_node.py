@@ -16,7 +16,7 @@ from msg_adapters import topics as tp
 from msg_adapters.quoting import quote
 from uav_morl.nodes.node import Node
 from uav_morl.nodes.params import DeviceParams
-from uav_morl.nodes.window import IMPLAUSIBLE, NEW, MissionWindow
+from uav_morl.nodes.window import MissionWindow
 from uav_morl.scenario import Scenario
 from uav_morl.sim.devices import DeviceBuffers
 from uav_morl.sim.scheduler import delivered
@@ -53,13 +53,9 @@ class Devices(Node):
         except cv.MalformedMessage as err:
             self.refuse(tp.DEVICE_POSITIONS, "malformed", str(err))
             raise
-        t0 = cv.slot_of(msg.header, self.scenario.slot)
-        kind = self.window.classify(t0)
-        if kind == IMPLAUSIBLE:
-            self.refuse(tp.DEVICE_POSITIONS, "implausible_slots", f"a mission start at {self.window.describe(t0)}")
-            return
-        if kind != NEW:
-            return                                    # a copy of the mission in progress, or an older one
+        t0 = self.window.new_mission(cv.slot_of(msg.header, self.scenario.slot), self.refuse)
+        if t0 is None:
+            return                                    # a copy of the mission in progress, an older one, or refused
         self.window.open(t0)
         self.buffers = DeviceBuffers(np.full(len(positions), self.scenario.initial_data))
         self.next_slot = t0

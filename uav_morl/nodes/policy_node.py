@@ -27,7 +27,7 @@ from msg_adapters import topics as tp
 from msg_adapters.quoting import quote
 from uav_morl.nodes.node import Node
 from uav_morl.nodes.params import PolicyParams
-from uav_morl.nodes.window import IMPLAUSIBLE, NEW, MissionWindow
+from uav_morl.nodes.window import MissionWindow
 from uav_morl.scenario import Scenario
 from uav_morl.sim.observation import observation_size, observe_into
 from uav_morl.sim.uav import NUM_ACTIONS, action_mask_into, battery_to_destination
@@ -145,13 +145,9 @@ class PolicyServer(Node):
 
     # --- the mission's state ------------------------------------------------------------------------------
     def on_positions(self, msg):
-        t0 = cv.slot_of(msg.header, self.scenario.slot)
-        kind = self.window.classify(t0)
-        if kind == IMPLAUSIBLE:
-            self.refuse(tp.DEVICE_POSITIONS, "implausible_slots", f"a mission start at {self.window.describe(t0)}")
-            return
-        if kind != NEW:
-            return
+        t0 = self.window.new_mission(cv.slot_of(msg.header, self.scenario.slot), self.refuse)
+        if t0 is None:
+            return                                    # a copy of the mission in progress, an older one, or refused
         try:
             xy = cv.parse_device_poses(msg)
             if len(xy) != self.scenario.num_devices:

@@ -12,7 +12,7 @@ from msg_adapters import conversions as cv
 from msg_adapters import topics as tp
 from uav_morl.nodes.node import Node
 from uav_morl.nodes.params import SchedulerParams
-from uav_morl.nodes.window import IMPLAUSIBLE, NEW, MissionWindow
+from uav_morl.nodes.window import MissionWindow
 from uav_morl.scenario import Scenario
 from uav_morl.sim.channel import ChannelParams, rate
 from uav_morl.sim.scheduler import grant
@@ -50,13 +50,9 @@ class Scheduler(Node):
         except cv.MalformedMessage as err:
             self.refuse(tp.DEVICE_POSITIONS, "malformed", str(err))
             raise
-        t0 = cv.slot_of(msg.header, self.scenario.slot)
-        kind = self.window.classify(t0)
-        if kind == IMPLAUSIBLE:
-            self.refuse(tp.DEVICE_POSITIONS, "implausible_slots", f"a mission start at {self.window.describe(t0)}")
-            return
-        if kind != NEW:
-            return
+        t0 = self.window.new_mission(cv.slot_of(msg.header, self.scenario.slot), self.refuse)
+        if t0 is None:
+            return                                    # a copy of the mission in progress, an older one, or refused
         self.window.open(t0)
         self.last_granted_slot = min(self.last_granted_slot, t0 - 1)
         for table in (self.snr, self.buffers):

@@ -12,6 +12,8 @@ The window opens at the first ``/devices/positions`` a node hears — there is n
 and moves with each later one that starts within ``max_steps + 1`` slots of the current start.
 """
 
+from msg_adapters.topics import DEVICE_POSITIONS
+
 NEW, REPEAT, STALE, IMPLAUSIBLE = "new", "repeat", "stale", "implausible"
 
 
@@ -38,6 +40,15 @@ class MissionWindow:
         if t0 < self.start:
             return STALE
         return NEW if t0 <= self.last else IMPLAUSIBLE
+
+    def new_mission(self, t0: int, refuse) -> int | None:
+        """``t0`` when a ``/devices/positions`` stamped ``t0`` starts a new mission, None for a copy of the mission in
+        progress or an older one; an implausible start goes to ``refuse(topic, counter, why)`` (the node's
+        :meth:`~uav_morl.nodes.node.Node.refuse`) and gives None."""
+        kind = self.classify(t0)
+        if kind == IMPLAUSIBLE:
+            refuse(DEVICE_POSITIONS, "implausible_slots", f"a mission start at {self.describe(t0)}")
+        return t0 if kind == NEW else None
 
     def open(self, t0: int) -> None:
         self.start = int(t0)
