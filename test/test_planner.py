@@ -1,13 +1,34 @@
-"""The full-knowledge planner (issue 4): every ordered subset flown, a front that dominates Naive's."""
+"""The full-knowledge planner: plans flown leg by leg as the simulator flies them, a search that finds the front of
+every plan where all plans can be flown, and a front that dominates Naive's, up to K = 16."""
 
 import numpy as np
+import pytest
+from gymnasium.utils import seeding
 
+from uav_morl.evaluation.metrics import hypervolume, non_dominated
+from uav_morl.references.legs import ENDED, Episode, Legs, fly_legs
 from uav_morl.references.naive import evaluate_naive
-from uav_morl.evaluation.metrics import hypervolume
-from uav_morl.references.planner import evaluate_planner, placement_front
+from uav_morl.references.planner import enumerated_front, evaluate_planner, placement_front
 from uav_morl.references.plans import plans, serving_cells
 from uav_morl.sim.channel import ChannelParams, path_gain_db, snr_db
 from uav_morl.sim.serving import serving_lattice
+from uav_morl.sim.world import world_for
+
+
+def world_with(scenario, k):
+    return world_for(scenario.replace(num_devices=k))
+
+
+def episode_of(world, seed):
+    rng, _ = seeding.np_random(seed)
+    cells, shadowing = world.draw_episode(rng)
+    return Episode.for_placement(world, cells, shadowing, serving_cells(world, cells))
+
+
+def same_front(a, b):
+    """Fronts equal up to the last bits of a sum (the same uploads added in another order)."""
+    a, b = non_dominated(np.round(a, 9)), non_dominated(np.round(b, 9))
+    return a.shape == b.shape and np.array_equal(a, b)
 
 
 def test_plans_are_every_ordered_subset():
@@ -42,15 +63,71 @@ def test_serving_lattice_is_the_point_of_best_mean_snr_by_the_channel_functions(
         assert (i, j) == where
 
 
+@pytest.mark.parametrize("seed", [1_000_003, 1_000_023])
+def test_every_plan_flown_leg_by_leg_ends_as_the_batched_simulator_flies_it(scenario, seed):
+    world = world_with(scenario, 5)
+    everything = plans(5)
+    flown = enumerated_front(world, seed)
+    episode = episode_of(world, seed)
+    states = Legs.start(world.scenario).take(np.zeros(len(everything), np.int64))
+    over = np.zeros(len(everything), np.bool_)
+    arrived = np.zeros(len(everything), np.bool_)
+    for position in range(6):                                     # the plans' position-th legs, all at once
+        targets = np.array([p[position] if position < len(p) else -1 for p in everything])
+        rows = np.flatnonzero(~over & ((targets >= 0) | (np.array([len(p) for p in everything]) == position)))
+        ends, outcome, reached = fly_legs(states, rows, targets[rows], episode, world.physics)
+        for name, values in zip(Legs._fields, ends):
+            getattr(states, name)[rows] = values
+        over[rows] |= outcome == ENDED
+        arrived[rows] |= reached
+    assert over.all()
+    assert np.array_equal(states.data, flown["data"])                          # bit for bit
+    assert np.array_equal(world.scenario.battery_capacity - states.battery, flown["battery"])
+    assert np.array_equal(arrived, flown["arrived"] > 0)
+
+
+@pytest.mark.parametrize("k, seeds", [(3, [1_000_000, 1_000_007, 1_000_011]),
+                                      (4, [1_000_001, 1_000_011, 1_000_018]),
+                                      (5, [1_000_010, 1_000_013, 1_000_023]),
+                                      (6, [1_000_004, 1_000_013, 1_000_061])])
+def test_the_search_finds_the_front_of_every_plan(scenario, k, seeds):
+    """Placements where the best modelled order per subset, or the first version of the search, missed part of
+    the front of all plans."""
+    world = world_with(scenario, k)
+    for seed in seeds:
+        found, every = placement_front(world, seed), enumerated_front(world, seed)
+        assert same_front(found["front"], every["front"]), seed
+        assert abs(hypervolume(found["front"]) - hypervolume(every["front"])) < 1e-12
+
+
+def test_the_plans_found_fly_closed_loop_as_the_search_flew_them(scenario):
+    world = world_with(scenario, 8)
+    r = placement_front(world, 1_000_002)
+    searched = r["searched"]
+    assert np.array_equal(r["data"], searched.data) and np.array_equal(r["battery"], searched.battery)
+    assert same_front(r["returns"], r["front"]) and len(r["plans"]) == len(r["front"])   # flown: the front only
+    assert all(len(set(p)) == len(p) for p in r["plans"])
+
+
 def test_the_planner_front_dominates_naive_on_held_out_placements(world):
     s = world.scenario
     r = placement_front(world, 1_000_001)
-    assert r["arrived"].all() and len(r["returns"]) == 1957
-    assert r["returns"][0, 1] == -s.shortest_path_cost / s.battery_capacity      # the empty plan flies straight home
-    assert r["front"][:, 0].max() > 0.9                                             # nearly all the data, on some plan
+    assert r["arrived"].all()
+    assert r["battery"].min() == s.shortest_path_cost                           # the straight flight home
+    assert r["front"][:, 0].max() > 0.9                                         # nearly all the data, on some plan
     planner = evaluate_planner(world, placements=2)
     naive = evaluate_naive(world, placements=2)
     for point in naive.front():
         assert (planner.front() >= point - 1e-9).all(axis=1).any()
     assert hypervolume(planner.front()) > hypervolume(naive.front())
     assert planner.metrics["seconds_per_placement"] < 20
+
+
+def test_the_planner_scales_to_sixteen_devices(scenario):
+    world = world_with(scenario, 16)
+    r = placement_front(world, 1_000_003)
+    naive = evaluate_naive(world, placements=1, seed_base=1_000_003)
+    assert r["arrived"].all() and len(r["front"]) > 16
+    for point in naive.front():
+        assert (r["front"] >= point - 1e-9).all(axis=1).any()
+    assert r["seconds"] < 30
