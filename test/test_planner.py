@@ -86,13 +86,13 @@ def test_every_plan_flown_leg_by_leg_ends_as_the_batched_simulator_flies_it(scen
     assert np.array_equal(arrived, flown["arrived"] > 0)
 
 
-@pytest.mark.parametrize("k, seeds", [(3, [1_000_000, 1_000_007, 1_000_011]),
-                                      (4, [1_000_001, 1_000_011, 1_000_018]),
+@pytest.mark.parametrize("k, seeds", [(3, [1_000_003, 1_000_011, 1_000_028]),
+                                      (4, [1_000_004, 1_000_011, 1_000_022]),
                                       (5, [1_000_010, 1_000_013, 1_000_023]),
                                       (6, [1_000_004, 1_000_013, 1_000_061])])
 def test_the_search_finds_the_front_of_every_plan(scenario, k, seeds):
-    """Placements where the best modelled order per subset, or the first version of the search, missed part of
-    the front of all plans."""
+    """On placements where flying the best modelled order per subset missed part of the front of all plans (and at
+    K = 5, 6 one where a data slack of 0.1·D0 did)."""
     world = world_with(scenario, k)
     for seed in seeds:
         found, every = placement_front(world, seed), enumerated_front(world, seed)

@@ -15,16 +15,15 @@ leg from p_I, as in Held-Karp's dynamic programme over subsets: a *state* (a pla
 the set of devices done (emptied or given up), where the UAV is, and whether it gave a device up in this slot;
 it is extended by a leg to each device not done, and by the leg home, which ends a plan.
 
-Why not Held-Karp on the closed-form tour model (lattice route length plus hover slots at the mean rate, as
-:func:`uav_morl.references.tour.rank_tours` ranks tours), or a routing solver (OR-Tools, PyVRP) on it: in that
-model a subset fixes the data and its order only the route, but what the model leaves out decides the
-closed-loop front — data collected on the way (it changes both objectives, and an emptied device is passed
-over, so the route cuts a corner), routes that cross p_F and end there, the safety controller cutting a plan
-short, and shadowing deciding whether a device passed by is emptied. Measured on 30 placements at K = 6: the
-best modelled order per subset gave the front of all plans on 12 (mean hypervolume loss 0.003, at most 0.018);
-every order at the three least modelled batteries of its subset on 28, but that flies more than 3·2^K plans
-(200 000 at K = 16). So each leg is flown by the simulator's own slot with the episode's draws, compiled, the
-states are exact, and the objective is no sum of arc costs a routing solver could take.
+Why not Held-Karp, or a routing solver (OR-Tools, PyVRP), on the closed-form tour model (route length plus hover
+slots at the mean rate, :func:`uav_morl.references.tour.rank_tours`): there a subset fixes the data and its order
+the route, but what the model leaves out decides the closed-loop front — data collected on the way (an emptied
+device is passed over: the route cuts a corner), routes that cross p_F and end there, the safety controller,
+shadowing deciding whether a device passed by is emptied. On 30 placements at K = 6 the best modelled order per
+subset gave the front of all plans on 12 (hypervolume loss 0.003 on average, 0.018 at most); every order at the
+three least modelled batteries of its subset on 28, flying more than 3·2^K plans (200 000 at K = 16). So each
+leg is flown by the simulator's own slot with the episode's draws, compiled: the states are exact, and the
+objective is no sum of arc costs for a solver.
 
 **Plan family (the front is exact over it).** Every plan grown this way whose beginnings all survive two rules:
 (1) *slack*: among states with the same key, one is dropped when another has at least ``slack_battery`` more
@@ -37,7 +36,7 @@ shadowing draws ahead of it. Plans never list a device already done (listing it 
 move after a give-up). Every state is flown, so the front over the family is exact; its plans are flown again
 closed-loop in the batched simulator, and those results are the front. With the default slacks it equals the
 front of all plans on every placement compared: 340 at K = 3..7 (benchmarks/bench_planner.py compares K ≤ 6;
-test_planner.py checks the placements where smaller slacks, or the best modelled order per subset, missed).
+test_planner.py checks placements where a smaller slack, or the best modelled order per subset, missed).
 
 For the evaluation protocol (W_test × placements) the planner answers each preference w on each placement with
 its best front plan for w — knowing the placement — and the returns are averaged over placements as for a policy.
@@ -156,7 +155,7 @@ def search_front(world: World, episode: Episode, search: Search = Search()) -> F
         for lo in range(0, len(keep), CHUNK):
             part = states.take(slice(lo, lo + CHUNK))
             rows, targets = _extensions(part.done, k)
-            ends, outcome, arrived = fly_legs(part, rows, targets, episode, ph, search.patience)
+            ends, outcome, _ = fly_legs(part, rows, targets, episode, ph, search.patience)
             legs_flown += len(rows)
             over = outcome == ENDED
             front.add(ends.data[over], s.battery_capacity - ends.battery[over], ids[lo + rows[over]], targets[over])
