@@ -63,6 +63,9 @@ def _tables(device_cell, device_xy, los_table, shadowing, ph):
     los = np.empty((points, k_count), np.bool_)
     candidates = np.full((points, k_count), -1, np.int64)
     served = np.zeros((k_count, points), np.bool_)
+    largest = np.empty(k_count)
+    for k in range(k_count):
+        largest[k] = shadowing[:, k].max()
     for u in range(points):
         x, y = (u // ph.lattice_y) * ph.step_length, (u % ph.lattice_y) * ph.step_length
         c = 0
@@ -73,7 +76,7 @@ def _tables(device_cell, device_xy, los_table, shadowing, ph):
             los[u, k] = los_table[device_cell[k], u]
             gain[u, k] = path_gain_db(distance, los[u, k], 0.0, ph.channel)
             sigma = ph.channel.sigma_los if los[u, k] else ph.channel.sigma_nlos
-            if snr_db(gain[u, k] + sigma * shadowing[:, k].max(), ph.channel) >= ph.threshold_db:
+            if snr_db(gain[u, k] + sigma * largest[k], ph.channel) >= ph.threshold_db:
                 candidates[u, c] = k
                 c += 1
                 served[k, u] = True
