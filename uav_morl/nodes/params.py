@@ -32,12 +32,13 @@ class NodeParameterError(UserError, ValueError):
     pass
 
 
-def param(default: Any, about: str, *, low: float | None = None, high: float | None = None,
+def param(default: Any, about: str, *, low: float | None = None, high: float | None = None, above: bool = False,
           read_only: bool = True, constraints: str = ""):
-    """A node parameter: its default, its description, the closed range ``[low, high]`` it must lie in (numbers),
-    and ``read_only`` unless the node can take a new value while it runs; ``constraints`` says in words what a
-    range cannot (ROS 2's ``additional_constraints``)."""
-    meta = {"about": about, "low": low, "high": high, "read_only": read_only, "constraints": constraints}
+    """A node parameter: its default, its description, the range ``[low, high]`` it must lie in (numbers; with
+    ``above``, ``(low, high]``), and ``read_only`` unless the node can take a new value while it runs;
+    ``constraints`` says in words what a ROS 2 range cannot (its ``additional_constraints``, e.g. "> 0")."""
+    meta = {"about": about, "low": low, "high": high, "above": above, "read_only": read_only,
+            "constraints": constraints}
     if isinstance(default, list):
         return field(default_factory=lambda: list(default), metadata=meta)
     return field(default=default, metadata=meta)
@@ -90,11 +91,12 @@ class NodeParams:
             why = _type_error(hints[f.name], value)
             if why:
                 self.fail(f.name, why)
-            low, high = f.metadata["low"], f.metadata["high"]
+            low, high, above = f.metadata["low"], f.metadata["high"], f.metadata["above"]
             bounded = low is not None or high is not None
             if bounded and isinstance(value, (int, float)) and not isinstance(value, bool):
-                if not (math.isfinite(value) and (low is None or value >= low) and (high is None or value <= high)):
-                    self.fail(f.name, f"must lie in [{_number(low)}, {_number(high)}]")
+                inside_low = low is None or (value > low if above else value >= low)
+                if not (math.isfinite(value) and inside_low and (high is None or value <= high)):
+                    self.fail(f.name, f"must lie in {'(' if above else '['}{_number(low)}, {_number(high)}]")
         self._paths("scenario")
 
     def path(self, value: str) -> Path:
@@ -107,26 +109,6 @@ class NodeParams:
 
     def fail(self, key: str, why: str) -> None:
         raise NodeParameterError(f"{self.node}: parameter {key!r} {why}, got {quote(getattr(self, key))}")
-
-    def _positive(self, *keys: str, most: float = 1e6) -> None:
-        for key in keys:
-            v = getattr(self, key)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not 0 < v <= most:
-                self.fail(key, f"must be a number in (0, {most:g}]")
-
-    def _between(self, key: str, low: float, high: float) -> None:
-        v = getattr(self, key)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not low <= v <= high:
-            self.fail(key, f"must be a number in [{low:g}, {high:g}]")
-
-    def _integer(self, key: str, low: int, high: int) -> None:
-        v = getattr(self, key)
-        if isinstance(v, bool) or not isinstance(v, int) or not low <= v <= high:
-            self.fail(key, f"must be an integer in {low}..{high:,}")
-
-    def _flag(self, key: str) -> None:
-        if not isinstance(getattr(self, key), bool):
-            self.fail(key, "must be true or false")
 
     def _paths(self, *keys: str, empty: bool = False) -> None:
         for key in keys:
@@ -143,20 +125,20 @@ def _number(v) -> str:
 class SimParams(NodeParams):
     seed: int = param(1_000_000, "Seed of the first mission's placement and shadowing (mission m uses seed + m), "
                                  "as env.reset(seed=...)", low=0, high=INT_MAX)
-    missions: int = param(1, "Missions to fly, then the node exits; 0 flies forever", low=0, high=INT_MAX)
+    missions: int = param(1, "Missions to fly, then the node exits; 0 flies forever", low=0, high=10**9)
     mode: str = param("lockstep", "lockstep: wait for each slot's command and collection (hover after "
                                   "command_timeout); realtime: one slot every 1/rate_hz s, a command that is not "
                                   "there means hover", constraints="lockstep or realtime")
-    rate_hz: float = param(10.0, "Real time: slots per second", low=0.0, high=1000.0, constraints="> 0")
+    rate_hz: float = param(10.0, "Real time: slots per second", low=0.0, high=1000.0, above=True, constraints="> 0")
     pace_hz: float = param(0.0, "Lockstep: open at most this many slots per second (0: as fast as the graph "
                                 "answers), to watch a mission or to publish a preference while it flies",
                            low=0.0, high=1000.0)
     command_timeout: float = param(0.5, "Lockstep: seconds to wait for the command of a slot before hovering",
-                                   low=0.0, high=3600.0, constraints="> 0")
+                                   low=0.0, high=3600.0, above=True, constraints="> 0")
     startup_timeout: float = param(30.0, "Seconds to wait for the other nodes' first status before starting anyway",
-                                   low=0.0, high=3600.0, constraints="> 0")
+                                   low=0.0, high=3600.0, above=True, constraints="> 0")
     settle: float = param(0.3, "Seconds between hearing the last peer and the first slot (lets DDS finish "
-                               "matching)", low=0.0, high=3600.0)
+                               "matching)", low=0.0, high=600.0)
     wait_for: list[str] = param(["device_node", "scheduler_node", "policy_node"],
                                 "Nodes whose status the simulator waits for before the first mission")
     repeat_seed: bool = param(False, "Every mission flies the placement and shadowing of seed (to compare "
@@ -164,21 +146,12 @@ class SimParams(NodeParams):
     mission_pause: float = param(0.0, "Seconds between the end of a mission and the start of the next (time to "
                                       "publish another preference)", low=0.0, high=3600.0)
     status_every: int = param(10, "Slots between two /mission/status reports (and one at each mission's start and "
-                                  "end)", low=1, high=INT_MAX)
+                                  "end)", low=1, high=100_000)
 
     def __post_init__(self):
         super().__post_init__()
         if self.mode not in ("lockstep", "realtime"):
             self.fail("mode", "must be 'lockstep' or 'realtime'")
-        self._positive("rate_hz", most=1000.0)
-        self._positive("command_timeout", "startup_timeout", most=3600.0)
-        self._integer("status_every", 1, 100_000)
-        self._flag("repeat_seed")
-        self._between("mission_pause", 0.0, 3600.0)
-        self._between("settle", 0.0, 600.0)
-        self._between("pace_hz", 0.0, 1000.0)
-        self._integer("seed", 0, 2 ** 63 - 1)
-        self._integer("missions", 0, 10 ** 9)
         if not isinstance(self.wait_for, (list, tuple)) or len(self.wait_for) > 64 \
                 or not all(isinstance(n, str) and NODE_NAME.fullmatch(n) for n in self.wait_for):
             self.fail("wait_for", "must be a list of node names (letters, digits, underscores), e.g. "
@@ -200,8 +173,7 @@ class PolicyParams(NodeParams):
     policy: str = param("policies/mosac_tau/policy.pt", "A MOSAC checkpoint (.pt, served with torch), its ONNX "
                                                         "export (.onnx, with onnxruntime and without torch), or "
                                                         "naive for the Naive rule")
-    naive_devices: int = param(6, "N of the Naive rule (devices to visit) when policy is naive", low=1,
-                               high=INT_MAX)
+    naive_devices: int = param(6, "N of the Naive rule (devices to visit) when policy is naive", low=1, high=64)
     greedy: bool = param(True, "Act with the most likely valid action (deterministic) rather than sampling "
                                "π(·|s, w)")
     preference: list[float] = param([0.5, 0.5], "[w_data, w_energy] in force until another arrives on "
@@ -217,10 +189,7 @@ class PolicyParams(NodeParams):
                 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0
                            for v in w) or sum(w) <= 0):
             self.fail("preference", "must be two finite non-negative numbers with a positive sum")
-        self._flag("greedy")
         self._paths("policy")
-        self._integer("naive_devices", 0, 64)
-        self._integer("seed", 0, 2 ** 63 - 1)
 
 
 @dataclass(frozen=True)
@@ -228,7 +197,7 @@ class RecorderParams(NodeParams):
     path: str = param("bags/mission.mcap", "The MCAP file to write (relative paths: to the working directory)")
     topics: list[str] = param([], "Topics to record; empty: every topic of the graph")
     chunk_size: int = param(65536, "Bytes per compressed chunk: at most this much is lost if the recorder is "
-                                   "killed (SIGKILL)", low=1, high=2**31 - 1)
+                                   "killed (SIGKILL)", low=1024, high=1 << 30)
     compression: str = param("zstd", "Chunk compression", constraints="zstd, lz4 or none")
     # The recorder is not on the lockstep chain. Measured on 2 cores (benchmarks/bench_bags.py): nice 0 and no
     # batching slow the graph 16 %, nice 5 + 20 ms 10 %, nice 19 + 50 ms 6–7 %.
@@ -250,12 +219,6 @@ class RecorderParams(NodeParams):
                                 f"{', '.join(TOPICS)}")
         if self.compression not in ("zstd", "lz4", "none"):
             self.fail("compression", "must be zstd, lz4 or none")
-        self._integer("chunk_size", 1024, 1 << 30)
-        batch_ms = self.batch_ms
-        if isinstance(batch_ms, bool) or not (isinstance(batch_ms, (int, float)) and 0 <= batch_ms <= 1000):
-            self.fail("batch_ms", "must lie in [0, 1000]")
-        if isinstance(self.nice, bool) or not isinstance(self.nice, int) or not 0 <= self.nice <= 19:
-            self.fail("nice", "must be an integer in 0..19")
 
 
 @dataclass(frozen=True)
