@@ -102,9 +102,12 @@ def device_poses(device_xy: np.ndarray, slot: int, slot_seconds: float) -> PoseA
     return PoseArray(header(slot, slot_seconds), [Pose(Point(float(x), float(y), 0.0)) for x, y in device_xy])
 
 
-def parse_device_poses(msg: PoseArray) -> np.ndarray:
+def parse_device_poses(msg: PoseArray, count: int | None = None) -> np.ndarray:
+    """(K, 2) device positions; with ``count``, exactly that many (the scenario's K)."""
     if not msg.poses:
         raise MalformedMessage("device positions: an empty PoseArray")
+    if count is not None and len(msg.poses) != count:
+        raise MalformedMessage(f"device positions: {len(msg.poses):,} devices, the scenario has {count}")
     xy = np.array([(p.position.x, p.position.y) for p in msg.poses], dtype=np.float64)
     if not np.all(np.isfinite(xy)):
         raise MalformedMessage(f"device positions: non-finite coordinates {quote(xy)}")

@@ -45,14 +45,7 @@ class Devices(Node):
         self.publish_status("ready")
 
     def on_positions(self, msg):
-        try:
-            positions = cv.parse_device_poses(msg)
-            if len(positions) != self.scenario.num_devices:
-                raise cv.MalformedMessage(f"device positions: {len(positions):,} devices, the scenario has "
-                                          f"{self.scenario.num_devices}")
-        except cv.MalformedMessage as err:
-            self.refuse(tp.DEVICE_POSITIONS, "malformed", str(err))
-            raise
+        positions = cv.parse_device_poses(msg, self.scenario.num_devices)
         t0 = self.window.new_mission(cv.slot_of(msg.header, self.scenario.slot), self.refuse)
         if t0 is None:
             return                                    # a copy of the mission in progress, an older one, or refused
@@ -71,8 +64,7 @@ class Devices(Node):
                 raise cv.MalformedMessage(f"grant: 'rate' must be a finite number ≥ 0, got {quote(rate)}")
             if self.buffers is not None and not -1 <= device < len(self.buffers.remaining):
                 raise cv.MalformedMessage(f"grant: device {device} out of range -1..{len(self.buffers.remaining) - 1}")
-        except (cv.MalformedMessage, TypeError, ValueError) as err:
-            self.refuse(tp.GRANT, "malformed", str(err))
+        except (TypeError, ValueError) as err:          # a MalformedMessage among them: Node.deliver refuses it
             raise cv.MalformedMessage(str(err)) from None
         if self.buffers is None or slot < self.next_slot:
             self.counters["stale_grants"] += 1

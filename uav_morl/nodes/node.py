@@ -35,7 +35,7 @@ from msg_adapters.conversions import MalformedMessage
 from msg_adapters.diagnostic_msgs import DiagnosticArray, DiagnosticStatus, KeyValue
 from msg_adapters.quoting import quote
 from msg_adapters.std_msgs import Header
-from msg_adapters.topics import STATUS
+from msg_adapters.topics import MAX_SAMPLE_BYTES, STATUS, TOPICS
 
 
 REFUSAL_LOG_SECONDS = 10.0
@@ -44,6 +44,11 @@ REFUSAL_STATUS_SECONDS = 1.0
 """While refusals are new, the node's status goes out at most once per this many seconds."""
 STATUS_TEXT = 400
 """Characters of a status message or value at most."""
+
+
+class Refused(MalformedMessage):
+    """A malformed input the node has counted under a counter of its own already (a refused preference), so that
+    :meth:`Node.deliver` counts nothing more."""
 
 
 class Bus(Protocol):
@@ -111,6 +116,37 @@ class Node:
             state["logged"][key] = (now, 0)
         else:
             state["logged"][key] = (seen, since + 1)
+
+    # --- what every runtime does with a sample -------------------------------------------------------------
+    def receive(self, topic: str, handler: Callable, data: bytes, arrived_ns: int) -> bool:
+        """One sample's CDR bytes for ``handler``: refused undecoded above ``MAX_SAMPLE_BYTES`` (``oversized``: decoding
+        it would cost a slot), refused if it does not decode as the topic's type (``undecodable``), else
+        :meth:`deliver`. Called by the runtimes inside their per-sample guard; False when refused."""
+        if len(data) > MAX_SAMPLE_BYTES:
+            self.refuse(topic, "oversized", f"a sample of {len(data):,} bytes, more than {MAX_SAMPLE_BYTES:,}",
+                        what="a sample")
+            return False
+        try:
+            msg = TOPICS[topic].type.deserialize(data)
+        except Exception as err:                       # not this type's CDR
+            self.refused_sample(topic, err)
+            return False
+        return self.deliver(topic, handler, msg, arrived_ns)
+
+    def deliver(self, topic: str, handler: Callable, msg, arrived_ns: int) -> bool:
+        """A decoded message of ``topic`` for ``handler``, ``arrived_ns`` its arrival (the decision latency is timed
+        from it). A :class:`~msg_adapters.conversions.MalformedMessage` the handler raises is refused here —
+        counted as ``malformed`` and logged, rate-limited — so handlers only raise; False when refused. Any other
+        exception is a bug, for the runtime to report."""
+        self.arrived_ns = arrived_ns
+        try:
+            handler(msg)
+        except Refused:
+            return False
+        except MalformedMessage as err:
+            self.refuse(topic, "malformed", str(err))
+            return False
+        return True
 
     def refused_sample(self, topic: str, error: Exception) -> None:
         """A sample of ``topic`` that did not decode (called by the runtimes)."""

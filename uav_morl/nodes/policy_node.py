@@ -25,7 +25,7 @@ import numpy as np
 from msg_adapters import conversions as cv
 from msg_adapters import topics as tp
 from msg_adapters.quoting import quote
-from uav_morl.nodes.node import Node
+from uav_morl.nodes.node import Node, Refused
 from uav_morl.nodes.params import PolicyParams
 from uav_morl.nodes.window import MissionWindow
 from uav_morl.scenario import Scenario
@@ -141,21 +141,14 @@ class PolicyServer(Node):
         self.last_refusal = str(err)
         self.refuse(tp.PREFERENCE, "preferences_refused", f"{err}; keeping {self.preference.round(3).tolist()}",
                     kind=err.kind, what="a preference")
-        raise err
+        raise Refused(str(err), err.kind) from None
 
     # --- the mission's state ------------------------------------------------------------------------------
     def on_positions(self, msg):
         t0 = self.window.new_mission(cv.slot_of(msg.header, self.scenario.slot), self.refuse)
         if t0 is None:
             return                                    # a copy of the mission in progress, an older one, or refused
-        try:
-            xy = cv.parse_device_poses(msg)
-            if len(xy) != self.scenario.num_devices:
-                raise cv.MalformedMessage(f"device positions: {len(xy):,} devices, the scenario has "
-                                          f"{self.scenario.num_devices}")
-        except cv.MalformedMessage as err:
-            self.refuse(tp.DEVICE_POSITIONS, "malformed", str(err))
-            raise
+        xy = cv.parse_device_poses(msg, self.scenario.num_devices)
         self.window.open(t0)
         self.device_xy = xy
         self.mission_start = t0
@@ -169,13 +162,13 @@ class PolicyServer(Node):
         self._try_decide()
 
     def on_collected(self, msg):
-        slot, values = self._device_array(msg, tp.DEVICE_COLLECTED, non_negative=True)
+        slot, values = cv.parse_device_array(msg, self.scenario.num_devices, non_negative=True)
         if self._plausible(tp.DEVICE_COLLECTED, slot):
             self.pending_collected[slot] = values
             self._try_decide()
 
     def on_buffers(self, msg):
-        slot, values = self._device_array(msg, tp.DEVICE_BUFFERS, non_negative=True)
+        slot, values = cv.parse_device_array(msg, self.scenario.num_devices, non_negative=True)
         if self._plausible(tp.DEVICE_BUFFERS, slot):
             self.buffers[slot] = values
             for old in [s for s in self.buffers if s < slot - 20]:
@@ -186,8 +179,7 @@ class PolicyServer(Node):
         s, p = self.scenario, msg.pose.position
         x, y, slot = p.x, p.y, cv.slot_of(msg.header, self.scenario.slot)
         if not (-s.step_length <= x <= s.area_x + s.step_length and -s.step_length <= y <= s.area_y + s.step_length):
-            self.refuse(tp.UAV_POSE, "malformed", f"a pose at ({quote(x)}, {quote(y)}) m, off the area")
-            raise cv.MalformedMessage("pose off the area")
+            raise cv.MalformedMessage(f"a pose at ({quote(x)}, {quote(y)}) m, off the area")
         if self._plausible(tp.UAV_POSE, slot):
             self.pose[slot] = (x, y)
             self._try_decide()
@@ -195,15 +187,13 @@ class PolicyServer(Node):
     def on_battery(self, msg):
         charge, slot = float(msg.charge), cv.slot_of(msg.header, self.scenario.slot)
         if not 0.0 <= charge <= self.scenario.battery_capacity:
-            self.refuse(tp.UAV_BATTERY, "malformed", f"a charge of {quote(charge)} outside [0, "
-                                                     f"{self.scenario.battery_capacity:g}]")
-            raise cv.MalformedMessage("charge out of range")
+            raise cv.MalformedMessage(f"a charge of {quote(charge)} outside [0, {self.scenario.battery_capacity:g}]")
         if self._plausible(tp.UAV_BATTERY, slot):
             self.battery[slot] = charge
             self._try_decide()
 
     def on_snr(self, msg):
-        slot, values = self._device_array(msg, tp.CHANNEL_SNR)
+        slot, values = cv.parse_device_array(msg, self.scenario.num_devices)
         if self._plausible(tp.CHANNEL_SNR, slot):
             self.snr[slot] = values
             self._try_decide()
@@ -218,13 +208,6 @@ class PolicyServer(Node):
                 if len(table) > 4 * (self.scenario.max_steps + 2):
                     del table[min(table)]
         return True
-
-    def _device_array(self, msg, topic, non_negative=False):
-        try:
-            return cv.parse_device_array(msg, self.scenario.num_devices, non_negative)
-        except cv.MalformedMessage as err:
-            self.refuse(topic, "malformed", str(err))
-            raise
 
     # --- deciding -----------------------------------------------------------------------------------------
     def _buffers_known_at(self, t: int) -> bool:

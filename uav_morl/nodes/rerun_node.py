@@ -2,7 +2,6 @@
 as the missions fly — into a spawned viewer, or into an ``.rrd`` file (``save``)."""
 
 from msg_adapters import topics as tp
-from msg_adapters.conversions import MalformedMessage
 from uav_morl.nodes.node import Node
 from uav_morl.nodes.params import RerunParams
 from uav_morl.scenario import Scenario
@@ -21,27 +20,6 @@ class RerunView(Node):
         self.logger = RerunLogger(self.rec, Scenario.load(params.scenario_path))
 
     def subscriptions(self):
-        return {tp.DEVICE_POSITIONS: self._refusing(tp.DEVICE_POSITIONS, self.logger.positions),
-                tp.TRANSITION: self._refusing(tp.TRANSITION, self.logger.transition),
+        # a malformed record raises MalformedMessage: counted and logged by Node.deliver, and the view goes on
+        return {tp.DEVICE_POSITIONS: self.logger.positions, tp.TRANSITION: self.logger.transition,
                 tp.PREFERENCE: self.logger.preference_message}
-
-    def _refusing(self, topic, handler):
-        def handle(msg):
-            try:
-                handler(msg)
-            except MalformedMessage as err:          # counted and logged, and the view goes on
-                self.refuse(topic, "malformed", str(err))
-                raise
-        return handle
-
-    def start(self, bus):
-        super().start(bus)
-        self.publish_status("viewing" + (f" into {self.p.save}" if self.p.save else " in a Rerun viewer"))
-
-    def status_values(self):
-        return dict(self.logger.counts)
-
-    def close(self):
-        self.rec.flush()
-        if self.p.save:
-            self.rec.disconnect()

@@ -45,11 +45,7 @@ class Scheduler(Node):
     def on_positions(self, msg):
         """A new mission's window; the tables and the last granted slot are brought inside it (a pair stamped far
         ahead before the first positions arrived is dropped here)."""
-        try:
-            cv.parse_device_poses(msg)
-        except cv.MalformedMessage as err:
-            self.refuse(tp.DEVICE_POSITIONS, "malformed", str(err))
-            raise
+        cv.parse_device_poses(msg)
         t0 = self.window.new_mission(cv.slot_of(msg.header, self.scenario.slot), self.refuse)
         if t0 is None:
             return                                    # a copy of the mission in progress, an older one, or refused
@@ -71,8 +67,7 @@ class Scheduler(Node):
         try:
             slot, values = cv.parse_device_array(msg, non_negative=non_negative)
         except cv.MalformedMessage as err:
-            self.refuse(tp.CHANNEL_SNR if table is self.snr else tp.DEVICE_BUFFERS, "malformed", f"{what}: {err}")
-            raise
+            raise cv.MalformedMessage(f"{what}: {err}", err.kind) from None
         if not self.window.holds(slot):
             self.refuse(tp.CHANNEL_SNR if table is self.snr else tp.DEVICE_BUFFERS, "implausible_slots",
                         f"{what} of {self.window.describe(slot)}")

@@ -91,12 +91,8 @@ class Simulator(Node):
                 self.heard.add(name)
 
     def on_command(self, msg):
-        try:
-            fields = cv.parse_json(msg, ("slot", "action"), "command")
-            slot, action = cv.parse_int(fields, "slot", "command"), cv.parse_int(fields, "action", "command")
-        except cv.MalformedMessage as err:
-            self.refuse(tp.UAV_CMD, "malformed", str(err))
-            raise
+        fields = cv.parse_json(msg, ("slot", "action"), "command")
+        slot, action = cv.parse_int(fields, "slot", "command"), cv.parse_int(fields, "action", "command")
         if self.phase != FLYING or slot != self.slot or self.command is not None:
             self.counters["stale_commands"] += 1
             return
@@ -108,11 +104,7 @@ class Simulator(Node):
         self.command = {**fields, "action": action, "preference": preference}
 
     def on_collected(self, msg):
-        try:
-            slot, values = cv.parse_device_array(msg, self.scenario.num_devices, non_negative=True)
-        except cv.MalformedMessage as err:
-            self.refuse(tp.DEVICE_COLLECTED, "malformed", str(err))
-            raise
+        slot, values = cv.parse_device_array(msg, self.scenario.num_devices, non_negative=True)
         if self.phase == FLYING and slot == self.slot and self.collected is None:
             self.collected = values
 

@@ -33,10 +33,9 @@ from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
-from msg_adapters.conversions import MalformedMessage
 from msg_adapters.encoded import Encoded
 from uav_morl.nodes.node import Node
-from msg_adapters.topics import MAX_SAMPLE_BYTES, TOPICS, reader_depth, writer_depth
+from msg_adapters.topics import TOPICS, reader_depth, writer_depth
 from uav_morl import UserError
 from uav_morl.runtime.discovery import configure_cyclone, domain_id
 from uav_morl.runtime.log_format import console_line
@@ -221,7 +220,6 @@ class DdsRuntime(DdsParticipant):
                 self.log("error", f"taking {topic} failed (DDS code {got})")
                 continue
             self.full_take = self.full_take or len(got) == 256
-            cls = TOPICS[topic].type
             for data, info in got:
                 if not info.valid_data:                           # a writer left (InvalidSample)
                     continue
@@ -230,19 +228,7 @@ class DdsRuntime(DdsParticipant):
                     if self.node.raw:
                         handler(bytes(data), info.source_timestamp)
                         continue
-                    if len(data) > MAX_SAMPLE_BYTES:                # refused undecoded: decoding costs a slot
-                        self.node.refuse(topic, "oversized", f"a sample of {len(data):,} bytes, more than "
-                                                             f"{MAX_SAMPLE_BYTES:,}", what="a sample")
-                        continue
-                    try:
-                        msg = cls.deserialize(data)
-                    except Exception as err:                      # not this type's CDR: refused, counted
-                        self.node.refused_sample(topic, err)
-                        continue
-                    self.node.arrived_ns = info.source_timestamp
-                    handler(msg)
-                except MalformedMessage:
-                    pass                                          # refused: the node counted and logged it
+                    self.node.receive(topic, handler, data, info.source_timestamp)   # refusals are counted there
                 except Exception:
                     self.errors += 1
                     self.log("error", f"handler of {topic} failed:\n{traceback.format_exc()[-4000:]}")

@@ -12,7 +12,6 @@ import time
 from collections import deque
 from typing import Any, Callable
 
-from msg_adapters.conversions import MalformedMessage
 from msg_adapters.encoded import Encoded
 from uav_morl.nodes.node import Node
 from msg_adapters.topics import MAX_SAMPLE_BYTES, TOPICS
@@ -104,10 +103,10 @@ class LocalGraph:
         for tap in self.taps.get(topic, []):
             tap(msg)
         for node, handler in handlers:
-            node.arrived_ns = sent
-            try:
-                handler(cdr if node.raw else msg)
-            except MalformedMessage:
+            if node.raw:
+                node.arrived_ns = sent
+                handler(cdr)
+            elif not node.deliver(topic, handler, msg, sent):           # refused: the node counted it
                 self.refused[topic] = self.refused.get(topic, 0) + 1
 
 

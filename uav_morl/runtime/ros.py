@@ -31,7 +31,7 @@ from pathlib import Path
 
 from msg_adapters.conversions import MalformedMessage
 from msg_adapters.encoded import Encoded
-from msg_adapters.topics import MAX_SAMPLE_BYTES, TOPICS, reader_depth, writer_depth
+from msg_adapters.topics import TOPICS, reader_depth, writer_depth
 from uav_morl.nodes.factory import build_node
 from uav_morl.nodes.node import Node
 from uav_morl.nodes.params import NodeParameterError, declared, params_class
@@ -193,8 +193,7 @@ class RclpyRuntime:
     def _delivery(self, topic, handler):
         """The per-sample guard, as over Cyclone DDS: the bytes are decoded here; a sample that does not decode is
         refused and counted (:meth:`Node.refused_sample`), one over ``MAX_SAMPLE_BYTES`` is refused undecoded
-        (``oversized``), and no handler's exception leaves the callback."""
-        cls = TOPICS[topic].type
+        (``oversized``), and no handler's exception leaves the callback (:meth:`Node.receive`)."""
 
         # one argument, not (data, MessageInfo): this rclpy's EventsExecutor fails on a callback that takes the
         # MessageInfo ("SystemError: null argument to internal routine"), so the arrival is this callback's time
@@ -203,19 +202,8 @@ class RclpyRuntime:
             try:
                 if self.node.raw:
                     handler(data)
-                elif len(data) > MAX_SAMPLE_BYTES:            # refused undecoded: decoding costs a slot
-                    self.node.refuse(topic, "oversized", f"a sample of {len(data):,} bytes, more than "
-                                                         f"{MAX_SAMPLE_BYTES:,}", what="a sample")
                 else:
-                    try:
-                        msg = cls.deserialize(data)
-                    except Exception as err:                  # not this type's CDR: refused, counted
-                        self.node.refused_sample(topic, err)
-                    else:
-                        self.node.arrived_ns = time.time_ns()
-                        handler(msg)
-            except MalformedMessage:
-                pass                        # refused: the node counted and logged it
+                    self.node.receive(topic, handler, data, time.time_ns())   # refusals are counted there
             except Exception:               # a bug: say so, keep the node alive (as the DDS runtime does)
                 self.log("error", f"handler of {topic} failed:\n{traceback.format_exc()[-4000:]}")
             self._tick()
