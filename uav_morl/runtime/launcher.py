@@ -143,10 +143,6 @@ class Graph:
     def wait(self, node: str = "sim_node", timeout: float | None = None) -> int:
         return self.procs[node].wait(timeout=timeout)
 
-    def failed(self) -> dict[str, int]:
-        """Nodes that have exited with an error status (a node stopped by a signal is not one)."""
-        return {n: p.returncode for n, p in self.procs.items() if p.poll() is not None and p.returncode > 0}
-
     def stop(self) -> dict[str, int]:
         live = {n: p for n, p in self.procs.items() if p.poll() is None}
         for p in live.values():

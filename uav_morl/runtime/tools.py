@@ -18,11 +18,6 @@ from msg_adapters.topics import PREFERENCE, TOPICS
 from uav_morl.runtime.dds import DdsParticipant, domain_id
 
 
-def _participant() -> DdsParticipant:
-    """The tools' participant; a bad ROS_DOMAIN_ID or discovery range raises a
-    :class:`~uav_morl.runtime.discovery.DiscoveryError`, which the CLI prints on one line with status 2."""
-    return DdsParticipant()
-
 
 def publish_preference(weights: list[float], wait: float = 5.0, out=None) -> int:
     """Publish ``[w_data, w_energy]`` once on /preference, after the policy node has been discovered."""
@@ -33,7 +28,7 @@ def publish_preference(weights: list[float], wait: float = 5.0, out=None) -> int
         note = f"normalised {w.round(4).tolist()}"
     except ValueError as err:               # sent anyway: the policy node refuses and counts it, by design
         note = f"the policy node will refuse it: {err}"
-    p = _participant()
+    p = DdsParticipant()    # a bad ROS_DOMAIN_ID or discovery range: DiscoveryError, one line, status 2
     writer = p.writer(PREFERENCE)
     deadline = time.monotonic() + wait
     while not writer.get_matched_subscriptions() and time.monotonic() < deadline:
@@ -53,7 +48,7 @@ def publish_preference(weights: list[float], wait: float = 5.0, out=None) -> int
 def list_topics(wait: float = 1.5, out=None) -> int:
     """Topics with a writer on the domain (ROS 2 names and types), discovered for ``wait`` seconds."""
     out = out or sys.stdout
-    p = _participant()
+    p = DdsParticipant()
     reader = BuiltinDataReader(p.dp, BuiltinTopicDcpsPublication)
     seen: dict[str, set] = {}
     end = time.monotonic() + wait
@@ -81,7 +76,7 @@ def echo_topic(name: str, count: int = 0, wait: float = 0.0, out=None) -> int:
     if name not in TOPICS:
         print(f"unknown topic {quote(name)}; the graph's topics: {', '.join(TOPICS)}", file=sys.stderr)
         return 2
-    p = _participant()
+    p = DdsParticipant()
     reader = p.reader(name)
     ws = WaitSet(p.dp)
     ws.attach(ReadCondition(reader, SampleState.Any | ViewState.Any | InstanceState.Any))
