@@ -39,8 +39,9 @@ def train(config: TrainConfig, scenario: Scenario, out: str | Path, resume: bool
     """Train ``config`` into the run folder ``out`` on ``config.threads`` torch threads (set for this process).
 
     Online it resumes a run found in ``out`` (unless ``resume`` is false); with ``bags`` (a bag or a folder of
-    them) it trains offline from their transitions (:mod:`uav_morl.learn.offline`), always from the start."""
-    torch.set_num_threads(config.threads)
+    them) it trains offline from their transitions (:mod:`uav_morl.learn.offline`), always from the start.
+    ``auto`` precision and threads are resolved by the trainer (:mod:`uav_morl.learn.arithmetic`; a resumed run
+    keeps its start's choice) and logged."""
     if bags is not None:
         from uav_morl.learn.offline import OfflineTrainer
         trainer = OfflineTrainer(config, scenario, out, bags, log=log, snapshots=snapshots)
@@ -48,5 +49,8 @@ def train(config: TrainConfig, scenario: Scenario, out: str | Path, resume: bool
         trainer = trainer_for(config, scenario, out, resume=resume, snapshots=snapshots)
         if trainer.progress.step:
             log(f"resuming {out} at step {trainer.progress.step:,}")
+    for choice in trainer.choices:
+        log(choice.note())
+    torch.set_num_threads(trainer.cfg.threads)
     trainer.run(show_progress=show_progress)
     return trainer

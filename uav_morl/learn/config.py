@@ -12,7 +12,8 @@ from pathlib import Path
 from typing import Any, Callable, Mapping, NamedTuple
 
 from uav_morl.evaluation.fronts import EVAL_SEED_BASE
-from uav_morl.learn.mosac import PRECISIONS, MosacHyperparameters
+from uav_morl.learn.arithmetic import AUTO, PRECISIONS
+from uav_morl.learn.mosac import MosacHyperparameters
 from uav_morl.learn.networks import DEVICE_ORDERS
 from uav_morl.ros_params import node_parameters
 
@@ -86,9 +87,10 @@ class TrainConfig(MosacHyperparameters):
     """Held-out placements per evaluation."""
     checkpoint_every: int = 20_000
     """Environment steps between writes of policy.pt and trainer_state.pt."""
-    threads: int = 2
+    threads: int | str = "auto"
     """torch intra-op threads of the training process (set by the driver that runs it:
-    :func:`uav_morl.drivers.training.train`)."""
+    :func:`uav_morl.drivers.training.train`), or ``auto``: the cores this process may use (two runs side by side:
+    ``--threads 1`` each; see :mod:`uav_morl.learn.arithmetic`)."""
 
     def __post_init__(self) -> None:
         for key, rule in RULES.items():
@@ -217,5 +219,5 @@ RULES: dict[str, Rule] = {
     "entropy_start": FRACTION, "entropy_end": FRACTION, "entropy_decay_steps": POSITIVE_INT,
     "temperature_start": POSITIVE, "temperature_end": POSITIVE, "temperature_decay_steps": POSITIVE_INT,
     "eval_every": POSITIVE_INT, "eval_placements": POSITIVE_INT, "checkpoint_every": POSITIVE_INT,
-    "threads": POSITIVE_INT,
+    "threads": Rule("a positive integer or auto", lambda v: v == AUTO or POSITIVE_INT.holds(v)),
 }

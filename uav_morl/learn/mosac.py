@@ -29,9 +29,11 @@ Choices the paper leaves open, and why:
   update (detached), as in the simultaneous-update form of SAC: two critic forward passes saved per update.
 * The Polyak rate (``polyak``) and the softmax temperature (``temperature``) are separate names; the paper
   calls both τ.
-* **bf16 matrix products** (``precision: bfloat16``, off by default): the networks' forward passes run under
-  CPU autocast, so their matrix products and those products' gradients are bf16 (AMX / AVX-512 BF16 where the CPU
-  has them), while the weights, the Adam state, the networks' outputs and every loss above stay float32.
+* **bf16 matrix products** (``precision: bfloat16``; ``auto``, the default, chooses it only on a CPU with bf16
+  units where a probe shows it faster: :mod:`uav_morl.learn.arithmetic`): the networks' forward passes run under
+  CPU autocast, so their matrix products and those products' gradients are bf16 (AMX / AVX-512 BF16), while the
+  weights, the Adam state, the networks' outputs and every loss above stay float32. Acting (:meth:`Mosac.act`) and
+  the deployed policy run float32.
 * **One backward pass.** The three losses share no parameters, so :meth:`Mosac.update` back-propagates their sum
   once; optionally (``compile_losses``) the forward passes and losses are one ``torch.compile`` graph.
 * **An averaged actor for deployment** (``actor_average``, off by default): a Polyak average φ̄ of the actor's
@@ -51,11 +53,15 @@ from dataclasses import dataclass, field
 import torch
 from torch import nn
 
+from uav_morl.learn import arithmetic
+from uav_morl.learn.arithmetic import PRECISIONS
 from uav_morl.learn.networks import Actor, TwinCritic
 from uav_morl.learn.replay import Batch
 
 MASKED_LOGIT = -1e9
-PRECISIONS = ("float32", "bfloat16")
+PROBE_BATCH = 256
+"""Transitions per update the precision probe assumes for an agent built on its own (the trainer probes at its
+``batch_size``)."""
 
 
 @dataclass(frozen=True)
@@ -80,9 +86,10 @@ class MosacHyperparameters:
     device_order: str = "fixed"
     """How the networks see the devices: ``fixed`` (the observation's order, the paper) or ``nearest``
     (:func:`uav_morl.learn.networks.nearest_first`: exactly invariant to the devices' numbering)."""
-    precision: str = "float32"
-    """The networks' matrix products: ``float32``, or ``bfloat16`` under CPU autocast (weights, optimizer state,
-    outputs and losses stay float32; see the module docstring)."""
+    precision: str = "auto"
+    """The networks' matrix products in the update: ``float32``, ``bfloat16`` under CPU autocast (weights, optimizer
+    state, outputs and losses stay float32; see the module docstring), or ``auto``: bf16 only on a CPU with bf16
+    units where a probe shows it faster (:mod:`uav_morl.learn.arithmetic`)."""
     compile_losses: bool = False
     """Run :meth:`Mosac._losses` (the forward passes and eqs. 19–24) through ``torch.compile``: one fused graph
     forward and backward instead of some 300 small operations (the first update pays ≈ 10 s of compilation)."""
@@ -193,6 +200,11 @@ class Mosac(nn.Module):
         self.hp = hp or MosacHyperparameters()
         if self.hp.precision not in PRECISIONS:
             raise ValueError(f"precision must be one of {PRECISIONS}, got {self.hp.precision!r}")
+        self.precision = self.hp.precision                 # the trainer hands over a resolved one
+        if self.precision == arithmetic.AUTO:
+            rows = PROBE_BATCH * self.hp.num_preferences
+            self.precision = arithmetic.choose_precision(arithmetic.AUTO, arithmetic.cpu_flags(), lambda: (
+                arithmetic.probe(self.hp, obs_dim, num_actions, num_objectives, rows))).chosen
         if not 0 <= self.hp.actor_average < 1:
             raise ValueError(f"actor_average must lie in [0, 1), got {self.hp.actor_average!r}")
         self.obs_dim, self.num_actions, self.num_objectives = obs_dim, num_actions, num_objectives
@@ -217,8 +229,9 @@ class Mosac(nn.Module):
             self._losses = torch.compile(self._losses, dynamic=False)
 
     def autocast(self):
-        """The context the networks' forward passes run in: bf16 autocast, or nothing (``precision``)."""
-        if self.hp.precision == "bfloat16":
+        """The context the update's forward passes run in: bf16 autocast, or nothing (:attr:`precision`, the
+        resolved ``hp.precision``)."""
+        if self.precision == "bfloat16":
             return torch.autocast("cpu", dtype=torch.bfloat16)
         return contextlib.nullcontext()
 

@@ -1,6 +1,7 @@
 """Training MOSAC / MOSAC-τ on the batched simulator (Alg. 1), with evaluation, checkpoints and exact resume.
 
-The run folder holds ``config.yaml`` (the config as run), ``metrics.jsonl`` and ``metrics.csv`` (one row per
+The run folder holds ``config.yaml`` (the config as run: ``auto`` precision and threads as they were resolved at the
+run's start, with what was asked for and why in its header, :mod:`uav_morl.learn.arithmetic`), ``metrics.jsonl`` and ``metrics.csv`` (one row per
 evaluation), ``curves.png`` (hypervolume, EUM and sparsity against steps, redrawn at every evaluation),
 ``policy.pt`` (the latest actor and critics with metadata, what ``evaluate`` and the policy server load),
 ``best.pt`` (the evaluation with the highest greedy hypervolume) and ``trainer_state.pt`` (the replay buffer, the
@@ -8,6 +9,7 @@ scenarios in flight and every generator: resuming from it continues the run bit 
 """
 
 import csv
+import dataclasses
 import json
 import time
 from dataclasses import dataclass
@@ -21,7 +23,7 @@ from tqdm import tqdm
 
 from uav_morl.evaluation.figures import curves_figure
 from uav_morl.evaluation.fronts import evaluate_preference_policy
-from uav_morl.learn import checkpoint
+from uav_morl.learn import arithmetic, checkpoint
 from uav_morl.learn.config import TRAINER_NODE, TrainConfig, without_retired
 from uav_morl.learn.demonstrator import Demonstrator
 from uav_morl.learn.mosac import Mosac
@@ -74,10 +76,12 @@ class Trainer:
         if config.guided_missions > 0 and demonstrator is None:
             raise ValueError(f"training parameter 'guided_missions' = {config.guided_missions!r} needs a demonstrator "
                              f"to fly them (uav_morl.drivers.training.demonstrator_for)")
+        obs_dim = observation_size(scenario.num_devices)
+        # auto precision and threads are chosen here, once per run (a resumed run is handed its start's choice)
+        config, self.choices = arithmetic.resolve(config, obs_dim, NUM_ACTIONS, 2)
         self.cfg, self.scenario, self.out = config, scenario, Path(out)
         self.demonstrator, self.snapshots = demonstrator, snapshots
         self.world = world if world is not None else world_for(scenario)
-        obs_dim = observation_size(scenario.num_devices)
         self.agent = Mosac(obs_dim, NUM_ACTIONS, 2, config.hyperparameters(), seed=config.seed)
         self.buffer = ReplayBuffer(config.buffer_size, obs_dim, NUM_ACTIONS, 2, seed=config.seed + 1,
                                    gamma=config.gamma, streams=config.num_envs, returns=config.imitates)
@@ -212,6 +216,7 @@ class Trainer:
             "warmup_rules": self.demonstrator.state() if self.demonstrator is not None else [],   # its missions' rules
             "guided": torch.from_numpy(self.guided.copy()),
             "config": self.cfg.parameters(),
+            "arithmetic": [dataclasses.asdict(c) for c in self.choices],     # what auto became at the start, and why
             "scenario_fingerprint": self.scenario.fingerprint(),
         }
 
@@ -233,6 +238,7 @@ class Trainer:
         self.progress = Progress(**{k: v for k, v in state["progress"].items() if k in Progress.__dataclass_fields__})
         self.train_episodes = [tuple(e) for e in state["train_episodes"]]
         self.guided = state["guided"].numpy().copy()
+        self.choices = [arithmetic.Choice(**c) for c in state.get("arithmetic", [])]
         if self.demonstrator is not None and state["warmup_rules"]:
             self.demonstrator.load_state(state["warmup_rules"])
 
@@ -245,8 +251,8 @@ class Trainer:
         """Train to ``total_steps`` (or to ``stop_after`` steps, for tests of resume); returns the run folder."""
         cfg, p = self.cfg, self.progress
         self.out.mkdir(parents=True, exist_ok=True)
-        (self.out / "config.yaml").write_text(yaml.safe_dump({TRAINER_NODE: {"ros__parameters": cfg.parameters()}},
-                                                             sort_keys=False))
+        (self.out / "config.yaml").write_text(arithmetic.header(self.choices) + yaml.safe_dump(
+            {TRAINER_NODE: {"ros__parameters": cfg.parameters()}}, sort_keys=False))
         end = cfg.total_steps if stop_after is None else min(stop_after, cfg.total_steps)
         bar = tqdm(total=cfg.total_steps, initial=p.step, unit="step", dynamic_ncols=True, mininterval=2.0,
                    disable=not show_progress, desc=cfg.name)
@@ -348,14 +354,18 @@ def resume_or_start(config: TrainConfig, scenario: Scenario, out: str | Path,
                     demonstrator: Demonstrator | None = None, resume: bool = True, snapshots: bool = False,
                     world: World | None = None) -> Trainer:
     """A trainer for ``out``: resumed from its ``trainer_state.pt`` when there is one (and ``resume``), else new."""
-    trainer = Trainer(config, scenario, out, demonstrator, world=world, snapshots=snapshots)
     state_path = Path(out) / "trainer_state.pt"
-    if resume and state_path.exists():
-        state = checkpoint.load(state_path)
-        # a run may be extended (a larger total_steps); any other change would make the resumed run a different one
-        defaults = TrainConfig().parameters()   # keys the run's state does not name take their defaults
+    state = checkpoint.load(state_path) if resume and state_path.exists() else None
+    if state is not None:
         saved = without_retired(state["config"])
-        changed = [k for k, v in config.parameters().items() if saved.get(k, defaults[k]) != v and k != "total_steps"]
+        config = arithmetic.adopt(config, saved)        # auto precision and threads: what the run chose at its start
+    trainer = Trainer(config, scenario, out, demonstrator, world=world, snapshots=snapshots)
+    if state is not None:
+        # a run may be extended (a larger total_steps) or relabelled (name); any other change would make the resumed
+        # run a different one
+        defaults = TrainConfig().parameters()   # keys the run's state does not name take their defaults
+        changed = [k for k, v in config.parameters().items()
+                   if saved.get(k, defaults[k]) != v and k not in ("total_steps", "name")]
         if changed:
             raise ValueError(f"{state_path}: the run was started with another config (differs in: "
                              f"{', '.join(changed)}); use a new --out or --no-resume")
