@@ -3,6 +3,7 @@ missions fly the demonstrator's actions; configs are validated by name."""
 
 import copy
 import json
+import os
 
 import numpy as np
 import pytest
@@ -123,7 +124,7 @@ def test_unsafe_or_corrupt_checkpoints_are_refused(tmp_path):
     ("hidden", [], "'hidden' must be a list of positive widths"),
     ("critic_lr", -1.0, "'critic_lr' must be a positive number, got -1.0"),
     ("device_order", "sorted", "'device_order' must be one of fixed, nearest, got 'sorted'"),
-    ("precision", "float16", "'precision' must be one of float32, bfloat16, got 'float16'"),
+    ("precision", "float16", "'precision' must be one of auto, float32, bfloat16, got 'float16'"),
     ("guided_planned", -0.1, "'guided_planned' must be a number in [0, 1], got -0.1"),
     ("self_imitation_source", "best", "'self_imitation_source' must be one of all, planned, got 'best'"),
     ("self_imitation", -0.5, "'self_imitation' must be a non-negative number, got -0.5"),
@@ -133,7 +134,8 @@ def test_unsafe_or_corrupt_checkpoints_are_refused(tmp_path):
     ("actor_average", "1e-4", "'actor_average' must be a number in [0, 1), got '1e-4'"),
     ("polyak", 0.0, "'polyak' must be a number in (0, 1], got 0.0"),
     ("warmup_steps", -1, "'warmup_steps' must be a non-negative integer, got -1"),
-    ("threads", True, "'threads' must be a positive integer, got True"),
+    ("threads", True, "'threads' must be a positive integer or auto, got True"),
+    ("threads", "all", "'threads' must be a positive integer or auto, got 'all'"),
     ("critic_layer_norm", "yes", "'critic_layer_norm' must be true or false, got 'yes'"),
     ("exploring_starts", "half", "'exploring_starts' must be a number in [0, 1], got 'half'"),
     ("name", 7, "'name' must be a string, got 7"),
@@ -153,7 +155,8 @@ def test_shipped_configs_follow_the_paper():
     root = Path(__file__).parent.parent
     folder = root / "params" / "train"
     configs = {p.stem: TrainConfig.load(p) for p in sorted(folder.glob("*.yaml"))}
-    assert set(configs) == {"mosac_tau", "mosac_h01", "mosac_h03", "mosac_h05", "mosac_h07"}
+    demonstrated = {"mosac_tau", "mosac_h01", "mosac_h03", "mosac_h05", "mosac_h07"}
+    assert set(configs) == demonstrated | {f"{stem}_paper" for stem in demonstrated}   # test_paper_configs.py
     for cfg in configs.values():
         assert (folder / cfg.scenario).resolve().exists()
         assert cfg.hidden == [256, 256] and cfg.num_preferences == 3 and 0 < cfg.updates_per_step <= 1.0
@@ -167,9 +170,13 @@ def test_shipped_configs_follow_the_paper():
         # the variants differ from MOSAC-τ in H, τ and the label only
         differ = {k for k, v in cfg.parameters().items() if tau.parameters()[k] != v}
         assert differ <= {"name", "entropy_start", "entropy_end", "temperature_start", "temperature_end"}
-    # the shipped policy was trained with this config, at seed 3
+    # the shipped policy was trained with this config, at seed 3, under its former name, in bf16 on one thread (what
+    # its config.yaml records; this config's auto chooses on the machine it runs on)
     shipped = TrainConfig.load(root / "params" / "policies" / "mosac_tau" / "config.yaml")
-    assert {k for k, v in tau.parameters().items() if shipped.parameters()[k] != v} == {"seed"}
+    assert {k for k, v in tau.parameters().items() if shipped.parameters()[k] != v} == {
+        "seed", "name", "precision", "threads"}
+    assert (shipped.name, shipped.precision, shipped.threads) == ("MOSAC-tau", "bfloat16", 1)
+    assert (tau.name, tau.precision, tau.threads) == ("MOSAC-τ (demonstrated)", "auto", "auto")
     assert tau.total_steps == 1_000_000 and tau.actor_average > 0 and tau.guided_planned_random == 0
 
 
@@ -275,3 +282,21 @@ def test_the_trainer_leaves_the_thread_count_to_its_driver(scenario, world, tiny
     threads = torch.get_num_threads()
     Trainer(tiny_config(threads=threads + 1), scenario, "unused", world=world)
     assert torch.get_num_threads() == threads
+
+
+def test_a_run_started_with_auto_records_its_choice_and_resumes_with_it(tmp_path, scenario, world, tiny_config):
+    cfg, run = tiny_config(precision="auto", threads="auto"), tmp_path / "run"
+    first = trainer_for(cfg, scenario, run, world=world)
+    first.run(show_progress=False, stop_after=100)
+    chosen = TrainConfig.load(run / "config.yaml")          # the run folder's config names what auto became
+    assert chosen.precision in ("float32", "bfloat16") and chosen.threads == len(os.sched_getaffinity(0))
+    assert chosen == first.cfg and checkpoint.load(run / "policy.pt")["meta"]["config"]["precision"] == chosen.precision
+    assert f"# precision: {chosen.precision} (requested auto: " in (run / "config.yaml").read_text()
+    resumed = trainer_for(cfg, scenario, run, world=world)  # auto matches the start's choice, and keeps it
+    assert resumed.progress.step == 100 and resumed.cfg == chosen
+    resumed.run(show_progress=False, stop_after=200)
+    assert f"# precision: {chosen.precision} (requested auto: " in (run / "config.yaml").read_text()
+    assert trainer_for(chosen, scenario, run, world=world).progress.step == 200     # the explicit choice resumes too
+    other = "bfloat16" if chosen.precision == "float32" else "float32"
+    with pytest.raises(ValueError, match="differs in: precision"):
+        trainer_for(tiny_config(precision=other, threads="auto"), scenario, run, world=world)

@@ -1,8 +1,9 @@
-# MOSAC with a constant target entropy H0 = 0.1·H_max and the plain softmax (τ = 1), paper Sec. III-C / Fig. 1.
-# Everything else is the MOSAC-τ config (params/train/mosac_tau.yaml): the comparison varies H and τ only.
+# MOSAC (demonstrated) with a constant target entropy H0 = 0.1·H_max and the plain softmax (τ = 1), paper Sec. III-C /
+# Fig. 1. Everything else is the MOSAC-τ (demonstrated) config (params/train/mosac_tau.yaml): the comparison varies H
+# and τ only. The paper's MOSAC at this H0 (no demonstrations, no self-imitation) is mosac_h01_paper.yaml.
 mosac_trainer:
   ros__parameters:
-    name: MOSAC-H01
+    name: MOSAC H0=0.1 (demonstrated)
     scenario: ../scenario.yaml
     seed: 0
     total_steps: 1000000
@@ -37,7 +38,7 @@ mosac_trainer:
     eval_every: 20000
     eval_placements: 5
     checkpoint_every: 20000
-    threads: 1
-    precision: bfloat16
+    threads: auto
+    precision: auto
     compile_losses: true
     actor_average: 0.0001

@@ -1,20 +1,24 @@
 # MOSAC-τ, the shipped policy's config (paper Sec. III-D). The shipped policy (params/policies/mosac_tau/) is this
-# config trained at seed 3 for 1 000 000 steps with --snapshots, then `uav-morl average RUN --from 700000`: the uniform
-# average of the run's snapshots in [700K, 1M]. Seed 3 is the seed whose average collects most at w = (1, 0) on the 50
-# validation placements (docs/results/selection_1m/). The paper's settings are kept where it gives them (H0 =
-# 0.6·H_max → H_final = 0.3·H_max, τ0 = 5 → τ_final = 1.5 over μ_τ = 100K steps, 2 × 256 MLPs, J = 3). Parameters the
-# paper leaves open are chosen here and explained in README.md ("Parameters the paper left open"): half an update per
-# environment step over 16 parallel scenarios, layer-normalised critics, exploring starts (half the training missions
-# begin from a random feasible state; evaluation: p_I only), networks that read the devices nearest first
+# config trained at seed 3 for 1 000 000 steps with --snapshots, then `uav-morl average RUN --from 700000`: the
+# uniform average of the run's snapshots in [700K, 1M]. Seed 3 is the seed whose average collects most at w = (1, 0)
+# on the 50 validation placements (docs/results/selection_1m/). The paper's settings are kept where it gives them (H0
+# = 0.6·H_max → H_final = 0.3·H_max, τ0 = 5 → τ_final = 1.5 over μ_τ = 100K steps, 2 × 256 MLPs, J = 3). Parameters
+# the paper leaves open are chosen here and explained in README.md ("Parameters the paper left open"): half an update
+# per environment step over 16 parallel scenarios, layer-normalised critics, exploring starts (half the training
+# missions begin from a random feasible state; evaluation: p_I only), networks that read the devices nearest first
 # (device_order: nearest), 1M steps, and what MOSAC learns from besides its own missions: a quarter of the training
 # missions are flown by the full-knowledge planner's tour for the mission's own preference, as planned
 # (guided_missions, guided_planned, guided_planned_random 0), and self-imitation learns from those demonstrations only
-# (β_π = 0.2, β_Q = 0.1, self_imitation_source: planned). What is evaluated, selected and shipped is a Polyak average
-# of the actor's weights (actor_average 1e-4). bf16 matrix products and compiled losses on one thread: the arithmetic
-# it was trained with.
+# (β_π = 0.2, β_Q = 0.1, self_imitation_source: planned); hence its name, "MOSAC-τ (demonstrated)", apart from the
+# paper's MOSAC-τ (params/train/mosac_tau_paper.yaml: no demonstrations, no self-imitation, none of the choices above
+# that the paper does not make). What is evaluated, selected and shipped is a Polyak average of the actor's weights
+# (actor_average 1e-4). Compiled losses; precision and threads auto (uav_morl/learn/arithmetic.py: bf16 products only
+# on a CPU with bf16 units where a probe shows them faster, the cores the process may use; two runs side by side:
+# --threads 1 each). The shipped policy was trained with bf16 products on one thread, on a CPU with AMX (its
+# config.yaml records it); --precision bfloat16 --threads 1 repeats that arithmetic.
 mosac_trainer:
   ros__parameters:
-    name: MOSAC-tau
+    name: MOSAC-τ (demonstrated)
     scenario: ../scenario.yaml
     seed: 0
     total_steps: 1000000
@@ -49,7 +53,7 @@ mosac_trainer:
     eval_every: 20000
     eval_placements: 5
     checkpoint_every: 20000
-    threads: 1
-    precision: bfloat16
+    threads: auto
+    precision: auto
     compile_losses: true
     actor_average: 0.0001

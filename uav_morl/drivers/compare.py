@@ -5,7 +5,10 @@ machine, and evaluated by the same code (DESIGN §4: W_test, the same held-out p
 
 * **MOSAC** at H0 ∈ {0.1, 0.3, 0.5, 0.7}·H_max and **MOSAC-τ** — the configs of ``params/train/``, with the step
   budget, the evaluation cadence and the seed of this run; at a budget below the paper's 500K their schedules
-  (warm-up, τ decay μ_τ, target-entropy decay) are scaled by budget / 500K, as the paper's are set for 500K;
+  (warm-up, τ decay μ_τ, target-entropy decay) are scaled by budget / 500K, as the paper's are set for 500K. By
+  default the demonstrated variants (``mosac-tau`` … ``mosac_tau.yaml``, the shipped config); the paper's algorithm
+  alone is ``mosac-tau-paper``, ``mosac-h01-paper`` … (``*_paper.yaml``). Each is labelled by its config's ``name``
+  ("MOSAC-τ (demonstrated)", "MOSAC-τ", …) in the tables and figures;
 * **Envelope** and **GPI-LS** — morl-baselines 1.3.0 at its defaults (:mod:`uav_morl.references.baselines`);
 * the references **Naive** (N = 0..K) and the full-knowledge **Planner**, on the same placements.
 
@@ -31,13 +34,21 @@ from uav_morl.references.naive import evaluate_naive
 from uav_morl.evaluation.report import write_front_csv
 from uav_morl.evaluation.metrics import preference_grid
 
-MOSAC_CONFIGS = {"mosac-h01": "mosac_h01.yaml", "mosac-h03": "mosac_h03.yaml", "mosac-h05": "mosac_h05.yaml",
-                 "mosac-h07": "mosac_h07.yaml", "mosac-tau": "mosac_tau.yaml"}
+DEMONSTRATED = {"mosac-h01": "mosac_h01.yaml", "mosac-h03": "mosac_h03.yaml", "mosac-h05": "mosac_h05.yaml",
+                "mosac-h07": "mosac_h07.yaml", "mosac-tau": "mosac_tau.yaml"}
+MOSAC_CONFIGS = {**DEMONSTRATED, **{f"{key}-paper": file.replace(".yaml", "_paper.yaml")
+                                    for key, file in DEMONSTRATED.items()}}
 BASELINES = ("envelope", "gpi-ls")
 ALGORITHMS = tuple(MOSAC_CONFIGS) + BASELINES
-LABELS = {"mosac-h01": "MOSAC H0=0.1", "mosac-h03": "MOSAC H0=0.3", "mosac-h05": "MOSAC H0=0.5",
-          "mosac-h07": "MOSAC H0=0.7", "mosac-tau": "MOSAC-τ", "envelope": "Envelope", "gpi-ls": "GPI-LS"}
+DEFAULT_ALGORITHMS = tuple(DEMONSTRATED) + BASELINES
+BASELINE_LABELS = {"envelope": "Envelope", "gpi-ls": "GPI-LS"}
 PAPER_STEPS = 500_000
+
+
+def labels(algorithms, params_dir: str | Path) -> dict[str, str]:
+    """The label of each algorithm in the tables and figures: a MOSAC config's ``name``, a baseline's own."""
+    return {name: (TrainConfig.load(Path(params_dir) / "train" / MOSAC_CONFIGS[name]).name
+                   if name in MOSAC_CONFIGS else BASELINE_LABELS[name]) for name in algorithms}
 
 
 def budget_config(config: TrainConfig, steps: int, seed: int, eval_every: int, placements: int) -> TrainConfig:
@@ -54,6 +65,7 @@ def budget_config(config: TrainConfig, steps: int, seed: int, eval_every: int, p
 
 def train_mosac(name: str, world, steps: int, seed: int, eval_every: int, placements: int, out: Path,
                 params_dir: Path, show_progress: bool = True) -> tuple[list[dict], FrontReport]:
+    """Train the config of ``name`` at this budget; its final greedy front is labelled by the config's ``name``."""
     from uav_morl.drivers.training import trainer_for
     config = budget_config(TrainConfig.load(params_dir / "train" / MOSAC_CONFIGS[name]), steps, seed, eval_every,
                            placements)
@@ -61,7 +73,7 @@ def train_mosac(name: str, world, steps: int, seed: int, eval_every: int, placem
     trainer.run(show_progress=show_progress)
     rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
     # the trainer always evaluates at total_steps: its last greedy front is the run's final one
-    front = dataclasses.replace(trainer.last_reports["greedy"], name=LABELS[name])
+    front = dataclasses.replace(trainer.last_reports["greedy"], name=config.name)
     return [{"step": r["step"], "train_s": r["train_s"], "updates": r["updates"],
              **{k: r[k] for k in r if k.startswith("greedy_")}} for r in rows], front
 
@@ -88,6 +100,7 @@ def compare(world, algorithms: list[str], steps: int, seeds: list[int], eval_eve
     if not seeds:
         raise ValueError("compare: at least one seed is needed")
     out, params_dir = Path(out), Path(params_dir)
+    label = labels(algorithms, params_dir)
     out.mkdir(parents=True, exist_ok=True)
     curves: list[dict] = []
     fronts: dict[str, list[FrontReport]] = {}
@@ -95,7 +108,7 @@ def compare(world, algorithms: list[str], steps: int, seeds: list[int], eval_eve
     for name in algorithms:
         for seed in seeds:
             run_dir = out / name / f"seed{seed}"
-            log(f"compare: {LABELS[name]}, seed {seed}, {steps:,} steps → {run_dir}")
+            log(f"compare: {label[name]}, seed {seed}, {steps:,} steps → {run_dir}")
             if name in MOSAC_CONFIGS:
                 rows, front = train_mosac(name, world, steps, seed, eval_every, placements, run_dir, params_dir,
                                           show_progress)
@@ -109,12 +122,12 @@ def compare(world, algorithms: list[str], steps: int, seeds: list[int], eval_eve
     if planner:
         from uav_morl.references.planner import evaluate_planner
         references.append(evaluate_planner(world, placements=placements))
-    averaged = {name: average_front(reports, LABELS[name]) for name, reports in fronts.items()}
+    averaged = {name: average_front(reports, label[name]) for name, reports in fronts.items()}
     table = summary_table(curves, averaged, references, steps)
     _write_table(out, table, steps, seeds, placements, time.perf_counter() - started)
     _write_fronts(out / "fronts.csv", list(averaged.values()) + references)
     from uav_morl.evaluation.figures import comparison_curves_figure, comparison_fronts_figure
-    comparison_curves_figure(out / "fig1_learning_curves.png", curves, LABELS,
+    comparison_curves_figure(out / "fig1_learning_curves.png", curves, label,
                              title=f"{steps:,} steps, seeds {', '.join(map(str, seeds))}, {placements} placements")
     comparison_fronts_figure(out / "fig2_fronts.png", list(averaged.values()), references,
                              title=f"final greedy fronts (mean over {len(seeds)} seed(s)), {placements} placements")
@@ -143,7 +156,7 @@ def summary_table(curves: list[dict], averaged: dict[str, FrontReport], referenc
         finals = [r for r in curves if r["algorithm"] == name and r["step"] >= steps]
         train_s = np.array([r["train_s"] for r in finals], float)
         hv = np.array([r["greedy_hypervolume"] for r in finals], float)
-        rows.append({"algorithm": LABELS[name], "key": name, "seeds": len(finals),
+        rows.append({"algorithm": front.name, "key": name, "seeds": len(finals),
                      "train_s_mean": float(train_s.mean()), "train_s_std": float(train_s.std()),
                      "steps_per_s": float(steps / train_s.mean()) if train_s.mean() > 0 else float("nan"),
                      "hv_mean": float(hv.mean()), "hv_std": float(hv.std()),
