@@ -7,6 +7,8 @@ import pytest
 
 # keep the LoS cache of the test run out of the user's home
 os.environ.setdefault("UAV_MORL_CACHE", os.path.join(tempfile.gettempdir(), "uav_morl-test-cache"))
+# idle OpenMP threads sleep, as under the uav-morl entry (before torch loads OpenMP; uav_morl.learn.arithmetic says why)
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 from uav_morl.learn.config import TrainConfig  # noqa: E402
 from uav_morl.scenario import Scenario  # noqa: E402

@@ -1,6 +1,7 @@
 """``uav-morl``: the project's command line."""
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -60,7 +61,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
     config_path = Path(args.config)
     cfg = TrainConfig.load(config_path)
     overrides = {key: value for key, value in (("total_steps", args.total_steps), ("seed", args.seed),
-                                               ("threads", args.threads)) if value is not None}
+                                               ("threads", args.threads), ("precision", args.precision))
+                 if value is not None}
     if overrides:       # the run folder's config.yaml records the parameters as run
         cfg = TrainConfig.from_mapping({**cfg.parameters(), **overrides})
     scenario = _scenario_of_config(config_path, cfg)
@@ -270,6 +272,19 @@ def _cmd_topics(args: argparse.Namespace) -> int:
     return tools.echo_topic(args.name, count=args.count)
 
 
+def _threads(text: str) -> int | str:
+    """``--threads``: a positive number, or ``auto``."""
+    if text == "auto":
+        return text
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"a positive integer or auto, got {text!r}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="uav-morl", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -286,8 +301,12 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--out", required=True, help="run folder, e.g. runs/NAME")
     train.add_argument("--total-steps", type=int, default=None, help="override the config's total_steps")
     train.add_argument("--seed", type=int, default=None, help="override the config's seed (a reproduction run)")
-    train.add_argument("--threads", type=int, default=None,
-                       help="override the config's torch threads (two runs side by side: 1 each)")
+    train.add_argument("--threads", type=_threads, default=None,
+                       help="override the config's torch threads: a number, or auto (the cores this process may "
+                            "use; two runs side by side: 1 each)")
+    train.add_argument("--precision", choices=("auto", "float32", "bfloat16"), default=None,
+                       help="override the config's precision of the update's matrix products (auto: bf16 only on "
+                            "a CPU with bf16 units where it is faster)")
     train.add_argument("--no-resume", action="store_true", help="ignore a trainer_state.pt in --out")
     train.add_argument("--quiet", action="store_true", help="no progress bar")
     train.add_argument("--snapshots", action="store_true",
@@ -381,13 +400,15 @@ def build_parser() -> argparse.ArgumentParser:
     collect_.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")
     collect_.set_defaults(func=_cmd_collect)
 
-    from uav_morl.drivers.compare import ALGORITHMS
+    from uav_morl.drivers.compare import ALGORITHMS, DEFAULT_ALGORITHMS
     compare_ = sub.add_parser("compare", help="MOSAC (4 H0), MOSAC-τ, Envelope and GPI-LS at one step budget: "
                                               "the paper's Fig. 1, Fig. 2 and Table I, with Naive and the planner")
     compare_.add_argument("--steps", type=int, default=20_000, help="environment steps per run")
     compare_.add_argument("--seeds", type=int, nargs="+", default=[0])
-    compare_.add_argument("--algorithms", nargs="+", default=list(ALGORITHMS), choices=ALGORITHMS, metavar="ALG",
-                          help=f"any of {', '.join(ALGORITHMS)} (default: all)")
+    compare_.add_argument("--algorithms", nargs="+", default=list(DEFAULT_ALGORITHMS), choices=ALGORITHMS,
+                          metavar="ALG", help=f"any of {', '.join(ALGORITHMS)} (default: "
+                                              f"{', '.join(DEFAULT_ALGORITHMS)}; *-paper: the paper's algorithm alone, "
+                                              f"no demonstrations)")
     compare_.add_argument("--eval-every", dest="eval_every", type=int, default=None,
                           help="steps between evaluations (default: only at the end)")
     compare_.add_argument("--placements", type=int, default=5, help="held-out placements per evaluation")
@@ -427,6 +448,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    # OpenMP's idle threads sleep instead of spinning, unless the environment says otherwise; read once, when torch
+    # loads its OpenMP runtime, so before the parser's imports load torch (uav_morl.learn.arithmetic says why)
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     args = build_parser().parse_args(argv)
     return args.func(args)
 

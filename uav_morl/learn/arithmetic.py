@@ -14,7 +14,10 @@ Otherwise ``float32``. ``threads: auto`` (the default) is the cores this process
 ``len(os.sched_getaffinity(0))``: every core of the machine, or those ``taskset`` leaves it. Two runs side by side on
 one machine should not both take every core (each would slow the other down by more than it gains): give each
 ``--threads 1``, or pin each to its own cores (``taskset -c 0 uav-morl train …``, ``taskset -c 1 …``), which auto then
-counts.
+counts. Threads that wait for work sleep rather than spin: the ``uav-morl`` entry sets ``OMP_WAIT_POLICY=PASSIVE``
+unless the environment sets it. With OpenMP's default (spinning), a two-thread update on a machine whose two cores
+were shared with other work ran at 0.7–1.8 updates/s against 15–17 on one thread; with passive waiting two threads ran
+at 16–18 (2026-12-17, the project's 2-core Xeon, load ≈ 6–10).
 
 A run chooses once, at its start (:func:`resolve`, called by the trainer): the run folder's ``config.yaml``, its
 checkpoints and its trainer state record the chosen values, and ``config.yaml`` names what was asked for and why in
