@@ -1,20 +1,23 @@
 """Learner throughput on CPU: MOSAC updates/s and env-steps/s, against baselines measured in the same process.
 
-    python benchmarks/bench_learn.py [--seconds 6] [--batch 256] [--envelope] [--ceiling]
+    python benchmarks/bench_learn.py [--seconds 6] [--batch 256] [--envelope] [--ceiling] [--only PART ...]
 
 What is measured (one process, the same replay data collected from Harvest-v0 with random valid actions):
 
 * ``naive torch``: the textbook layout of discrete SAC extended to MOSAC — two critic MLPs and two target MLPs
   as separate modules, default (per-tensor) Adam, the actor's loss recomputing both critics after their step.
 * ``uav_morl``: the project's :class:`~uav_morl.learn.mosac.Mosac` — the twin critics as one stacked module
-  (``baddbmm``), fused Adam, one Polyak ``lerp`` over three tensors, the critics' forward pass shared by the
+  (``bmm``), fused Adam, one Polyak ``lerp`` over three tensors, the critics' forward pass shared by the
   critic and actor losses, one backward pass of the three losses' sum; with 1 and 2 threads.
 * ``bf16 products``: the same with ``precision: bfloat16`` (the networks' matrix products under bf16 autocast;
   pays only where the CPU has AMX or AVX-512 BF16 — the first line says whether it has); and each of float32 and
   bf16 with ``compile_losses`` (the forward passes and losses as one ``torch.compile`` graph);
 * ``paper protocol`` loop: act with π^τ on one scenario, step it, store, one update — env-steps/s = updates/s,
-  in float32, with bf16 products, and with bf16 products and compiled losses.
-* ``shipped config`` loop: params/train/mosac_tau.yaml (16 scenarios, batch 128, 0.5 update per env step).
+  in float32 and with bf16 products, each eager and with compiled losses.
+* ``shipped config`` loop: params/train/mosac_tau.yaml (16 scenarios, batch 128, 0.5 update per env step), with
+  its ``auto`` precision and threads resolved as a training run resolves them (the line says what they became).
+
+``--only updates paper shipped`` times some of the parts (Envelope, with ``--envelope``, is timed whichever).
 * ``Envelope`` (``--envelope``, needs morl-baselines: ``scripts/bootstrap.sh baselines``): morl-baselines 1.3.0's
   Envelope at its defaults (4 × 256 MLP, batch 256, 4 sampled weights, prioritised replay) on the same env,
   ``update()`` timed after filling its buffer with the same transitions, first and last in the run; the faster
@@ -32,21 +35,26 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-import torch
-from torch import nn
+# as the uav-morl entry does, before torch loads OpenMP: idle threads sleep (uav_morl.learn.arithmetic says why)
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-from uav_morl.drivers.training import trainer_for
-from uav_morl.learn.config import TrainConfig
-from uav_morl.learn.mosac import (Mosac, MosacHyperparameters, actor_loss, alpha_loss, critic_loss, masked_policy,
-                                  sample_preferences, soft_target, target_entropy)
-from uav_morl.learn.networks import mlp
-from uav_morl.learn.replay import ReplayBuffer
-from uav_morl.scenario import Scenario
-from uav_morl.sim.batch import HarvestBatch
-from uav_morl.sim.world import world_for
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+from torch import nn  # noqa: E402
+
+from uav_morl.drivers.training import trainer_for  # noqa: E402
+from uav_morl.learn.arithmetic import bf16_units, cpu_flags  # noqa: E402
+from uav_morl.learn.config import TrainConfig  # noqa: E402
+from uav_morl.learn.mosac import (Mosac, MosacHyperparameters, actor_loss, alpha_loss, critic_loss,  # noqa: E402
+                                  masked_policy, sample_preferences, soft_target, target_entropy)
+from uav_morl.learn.networks import mlp  # noqa: E402
+from uav_morl.learn.replay import ReplayBuffer  # noqa: E402
+from uav_morl.scenario import Scenario  # noqa: E402
+from uav_morl.sim.batch import HarvestBatch  # noqa: E402
+from uav_morl.sim.world import world_for  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
+PARTS = ("updates", "paper", "shipped")
 
 
 class NaiveMosac:
@@ -149,18 +157,53 @@ def bench_paper_loop(world, agent: Mosac, buffer: ReplayBuffer, batch: int, seco
     return timed(step, seconds)
 
 
-def bench_shipped(scenario, world, seconds: float) -> tuple[float, float, TrainConfig]:
+class Stopwatch:
+    """Seconds spent in chosen calls of a trainer (wrapped on the instances, nothing else changes)."""
+
+    def __init__(self):
+        self.spent: dict[str, float] = {}
+
+    def wrap(self, owner, method: str, label: str) -> None:
+        inner = getattr(owner, method)
+
+        def timed_call(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return inner(*args, **kwargs)
+            finally:
+                self.spent[label] = self.spent.get(label, 0.0) + time.perf_counter() - t0
+        setattr(owner, method, timed_call)
+
+
+def bench_shipped(scenario, world, seconds: float, threads: int,
+                  overrides: dict) -> tuple[float, float, TrainConfig, dict[str, float]]:
+    """The shipped config's training loop on the threads it resolves to (as ``uav-morl train`` sets them), and the
+    share of its time in each part of a step: acting, the demonstrator (planner tours), the simulator, storing,
+    sampling, the updates. ``threads``: the count the other contenders run on, restored after; ``overrides``: config
+    values that replace the shipped ones (``--shipped-threads``, ``--shipped-precision``)."""
     cfg = TrainConfig.load(ROOT / "params" / "train" / "mosac_tau.yaml")
-    cfg = TrainConfig.from_mapping({**cfg.parameters(), "warmup_steps": 2000})
+    cfg = TrainConfig.from_mapping({**cfg.parameters(), "warmup_steps": 2000, **overrides})
     trainer = trainer_for(cfg, scenario, "/nonexistent-bench-output", resume=False, world=world)
+    cfg = trainer.cfg                                                    # auto precision and threads resolved
+    torch.set_num_threads(cfg.threads)
     while trainer.progress.step < cfg.warmup_steps + 100:
         trainer.collect_and_update()
+    watch = Stopwatch()
+    for owner, method, label in ((trainer.agent, "act", "acting (π^τ forward)"),
+                                 (trainer.demonstrator, "act", "demonstrator (planner tours, Naive)"),
+                                 (trainer.batch, "step", "simulator step (16 scenarios)"),
+                                 (trainer.buffer, "add", "replay add"), (trainer.buffer, "sample", "replay sample"),
+                                 (trainer.agent, "update", "updates")):
+        watch.wrap(owner, method, label)
     s0, u0 = trainer.progress.step, trainer.progress.updates
     t0 = time.perf_counter()
     while time.perf_counter() - t0 < seconds:
         trainer.collect_and_update()
     dt = time.perf_counter() - t0
-    return (trainer.progress.step - s0) / dt, (trainer.progress.updates - u0) / dt, cfg
+    torch.set_num_threads(threads)
+    shares = {**{label: spent / dt for label, spent in watch.spent.items()},
+              "the rest (trainer bookkeeping)": 1 - sum(watch.spent.values()) / dt}
+    return (trainer.progress.step - s0) / dt, (trainer.progress.updates - u0) / dt, cfg, shares
 
 
 def bench_envelope(world, data, seconds: float) -> float | None:
@@ -192,18 +235,21 @@ def update_flops(agent: Mosac, buffer: ReplayBuffer, batch: int) -> float:
 
 def sgemm_rate(rows: int, width: int, seconds: float, dtype: torch.dtype = torch.float32) -> float:
     """FLOP/s of torch's matrix product at the update's dominant shape: (rows × width) @ (width × width) for both
-    critics at once (``baddbmm``, as :class:`~uav_morl.learn.networks.TwinCritic` runs it), in ``dtype``."""
-    a, b, c = (torch.randn(2, n, width, dtype=dtype) for n in (rows, width, 1))
-    calls = timed(lambda: torch.baddbmm(c, a, b), seconds)
+    critics at once (``bmm``, as :class:`~uav_morl.learn.networks.TwinCritic` runs it), in ``dtype``."""
+    a, b = (torch.randn(2, n, width, dtype=dtype) for n in (rows, width))
+    calls = timed(lambda: torch.bmm(a, b), seconds)
     return calls * 2 * 2 * rows * width * width
 
 
 def cpu_line() -> str:
     """The CPU's vector capability as torch sees it, and whether it has AMX tiles / AVX-512 BF16 for bf16."""
-    probes = (("AMX", "_is_amx_tile_supported"), ("AVX-512 BF16", "_is_avx512_bf16_supported"))
-    features = [name for name, probe in probes if getattr(torch.cpu, probe, lambda: False)()]
+    features = bf16_units(cpu_flags())
     units = f" + {', '.join(features)}" if features else ", no bf16 units"
     return f"{torch.backends.cpu.get_cpu_capability()}{units}"
+
+
+def threads_label(threads: int) -> str:
+    return f"{threads} thread{'s' * (threads > 1)}"
 
 
 def main() -> None:
@@ -211,6 +257,15 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=6.0, help="timing per contender")
     parser.add_argument("--batch", type=int, default=256, help="transitions per update (paper protocol)")
     parser.add_argument("--envelope", action="store_true", help="also time morl-baselines' Envelope")
+    parser.add_argument("--threads", type=int, default=2,
+                        help="torch threads of naive torch, the paper protocol loops and Envelope (the updates alone "
+                             "run on 1 and 2; the shipped config on what its threads: auto resolves to)")
+    parser.add_argument("--shipped-threads", type=int, default=None, help="the shipped config on these threads")
+    parser.add_argument("--shipped-precision", default=None, choices=("float32", "bfloat16"),
+                        help="the shipped config in this precision instead of its auto (the shipped policy was "
+                             "trained in bfloat16)")
+    parser.add_argument("--only", nargs="+", choices=PARTS, default=list(PARTS),
+                        help="time these parts only: the updates alone, the paper protocol loop, the shipped config")
     parser.add_argument("--ceiling", action="store_true",
                         help="also count the update's matrix-product FLOPs and time sgemm at its shape: the "
                              "updates/s these cores could reach if the update were nothing but matrix products")
@@ -222,18 +277,19 @@ def main() -> None:
     buffer = ReplayBuffer(50_000, obs_dim, 5, 2, seed=0)
     for t in data:
         buffer.add(*t)
-    hp = MosacHyperparameters()
+    hp = MosacHyperparameters(precision="float32")
     variants = {"float32": hp, "bf16 products": dataclasses.replace(hp, precision="bfloat16"),
                 "float32, compiled losses": dataclasses.replace(hp, compile_losses=True),
                 "bf16 products, compiled losses": dataclasses.replace(hp, precision="bfloat16", compile_losses=True)}
     print(f"replay: {len(buffer)} real transitions; update = batch {args.batch} × J = {hp.num_preferences} "
-          f"preferences; 2 × 256 MLPs; torch {torch.__version__}, {os.cpu_count()} CPUs, {cpu_line()}")
+          f"preferences; 2 × 256 MLPs; torch {torch.__version__}, {os.cpu_count()} CPUs, {cpu_line()}, "
+          f"OMP_WAIT_POLICY={os.environ['OMP_WAIT_POLICY']}")
     rows, updates = [], {}
-    torch.set_num_threads(2)
+    torch.set_num_threads(args.threads)
     envelope_first = bench_envelope(world, data, args.seconds) if args.envelope else None
     naive = bench_updates(NaiveMosac(obs_dim, 5, hp), buffer, args.batch, args.seconds)
-    rows.append(("naive torch, 2 threads", naive))
-    for label, params in variants.items():
+    rows.append((f"naive torch, {threads_label(args.threads)}", naive))
+    for label, params in variants.items() if "updates" in args.only else ():
         for threads in (1, 2):
             torch.set_num_threads(threads)
             agent = Mosac(obs_dim, 5, 2, params)
@@ -243,12 +299,17 @@ def main() -> None:
                 print(f"  compile_losses ({label}): first update took {time.perf_counter() - t0:.1f} s")
             updates[label, threads] = bench_updates(agent, buffer, args.batch, args.seconds)
             rows.append((f"uav_morl Mosac, {label}, {threads} thread{'s' * (threads > 1)}", updates[label, threads]))
-    torch.set_num_threads(2)
+    torch.set_num_threads(args.threads)
     paper = {}
-    for label in ("float32", "bf16 products", "bf16 products, compiled losses"):
+    for label in variants if "paper" in args.only else ():
         paper[label] = bench_paper_loop(world, Mosac(obs_dim, 5, 2, variants[label]), buffer, args.batch, args.seconds)
-        rows.append((f"paper protocol loop (act+step+update), {label}, 2 threads", paper[label]))
-    shipped_steps, shipped_updates, cfg = bench_shipped(scenario, world, args.seconds)
+        rows.append((f"paper protocol loop (act+step+update), {label}, {threads_label(args.threads)}", paper[label]))
+    if "shipped" in args.only:
+        overrides = {k: v for k, v in (("threads", args.shipped_threads), ("precision", args.shipped_precision)) if v}
+        shipped_steps, shipped_updates, cfg, shares = bench_shipped(scenario, world, args.seconds, args.threads,
+                                                                    overrides)
+        asked = TrainConfig.from_mapping({**TrainConfig.load(ROOT / "params" / "train" / "mosac_tau.yaml")
+                                         .parameters(), **overrides})
     envelope = None
     if envelope_first:   # timed first and last, the faster kept: the ratios are the least favourable to MOSAC
         envelope_last = bench_envelope(world, data, args.seconds)
@@ -263,21 +324,31 @@ def main() -> None:
             line += f" {rate / envelope:11.2f}"
         print(line)
     if envelope:
-        print(f"{'morl-baselines Envelope (defaults), 2 threads':80s} {envelope:10.1f} {envelope / naive:8.2f} "
+        print(f"{'morl-baselines Envelope (defaults), ' + threads_label(args.threads):80s} {envelope:10.1f} {envelope / naive:8.2f} "
               f"{1.0:11.2f}")
-    print(f"\nshipped config ({cfg.num_envs} scenarios, batch {cfg.batch_size}, {cfg.updates_per_step:g} update/"
-          f"env step, {cfg.precision}): {shipped_steps:.0f} env-steps/s, {shipped_updates:.0f} updates/s")
-    print("paper protocol: " + ", ".join(f"{rate:.0f} env-steps/s = updates/s ({label})"
-                                         for label, rate in paper.items()))
-    if args.ceiling:
+    if "shipped" in args.only:
+        print(f"\nshipped config ({cfg.num_envs} scenarios, batch {cfg.batch_size}, {cfg.updates_per_step:g} update/"
+              f"env step, precision {asked.precision} -> {cfg.precision}, compiled losses {cfg.compile_losses}, "
+              f"threads {asked.threads} -> {cfg.threads}): {shipped_steps:.0f} env-steps/s, {shipped_updates:.0f} "
+              f"updates/s; of its time:")
+        for label, share in shares.items():
+            print(f"  {label:40s} {share:6.1%}")
+    if paper:
+        print("paper protocol: " + ", ".join(f"{rate:.0f} env-steps/s = updates/s ({label})"
+                                             for label, rate in paper.items()))
+    if paper and envelope:
+        best = max(paper, key=paper.get)
+        print(f"paper protocol, fastest ({best}): {paper[best] / envelope:.2f}× Envelope's updates/s")
+    if args.ceiling and "updates" in args.only:
         flops = update_flops(Mosac(obs_dim, 5, 2, hp), buffer, args.batch)
         print(f"\nceiling: one update at batch {args.batch} × {hp.num_preferences} = {flops / 1e9:.2f} GFLOP of "
-              f"matrix products; at that shape, 2 threads:")
+              f"matrix products; at that shape, {threads_label(args.threads)}:")
         for dtype, label in ((torch.float32, "float32"), (torch.bfloat16, "bf16 products")):
             rate = sgemm_rate(args.batch * hp.num_preferences, hp.hidden[0], args.seconds, dtype)
-            ours = updates[label, 2]
+            ours = updates.get((label, args.threads))
+            measured = f" (measured {ours:.1f}, {ours * flops / rate:.0%} of that ceiling)" if ours else ""
             print(f"  {label:14s} {rate / 1e9:7.1f} GFLOP/s -> at most {rate / flops:6.1f} updates/s if nothing else "
-                  f"took time (measured {ours:.1f}, {ours * flops / rate:.0%} of that ceiling)")
+                  f"took time{measured}")
 
 
 if __name__ == "__main__":
