@@ -1,7 +1,7 @@
 """The function approximators: the actor π(·|s, w) and the twin critics Q(s, w) ∈ R^{M×|A|}.
 
 Both take the observation concatenated with the preference. The twin critics are one module with stacked
-weights, evaluated by a batched matrix product (``torch.baddbmm``): one kernel per layer for both critics
+weights, evaluated by a batched matrix product (``torch.bmm``): one kernel per layer for both critics
 instead of two, and one optimizer and one Polyak update over three tensors instead of six.
 
 Initial weights are drawn from a ``torch.Generator`` passed in (never torch's global one), layer by layer in the
@@ -71,7 +71,9 @@ class EnsembleLinear(nn.Module):
         nn.init.uniform_(self.bias, -bound, bound, generator=generator)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return torch.baddbmm(self.bias, x, self.weight)
+        # the product, then the bias: compiled, the bias add fuses into the next elementwise kernel (ReLU, layer
+        # norm); baddbmm would first copy the broadcast bias into the output (7 % of a float32 update at batch 256)
+        return torch.bmm(x, self.weight) + self.bias
 
 
 def mlp(in_features: int, hidden: list[int], out_features: int,
