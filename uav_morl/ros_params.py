@@ -21,7 +21,7 @@ def read_parameter_file(path: str | Path) -> dict[str, dict[str, Any]]:
     """Return ``{node_name: parameters}`` from a ROS 2 parameter file."""
     path = Path(path)
     try:
-        document = yaml.safe_load(path.read_text())
+        document = yaml.safe_load(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ParameterFileError(f"parameter file not found: {path}") from None
     except yaml.YAMLError as err:

@@ -66,9 +66,13 @@ def budget_config(config: TrainConfig, steps: int, seed: int, eval_every: int, p
 def train_mosac(name: str, world, steps: int, seed: int, eval_every: int, placements: int, out: Path,
                 params_dir: Path, show_progress: bool = True) -> tuple[list[dict], FrontReport]:
     """Train the config of ``name`` at this budget; its final greedy front is labelled by the config's ``name``."""
+    import torch
+
     from uav_morl.drivers.training import trainer_for
     config = budget_config(TrainConfig.load(params_dir / "train" / MOSAC_CONFIGS[name]), steps, seed, eval_every,
                            placements)
+    # every run of the comparison computes on the comparison's threads (uav-morl compare --threads); its config says so
+    config = dataclasses.replace(config, threads=torch.get_num_threads())
     trainer = trainer_for(config, world.scenario, out, resume=False, world=world)
     trainer.run(show_progress=show_progress)
     rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]

@@ -252,7 +252,8 @@ class Trainer:
         cfg, p = self.cfg, self.progress
         self.out.mkdir(parents=True, exist_ok=True)
         (self.out / "config.yaml").write_text(arithmetic.header(self.choices) + yaml.safe_dump(
-            {TRAINER_NODE: {"ros__parameters": cfg.parameters()}}, sort_keys=False))
+            {TRAINER_NODE: {"ros__parameters": cfg.parameters()}}, sort_keys=False, allow_unicode=True),
+            encoding="utf-8")
         end = cfg.total_steps if stop_after is None else min(stop_after, cfg.total_steps)
         bar = tqdm(total=cfg.total_steps, initial=p.step, unit="step", dynamic_ncols=True, mininterval=2.0,
                    disable=not show_progress, desc=cfg.name)
