@@ -297,6 +297,8 @@ def test_a_run_started_with_auto_records_its_choice_and_resumes_with_it(tmp_path
     resumed.run(show_progress=False, stop_after=200)
     assert f"# precision: {chosen.precision} (requested auto: " in (run / "config.yaml").read_text()
     assert trainer_for(chosen, scenario, run, world=world).progress.step == 200     # the explicit choice resumes too
+    assert trainer_for(tiny_config(precision="auto", threads="auto", name="relabelled"), scenario, run,
+                       world=world).progress.step == 200                             # and a new name is only a label
     other = "bfloat16" if chosen.precision == "float32" else "float32"
     with pytest.raises(ValueError, match="differs in: precision"):
         trainer_for(tiny_config(precision=other, threads="auto"), scenario, run, world=world)
