@@ -6,12 +6,18 @@ What makes ROS 2 tools on the same domain see these topics, and what this module
   (the ``@final`` IdlStructs of :mod:`msg_adapters`, XCDR1, keyless);
 * QoS is rclpy's default — reliable (infinite blocking), volatile, keep last 10, writers that do not autodispose
   — and transient local, keep last 1, for latched topics;
-* the domain is ``ROS_DOMAIN_ID`` (default 0), as in every ROS 2 process;
-* unless ``CYCLONEDDS_URI`` says otherwise, Cyclone is configured for the loopback interface only: no multicast,
-  unicast discovery of 127.0.0.1 — nothing is offered beyond this machine.
+* the domain is ``ROS_DOMAIN_ID`` (default 0), and discovery follows ``ROS_AUTOMATIC_DISCOVERY_RANGE`` and
+  ``ROS_STATIC_PEERS`` as in every ROS 2 process (:mod:`.discovery`; unset, loopback only: nothing is offered
+  beyond this machine), unless ``CYCLONEDDS_URI`` says otherwise.
 
 The loop is single-threaded: a WaitSet wakes on data (or at the node's next tick), samples are taken and handed to
 the node's handlers one at a time, then the node is ticked.
+
+Samples are taken as the bytes that came off the wire and decoded one at a time inside the per-sample guard:
+cyclonedds' ``DataReader.take`` decodes a whole take at once, outside any handler, so one sample that does not
+decode (a string that is not UTF-8, truncated CDR, another type's bytes) would raise out of the loop and end the
+node with the take's other samples. Here such a sample is refused and counted (:meth:`Node.refused_sample`) and
+the others are handled; one over ``MAX_SAMPLE_BYTES`` is refused without decoding (``oversized``).
 """
 
 import os
@@ -19,7 +25,7 @@ import sys
 import time
 import traceback
 
-from cyclonedds.core import GuardCondition, InstanceState, ReadCondition, SampleState, ViewState, WaitSet
+from cyclonedds.core import DDSException, GuardCondition, InstanceState, ReadCondition, SampleState, ViewState, WaitSet
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.pub import DataWriter
 from cyclonedds.qos import Policy, Qos
@@ -30,13 +36,12 @@ from cyclonedds.util import duration
 from msg_adapters.conversions import MalformedMessage
 from msg_adapters.encoded import Encoded
 from uav_morl.nodes.node import Node
-from msg_adapters.topics import TOPICS, reader_depth, writer_depth
+from msg_adapters.topics import MAX_SAMPLE_BYTES, TOPICS, reader_depth, writer_depth
+from uav_morl import UserError
+from uav_morl.runtime.discovery import configure_cyclone, domain_id
+from uav_morl.runtime.log_format import console_line
+from msg_adapters.quoting import quote
 
-LOOPBACK_CONFIG = (
-    "<CycloneDDS><Domain id=\"any\"><General><Interfaces><NetworkInterface name=\"lo\"/></Interfaces>"
-    "<AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex>"
-    "<MaxAutoParticipantIndex>100</MaxAutoParticipantIndex><Peers><Peer address=\"127.0.0.1\"/></Peers>"
-    "</Discovery></Domain></CycloneDDS>")
 
 def _qos(topic: str, depth: int | None, writer: bool) -> Qos:
     """Reliable with infinite blocking; transient local where latched; keep last ``depth`` (None: keep all)."""
@@ -49,19 +54,25 @@ def _qos(topic: str, depth: int | None, writer: bool) -> Qos:
 
 
 def configure_environment() -> None:
-    """Loopback-only Cyclone unless the user configured it; inherited by every child process."""
-    os.environ.setdefault("CYCLONEDDS_URI", LOOPBACK_CONFIG)
+    """Cyclone configured by ROS 2's discovery conventions unless the user configured it (:mod:`.discovery`);
+    inherited by every child process."""
+    configure_cyclone()
 
 
-def domain_id() -> int:
-    raw = os.environ.get("ROS_DOMAIN_ID", "0") or "0"
-    try:
-        value = int(raw)
-    except ValueError:
-        raise ValueError(f"ROS_DOMAIN_ID must be an integer in 0..232, got {raw!r}") from None
-    if not 0 <= value <= 232:
-        raise ValueError(f"ROS_DOMAIN_ID must be an integer in 0..232, got {raw!r}")
-    return value
+class DdsConfigurationError(UserError, ValueError):
+    """``ROS_DOMAIN_ID`` or ``CYCLONEDDS_URI`` that no participant can be made with."""
+
+
+def check_cyclonedds_uri() -> None:
+    """Every file ``CYCLONEDDS_URI`` names exists (Cyclone itself only says "Non specific error")."""
+    uri = os.environ.get("CYCLONEDDS_URI", "")
+    for item in (part.strip() for part in uri.split(",")):
+        if not item or item.startswith("<"):                 # inline XML
+            continue
+        path = item[len("file://"):] if item.startswith("file://") else item
+        if not os.path.isfile(os.path.expanduser(path)):
+            raise DdsConfigurationError(f"CYCLONEDDS_URI names {quote(path)}, which is not a file; set it to "
+                                        f"file:///path/to/cyclonedds.xml, to inline <CycloneDDS> XML, or unset it")
 
 
 def dds_topic_name(topic: str) -> str:
@@ -73,7 +84,14 @@ class DdsParticipant:
 
     def __init__(self):
         configure_environment()
-        self.dp = DomainParticipant(domain_id())
+        domain = domain_id()
+        check_cyclonedds_uri()
+        try:
+            self.dp = DomainParticipant(domain)
+        except DDSException:
+            raise DdsConfigurationError(f"Cyclone DDS could not join domain {domain} with CYCLONEDDS_URI = "
+                                        f"{quote(os.environ.get('CYCLONEDDS_URI', ''))} (its own message is "
+                                        f"above)") from None
         self.topics: dict[str, Topic] = {}
         self.writers: dict[str, DataWriter] = {}
 
@@ -89,6 +107,22 @@ class DdsParticipant:
 
     def reader(self, name: str, lossless: bool = False) -> DataReader:
         return DataReader(self.dp, self.topic(name), qos=_qos(name, reader_depth(name, lossless), False))
+
+    def take(self, reader: DataReader, topic: str, n: int = 256) -> tuple[list, list[Exception]]:
+        """Up to ``n`` samples of ``topic``, decoded one by one (``DataReader.take`` would raise on the first that
+        does not decode, losing the others), and the errors of those that did not."""
+        from cyclonedds._clayer import ddspy_take
+        got = ddspy_take(reader._ref, SampleState.Any | ViewState.Any | InstanceState.Any, n)
+        if isinstance(got, int):
+            raise DDSException(got, f"taking {topic}")
+        decoded, errors = [], []
+        for data, info in got:
+            if info.valid_data:
+                try:
+                    decoded.append(TOPICS[topic].type.deserialize(data))
+                except Exception as err:
+                    errors.append(err)
+        return decoded, errors
 
     def publish(self, topic: str, msg) -> None:
         if isinstance(msg, Encoded):                      # bytes made already: written as they are
@@ -139,7 +173,7 @@ class DdsRuntime(DdsParticipant):
             cls.deserialize(cls().serialize())
 
     def log(self, level: str, text: str) -> None:
-        print(f"[{level.upper()}] [{self.node.name}] {text}", file=sys.stderr, flush=True)
+        print(console_line(level, self.node.name, text), file=sys.stderr, flush=True)
 
     def stop(self) -> None:
         """Safe from a signal handler: the loop ends at its next wake-up."""
@@ -158,6 +192,7 @@ class DdsRuntime(DdsParticipant):
         while not self.node.finished and not self.stopping:
             handled = self._drain()
             now = time.monotonic()
+            self.node.refusals_due(now)
             if handled or now >= next_tick:
                 next_tick = now + max(self.node.tick(now), 0.0)
             if self.node.finished:
@@ -174,26 +209,8 @@ class DdsRuntime(DdsParticipant):
         self.flush()
 
     def _drain(self) -> int:
-        if self.node.raw:
-            return self._drain_raw()
-        handled = 0
-        for topic, reader, handler in self.readers:
-            for sample in reader.take(N=256):
-                if not isinstance(sample, TOPICS[topic].type):     # InvalidSample: a writer left
-                    continue
-                handled += 1
-                try:
-                    handler(sample)
-                except MalformedMessage:
-                    pass                                          # refused: the node counted and logged it
-                except Exception:
-                    self.errors += 1
-                    self.log("error", f"handler of {topic} failed:\n{traceback.format_exc()}")
-        return handled
-
-    def _drain_raw(self) -> int:
-        """The CDR bytes as they came off the wire, with the writer's timestamp (ns since the epoch): no
-        deserialising, for a recorder."""
+        """Take what every reader holds as bytes and hand it over sample by sample: decoded inside the guard
+        (a raw node, a recorder, gets the bytes with the writer's timestamp in ns since the epoch)."""
         from cyclonedds._clayer import ddspy_take
         mask = SampleState.Any | ViewState.Any | InstanceState.Any
         handled = 0
@@ -204,8 +221,29 @@ class DdsRuntime(DdsParticipant):
                 self.log("error", f"taking {topic} failed (DDS code {got})")
                 continue
             self.full_take = self.full_take or len(got) == 256
+            cls = TOPICS[topic].type
             for data, info in got:
-                if info.valid_data:
-                    handled += 1
-                    handler(bytes(data), info.source_timestamp)
+                if not info.valid_data:                           # a writer left (InvalidSample)
+                    continue
+                handled += 1
+                try:
+                    if self.node.raw:
+                        handler(bytes(data), info.source_timestamp)
+                        continue
+                    if len(data) > MAX_SAMPLE_BYTES:                # refused undecoded: decoding costs a slot
+                        self.node.refuse(topic, "oversized", f"a sample of {len(data):,} bytes, more than "
+                                                             f"{MAX_SAMPLE_BYTES:,}", what="a sample")
+                        continue
+                    try:
+                        msg = cls.deserialize(data)
+                    except Exception as err:                      # not this type's CDR: refused, counted
+                        self.node.refused_sample(topic, err)
+                        continue
+                    self.node.arrived_ns = info.source_timestamp
+                    handler(msg)
+                except MalformedMessage:
+                    pass                                          # refused: the node counted and logged it
+                except Exception:
+                    self.errors += 1
+                    self.log("error", f"handler of {topic} failed:\n{traceback.format_exc()[-4000:]}")
         return handled
