@@ -53,6 +53,7 @@ TIER_OF_PATH = {
     "test_replay.py": "graph",
     "test_cli.py::test_demo_flies_four_missions_over_the_graph_and_writes_bags_rerun_and_pictures": "graph",
     "test_baselines.py": "learning",
+    "test_baseline_state.py": "learning",
     "test_compare.py": "learning",
     "test_mosac_recovers_front.py": "learning",
     "test_mosac_losses.py::test_compiled_losses_give_the_update_of_the_eager_ones": "learning",

@@ -1,38 +1,35 @@
-"""``uav-morl compare``: every algorithm trained at one budget, evaluated by one protocol, tabled and plotted.
+"""``uav-morl compare`` / ``sweep``: learners × seeds as Ray Tune trials at one budget, evaluated by one protocol,
+tabled and plotted; an interrupted comparison restored ends where an uninterrupted one does; a trial that raises is
+reported by name while the others finish (bad requests: test_compare_requests.py).
 
-The end-to-end run is the CI smoke version of the comparison (a tiny budget, one seed): it checks the pipeline
-and the sanity of the figures, not the learners' quality."""
+The budgets are tiny: these check the pipeline and the sanity of its outputs, not the learners' quality."""
 
 import csv
-import dataclasses
-import json
+import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
 import yaml
 
-from uav_morl.drivers.compare import budget_config, compare
+from uav_morl.drivers.compare import compare
+from uav_morl.drivers.trials import TrialSpec, budget_config
 from uav_morl.learn.config import TRAINER_NODE, TrainConfig
+from uav_morl.scenario import DEFAULT_SCENARIO_FILE
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
-@pytest.fixture
-def fast_params(tmp_path):
-    """A params folder holding the shipped MOSAC configs in float32, with eager losses and 2 × 32 networks: every
-    code path of the comparison's runs (guided planned missions, self-imitation, the averaged actor), fast on any
-    CPU."""
-    folder = tmp_path / "params" / "train"
-    folder.mkdir(parents=True)
-    for path in sorted((ROOT / "params" / "train").glob("*.yaml")):
-        fast = dataclasses.replace(TrainConfig.load(path), precision="float32", compile_losses=False, hidden=[32, 32],
-                                   batch_size=32)
-        (folder / path.name).write_text(yaml.safe_dump({TRAINER_NODE: {"ros__parameters": fast.parameters()}}))
-    return folder.parent
+def write_config(path: Path, tiny_config, **overrides) -> Path:
+    path.write_text(yaml.safe_dump({TRAINER_NODE: {"ros__parameters": tiny_config(**overrides).parameters()}}))
+    return path
 
 
 def test_budget_config_scales_the_schedules_to_the_budget():
-    tau = TrainConfig.load("params/train/mosac_tau.yaml")
+    tau = TrainConfig.load(ROOT / "params/train/mosac_tau.yaml")
     small = budget_config(tau, 50_000, seed=3, eval_every=10_000, placements=2)
     assert (small.total_steps, small.seed, small.eval_every, small.eval_placements) == (50_000, 3, 10_000, 2)
     assert small.temperature_decay_steps == tau.temperature_decay_steps // 10
@@ -42,38 +39,77 @@ def test_budget_config_scales_the_schedules_to_the_budget():
     assert budget_config(tau, 500_000, 0, 20_000, 5).temperature_decay_steps == tau.temperature_decay_steps
 
 
-@pytest.mark.parametrize("kwargs, match", [({"algorithms": ["dqn"]}, "unknown algorithm 'dqn'"),
-                                           ({"steps": 0}, "steps must be a positive integer, got 0"),
-                                           ({"seeds": []}, "at least one seed")])
-def test_compare_refuses_bad_arguments(tmp_path, world, kwargs, match):
-    args = dict(algorithms=["mosac-tau"], steps=100, seeds=[0], eval_every=50, placements=1)
-    with pytest.raises(ValueError, match=match):
-        compare(world, **{**args, **kwargs}, out=tmp_path, params_dir="params", log=lambda *a: None)
+def sweep(out: Path, configs: list[Path], *extra: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "uav_morl.cli", "sweep", "--configs", *map(str, configs),
+                             "--steps", "2400", "--eval-every", "300", "--placements", "1", "--no-planner",
+                             "--concurrency", "1", "--quiet", "--out", str(out), *extra],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env={**os.environ, "PYTHONPATH": str(ROOT)})
 
 
-def test_compare_smoke_trains_every_kind_of_algorithm_and_writes_the_paper_figures(tmp_path, world, fast_params):
+def curves(out: Path) -> list[tuple]:
+    """Each evaluation's learner, seed, step, updates and greedy indicators (the training seconds differ)."""
+    return [(r["algorithm"], r["seed"], r["step"], r["updates"], r["greedy_hypervolume"], r["greedy_eum"],
+             r["greedy_sparsity"]) for r in csv.DictReader(open(out / "curves.csv"))]
+
+
+def test_an_interrupted_sweep_restored_ends_as_an_uninterrupted_one(tmp_path, tiny_config):
+    configs = [write_config(tmp_path / "tiny_a.yaml", tiny_config, total_steps=2400),
+               write_config(tmp_path / "tiny_b.yaml", tiny_config, total_steps=2400, hidden=[8])]
+    whole = sweep(tmp_path / "whole", configs)
+    assert whole.wait(timeout=600) == 0, whole.stdout.read()[-3000:]
+
+    out = tmp_path / "interrupted"
+    run = sweep(out, configs)
+    deadline = time.monotonic() + 300
+    while len(list((out / "trials").glob("*/checkpoint_*"))) < 2:           # the first trial is under way
+        assert run.poll() is None and time.monotonic() < deadline, run.stdout.read()[-3000:]
+        time.sleep(0.2)
+    run.send_signal(signal.SIGINT)                                           # Ctrl-C
+    run.wait(timeout=120)
+    assert not (out / "curves.csv").exists() or curves(out) != curves(tmp_path / "whole")
+    restored = sweep(out, configs, "--restore")
+    assert restored.wait(timeout=600) == 0, restored.stdout.read()[-3000:]
+    assert curves(out) == curves(tmp_path / "whole")
+    assert [r[:3] for r in curves(out)] == [(name, "0", str(step)) for name in ("tiny-a", "tiny-b")
+                                            for step in range(300, 2401, 300)]
+    table = (out / "table.md").read_text()
+    assert "| tiny | 1 | 2,400 |" in table and "Naive (reference)" in table
+
+
+def test_compare_trains_each_kind_of_learner_and_reports_a_failing_trial_by_name(tmp_path, tiny_config, world):
     pytest.importorskip("morl_baselines", reason="the comparison needs `pip install .[baselines]` "
                                                   "(scripts/test.sh installs it)")
-    algorithms = ["mosac-tau", "mosac-h01", "envelope", "gpi-ls"]
+    from uav_morl.drivers.tuning import read_trials, run_trials
+
+    good = write_config(tmp_path / "tiny.yaml", tiny_config, total_steps=240)
+    summary = compare(world, [str(good), "envelope", "gpi-ls"], steps=240, seeds=[0], eval_every=120, placements=1,
+                      out=tmp_path / "out", params_dir=ROOT / "params", log=lambda *a: None, show_progress=False)
     out = tmp_path / "out"
-    summary = compare(world, algorithms, steps=480, seeds=[0], eval_every=240, placements=1, out=out,
-                      params_dir=fast_params, log=lambda *a: None, show_progress=False)
     for name in ("curves.csv", "table.csv", "table.md", "fronts.csv", "fig1_learning_curves.png",
-                 "fig2_fronts.png", "summary.json"):
+                 "fig2_fronts.png", "summary.json", "comparison.json"):
         assert (out / name).stat().st_size > 0, name
-    curves = list(csv.DictReader(open(out / "curves.csv")))
-    for name in algorithms:
-        rows = [r for r in curves if r["algorithm"] == name]
-        assert [int(r["step"]) for r in rows] == [240, 480], name
-        assert 0 < float(rows[0]["train_s"]) < float(rows[1]["train_s"]), name
-        for r in rows:
-            assert 0.0 <= float(r["greedy_hypervolume"]) <= 1.0 and float(r["greedy_sparsity"]) >= 0.0
-            assert -1.0 <= float(r["greedy_eum"]) <= 1.0
+    rows = list(csv.DictReader(open(out / "curves.csv")))
+    for name in ("tiny", "envelope", "gpi-ls"):
+        mine = [r for r in rows if r["algorithm"] == name]
+        assert [int(r["step"]) for r in mine] == [120, 240], name
+        assert 0 < float(mine[0]["train_s"]) < float(mine[1]["train_s"]), name
+        for r in mine:
+            assert 0.0 <= float(r["greedy_hypervolume"]) <= 1.0 and -1.0 <= float(r["greedy_eum"]) <= 1.0
     table = {r["key"]: r for r in summary["table"]}
-    assert set(algorithms) | {"naive", "planner"} == set(table)
+    assert {"tiny", "envelope", "gpi-ls", "naive", "planner"} == set(table) and summary["failures"] == {}
     assert table["planner"]["planner_gap"] == 1.0 and 0.5 < table["naive"]["planner_gap"] < 1.0
-    assert table["mosac-tau"]["speed_vs_mosac_tau"] == 1.0
-    assert all(table[a]["steps_per_s"] > 0 for a in algorithms)
-    assert json.loads((out / "summary.json").read_text())["steps"] == 480
+    assert all(table[k]["steps_mean"] == 240 and table[k]["steps_per_s"] > 0 for k in ("tiny", "envelope", "gpi-ls"))
     md = (out / "table.md").read_text()
-    assert "| Envelope |" in md and "| GPI-LS |" in md and "| Planner (reference) |" in md
+    assert "| Envelope | 1 | 240 |" in md and "| GPI-LS |" in md and "| Planner (reference) |" in md
+
+    # a trial whose config breaks when it starts: reported by name, the other trial runs to its end
+    broken = tmp_path / "broken.yaml"
+    broken.write_text(f"{TRAINER_NODE}: [")
+    specs = [TrialSpec(learner=name, seed=0, steps=240, placements=1, scenario_file=str(DEFAULT_SCENARIO_FILE),
+                       runs_dir=str(tmp_path / "failing" / "runs"), config_file=str(path), eval_every=120)
+             for name, path in (("tiny", good), ("broken", broken))]
+    run_trials(specs, tmp_path / "failing", log=lambda *a: None)
+    records = {r.spec.name: r for r in read_trials(tmp_path / "failing")}
+    assert records["broken seed 0"].state == "failed" and "not valid YAML" in records["broken seed 0"].error
+    assert records["tiny seed 0"].state == "finished" and [r["step"] for r in records["tiny seed 0"].rows] == [120, 240]

@@ -302,3 +302,18 @@ def test_a_run_started_with_auto_records_its_choice_and_resumes_with_it(tmp_path
     other = "bfloat16" if chosen.precision == "float32" else "float32"
     with pytest.raises(ValueError, match="differs in: precision"):
         trainer_for(tiny_config(precision=other, threads="auto"), scenario, run, world=world)
+
+
+def test_a_run_paced_by_seconds_is_evaluated_by_its_training_seconds_and_ends_at_its_budget(tmp_path, scenario, world,
+                                                                                            tiny_config):
+    from uav_morl.evaluation.pacing import Pacing
+
+    config = tiny_config(total_steps=10**7, eval_every=10**7, checkpoint_every=10**7)
+    trainer = trainer_for(config, scenario, tmp_path, resume=False, world=world)
+    rows = []
+    trainer.run(show_progress=False, pacing=Pacing(10**7, eval_seconds=1.0, seconds=3.0), on_evaluation=rows.append)
+    train_s = [r["train_s"] for r in rows]
+    assert 3 <= len(rows) <= 4 and train_s[-1] >= 3.0 and all(b - a >= 0.99 for a, b in zip(train_s, train_s[1:]))
+    assert rows[-1]["step"] == trainer.progress.step < 10**7          # ended by its seconds, its end evaluated
+    assert [json.loads(line)["step"] for line in (tmp_path / "metrics.jsonl").read_text().splitlines()] == \
+        [r["step"] for r in rows]

@@ -151,23 +151,25 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    import torch
-
     from uav_morl.console import make_console
     from uav_morl.drivers.compare import compare
     from uav_morl.scenario import Scenario
     from uav_morl.sim.world import world_for
 
-    torch.set_num_threads(args.threads)
     console = make_console()
     scenario = Scenario.load(args.params)
-    summary = compare(world_for(scenario), args.algorithms, args.steps, args.seeds, args.eval_every or args.steps,
-                      args.placements, args.out, Path(args.params).parent, planner=not args.no_planner,
-                      log=console.print, show_progress=not args.quiet)
+    seeds = list(dict.fromkeys(seed for group in args.seeds for seed in group))
+    minutes = lambda value: None if value is None else value * 60.0        # noqa: E731
+    summary = compare(world_for(scenario), args.algorithms, args.steps, seeds, args.eval_every, args.placements,
+                      args.out, Path(args.params).parent, planner=not args.no_planner, log=console.print,
+                      show_progress=not args.quiet, seconds=minutes(args.minutes),
+                      eval_seconds=minutes(args.eval_minutes), threads=args.threads, address=args.address,
+                      concurrency=args.concurrency, restore=args.restore, scenario_file=args.params,
+                      report_only=args.report)
     console.print((Path(args.out) / "table.md").read_text())
-    console.print(f"compare: {summary['wall_s'] / 60:.1f} min; wrote {args.out}/table.md, table.csv, curves.csv, "
+    console.print(f"{args.command}: {summary['wall_s'] / 60:.1f} min; wrote {args.out}/table.md, table.csv, curves.csv, "
                   f"fronts.csv, fig1_learning_curves.png, fig2_fronts.png")
-    return 0
+    return 1 if summary["failures"] else 0
 
 
 def _cmd_collect(args: argparse.Namespace) -> int:
@@ -350,6 +352,21 @@ def _count(low: int, high: int = 2 ** 31 - 1):
     return parse
 
 
+def _seeds(text: str) -> list[int]:
+    """``--seeds``: ``3``, ``0,1,2`` or ``0-2``."""
+    try:
+        seeds: list[int] = []
+        for part in text.split(","):
+            low, _, high = part.strip().partition("-")
+            first, last = int(low), int(high) if high else int(low)
+            if not 0 <= first <= last < 999_998 or last - first >= 10_000:
+                raise ValueError
+            seeds += range(first, last + 1)
+        return seeds
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"seeds as 3, 0,1,2 or 0-2 (integers in 0..999997), got {text[:40]!r}")
+
+
 def _number(low: float, high: float = math.inf, open_low: bool = False):
     def parse(text: str) -> float:
         try:
@@ -486,23 +503,44 @@ def build_parser() -> argparse.ArgumentParser:
     collect_.set_defaults(func=_cmd_collect)
 
     from uav_morl.drivers.compare import ALGORITHMS, DEFAULT_ALGORITHMS
-    compare_ = sub.add_parser("compare", help="MOSAC (4 H0), MOSAC-τ, Envelope and GPI-LS at one step budget: "
-                                              "the paper's Fig. 1, Fig. 2 and Table I, with Naive and the planner")
-    compare_.add_argument("--steps", type=int, default=20_000, help="environment steps per run")
-    compare_.add_argument("--seeds", type=int, nargs="+", default=[0])
-    compare_.add_argument("--algorithms", nargs="+", default=list(DEFAULT_ALGORITHMS), choices=ALGORITHMS,
-                          metavar="ALG", help=f"any of {', '.join(ALGORITHMS)} (default: "
-                                              f"{', '.join(DEFAULT_ALGORITHMS)}; *-paper: the paper's algorithm alone, "
-                                              f"no demonstrations)")
-    compare_.add_argument("--eval-every", dest="eval_every", type=int, default=None,
-                          help="steps between evaluations (default: only at the end)")
-    compare_.add_argument("--placements", type=int, default=5, help="held-out placements per evaluation")
-    compare_.add_argument("--no-planner", dest="no_planner", action="store_true", help="skip the planner's front")
-    compare_.add_argument("--threads", type=int, default=2, help="torch threads")
-    compare_.add_argument("--out", default="runs/compare")
-    compare_.add_argument("--quiet", action="store_true", help="no progress bars")
-    compare_.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")
-    compare_.set_defaults(func=_cmd_compare)
+    for command, help_text in (
+            ("compare", "learners × seeds as Ray Tune trials at one budget (steps, or minutes of training): the "
+                        "paper's Fig. 1, Fig. 2 and Table I, with Naive and the planner"),
+            ("sweep", "MOSAC config files × seeds as Ray Tune trials, with the same tables and figures")):
+        parser_ = sub.add_parser(command, help=help_text)
+        if command == "compare":
+            parser_.add_argument("--algorithms", nargs="+", default=list(DEFAULT_ALGORITHMS), metavar="LEARNER",
+                                 help=f"any of {', '.join(ALGORITHMS)} (default: {', '.join(DEFAULT_ALGORITHMS)}; "
+                                      f"*-paper: the paper's algorithm alone, no demonstrations), or a config file")
+        else:
+            parser_.add_argument("--configs", dest="algorithms", nargs="+", required=True, metavar="CONFIG.yaml",
+                                 help="MOSAC config files, one learner each (named by the file's stem)")
+        parser_.add_argument("--seeds", type=_seeds, nargs="+", default=[[0]],
+                             help="seeds: 0 1 2, 0,1,2 or 0-2 (default 0)")
+        parser_.add_argument("--steps", type=_count(1), default=20_000,
+                             help="environment steps a trial (MOSAC's schedules are scaled to it)")
+        parser_.add_argument("--minutes", type=_number(0, open_low=True), default=None,
+                             help="and at most this many minutes of training wall-clock a trial (equal wall-clock)")
+        parser_.add_argument("--eval-every", dest="eval_every", type=_count(1), default=None,
+                             help="steps between evaluations (default: only at the end)")
+        parser_.add_argument("--eval-minutes", dest="eval_minutes", type=_number(0, open_low=True), default=None,
+                             help="minutes of training between evaluations (instead of --eval-every)")
+        parser_.add_argument("--placements", type=_count(1, 1000), default=5, help="held-out placements an evaluation")
+        parser_.add_argument("--no-planner", dest="no_planner", action="store_true", help="skip the planner's front")
+        parser_.add_argument("--threads", type=_count(1, 256), default=1, help="torch threads (and CPUs) a trial")
+        parser_.add_argument("--concurrency", type=_count(1, 4096), default=None,
+                             help="trials at once (default: CPUs ÷ threads)")
+        parser_.add_argument("--address", default=None,
+                             help="a running Ray cluster, host:port or ray://host:port (default: Ray on this "
+                                  "machine); --out must then be storage every node sees")
+        parser_.add_argument("--restore", action="store_true",
+                             help="continue the interrupted comparison in --out where it stopped")
+        parser_.add_argument("--report", action="store_true",
+                             help="run nothing: the tables and figures of the comparison in --out as it stands")
+        parser_.add_argument("--out", default=f"runs/{command}")
+        parser_.add_argument("--quiet", action="store_true", help="no progress table")
+        parser_.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")
+        parser_.set_defaults(func=_cmd_compare)
 
     planner = sub.add_parser("planner", help="the full-knowledge planner's front on held-out placements")
     planner.add_argument("--placements", type=int, default=5)

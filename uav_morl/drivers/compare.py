@@ -1,142 +1,184 @@
-"""``uav-morl compare``: the paper's comparison (Fig. 1, Fig. 2, Table I) on this project's environment, in one run.
+"""``uav-morl compare`` and ``uav-morl sweep``: learners × seeds as Ray Tune trials, the paper's Fig. 1, Fig. 2 and
+Table I built from the trials' results.
 
-Every algorithm is trained for the same number of environment steps, for each seed, one after the other on this
-machine, and evaluated by the same code (DESIGN §4: W_test, the same held-out placements, greedy policies):
+Every trial (:mod:`uav_morl.drivers.trials`) gets the same budget: ``steps`` environment steps, and with
+``seconds`` at most that many seconds of training wall-clock (evaluations left out), which makes it a comparison at
+equal wall-clock on the machine it runs on. Each is evaluated by the same code (DESIGN §4: W_test, the same held-out
+placements, greedy policies) every ``eval_every`` steps or every ``eval_seconds`` of training:
 
-* **MOSAC** at H0 ∈ {0.1, 0.3, 0.5, 0.7}·H_max and **MOSAC-τ** — the configs of ``params/train/``, with the step
-  budget, the evaluation cadence and the seed of this run; at a budget below the paper's 500K their schedules
-  (warm-up, τ decay μ_τ, target-entropy decay) are scaled by budget / 500K, as the paper's are set for 500K. By
-  default the demonstrated variants (``mosac-tau`` … ``mosac_tau.yaml``, the shipped config); the paper's algorithm
-  alone is ``mosac-tau-paper``, ``mosac-h01-paper`` … (``*_paper.yaml``). Each is labelled by its config's ``name``
-  ("MOSAC-τ (demonstrated)", "MOSAC-τ", …) in the tables and figures;
+* **MOSAC** at H0 ∈ {0.1, 0.3, 0.5, 0.7}·H_max and **MOSAC-τ** — the configs of ``params/train/`` (or, for a sweep,
+  any config files), their schedules scaled to the step budget (:func:`~uav_morl.drivers.trials.budget_config`).
+  ``mosac-tau`` … is the demonstrated variant (``mosac_tau.yaml``, the shipped config), ``mosac-tau-paper`` … the
+  paper's algorithm alone (``*_paper.yaml``); each is labelled by its config's ``name``;
 * **Envelope** and **GPI-LS** — morl-baselines 1.3.0 at its defaults (:mod:`uav_morl.references.baselines`);
 * the references **Naive** (N = 0..K) and the full-knowledge **Planner**, on the same placements.
 
-The output folder holds ``curves.csv`` (every evaluation of every run), ``fig1_learning_curves.png`` (HV, EUM and
-Sparsity against steps, mean ± std over seeds), ``fig2_fronts.png`` (the final fronts, averaged over seeds, beside
-Naive and the Planner), ``table.csv`` / ``table.md`` (Table I: training wall-clock for the same steps, measured
-here, throughput against MOSAC-τ's, final HV / EUM / Sparsity and the planner gap HV / HV_planner), ``fronts.csv``
-and, per run, the algorithm's own folder (metrics, checkpoints).
+The trials run on Ray Tune (:mod:`uav_morl.drivers.tuning`): on this machine by default, on a cluster with
+``address``; ``restore`` continues an interrupted comparison in ``out`` (``comparison.json`` must match what is
+asked, or the restore is refused naming what differs). The output folder holds ``curves.csv`` (every evaluation of
+every trial), ``fig1_learning_curves.png`` (HV, EUM and Sparsity against steps and against training minutes, mean ±
+std over seeds, Naive and the Planner as lines), ``fig2_fronts.png`` (the final fronts averaged over seeds, beside
+the references), ``table.csv`` / ``table.md`` (Table I: throughput, final HV ± std over seeds and the training time
+to reach HV 0.3, 0.45 and 0.5), ``fronts.csv``, ``summary.json``, ``runs/`` (each trial's own metrics) and
+``trials/`` (the Tune experiment, with its checkpoints).
 """
 
 import csv
-import dataclasses
 import json
 import time
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
-from uav_morl.learn.config import TrainConfig
+from uav_morl import UserError
+from uav_morl.drivers.trials import BASELINES, TrialSpec, front_from_record
 from uav_morl.evaluation.fronts import FrontReport, indicators
-from uav_morl.references.naive import evaluate_naive
-from uav_morl.evaluation.report import write_front_csv
 from uav_morl.evaluation.metrics import preference_grid
+from uav_morl.evaluation.report import write_front_csv
+from uav_morl.learn.config import TrainConfig
+from uav_morl.references.baselines import LABELS as BASELINE_LABELS
+from uav_morl.references.naive import evaluate_naive
 
 DEMONSTRATED = {"mosac-h01": "mosac_h01.yaml", "mosac-h03": "mosac_h03.yaml", "mosac-h05": "mosac_h05.yaml",
                 "mosac-h07": "mosac_h07.yaml", "mosac-tau": "mosac_tau.yaml"}
 MOSAC_CONFIGS = {**DEMONSTRATED, **{f"{key}-paper": file.replace(".yaml", "_paper.yaml")
                                     for key, file in DEMONSTRATED.items()}}
-BASELINES = ("envelope", "gpi-ls")
 ALGORITHMS = tuple(MOSAC_CONFIGS) + BASELINES
-DEFAULT_ALGORITHMS = tuple(DEMONSTRATED) + BASELINES
-BASELINE_LABELS = {"envelope": "Envelope", "gpi-ls": "GPI-LS"}
-PAPER_STEPS = 500_000
+DEFAULT_ALGORITHMS = ("mosac-tau-paper", "mosac-tau") + BASELINES
+THRESHOLDS = (0.3, 0.45, 0.5)
+SPEC_FILE = "comparison.json"
 
 
-def labels(algorithms, params_dir: str | Path) -> dict[str, str]:
-    """The label of each algorithm in the tables and figures: a MOSAC config's ``name``, a baseline's own."""
-    return {name: (TrainConfig.load(Path(params_dir) / "train" / MOSAC_CONFIGS[name]).name
-                   if name in MOSAC_CONFIGS else BASELINE_LABELS[name]) for name in algorithms}
+class ComparisonMismatch(UserError, ValueError):
+    """A restore asked of a folder that holds another comparison."""
 
 
-def budget_config(config: TrainConfig, steps: int, seed: int, eval_every: int, placements: int) -> TrainConfig:
-    """A shipped config run at another budget: schedules scaled by steps / 500K, evaluation as asked."""
-    scale = min(1.0, steps / PAPER_STEPS)
-    scaled = lambda n: max(1, int(round(n * scale)))                      # noqa: E731
-    return dataclasses.replace(
-        config, total_steps=steps, seed=seed, eval_every=eval_every, eval_placements=placements,
-        checkpoint_every=steps, warmup_steps=min(scaled(config.warmup_steps), steps // 2),
-        buffer_size=min(config.buffer_size, max(steps, 1)),
-        entropy_decay_steps=scaled(config.entropy_decay_steps),
-        temperature_decay_steps=scaled(config.temperature_decay_steps))
-
-
-def train_mosac(name: str, world, steps: int, seed: int, eval_every: int, placements: int, out: Path,
-                params_dir: Path, show_progress: bool = True) -> tuple[list[dict], FrontReport]:
-    """Train the config of ``name`` at this budget; its final greedy front is labelled by the config's ``name``."""
-    import torch
-
-    from uav_morl.drivers.training import trainer_for
-    config = budget_config(TrainConfig.load(params_dir / "train" / MOSAC_CONFIGS[name]), steps, seed, eval_every,
-                           placements)
-    # every run of the comparison computes on the comparison's threads (uav-morl compare --threads); its config says so
-    config = dataclasses.replace(config, threads=torch.get_num_threads())
-    trainer = trainer_for(config, world.scenario, out, resume=False, world=world)
-    trainer.run(show_progress=show_progress)
-    rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
-    # the trainer always evaluates at total_steps: its last greedy front is the run's final one
-    front = dataclasses.replace(trainer.last_reports["greedy"], name=config.name)
-    return [{"step": r["step"], "train_s": r["train_s"], "updates": r["updates"],
-             **{k: r[k] for k in r if k.startswith("greedy_")}} for r in rows], front
-
-
-def train_baseline_run(name: str, world, steps: int, seed: int, eval_every: int, placements: int, out: Path,
-                       log: Callable = print, show_progress: bool = True) -> tuple[list[dict], FrontReport]:
-    from uav_morl.references.baselines import train_baseline
-    final: list[FrontReport] = []
-    rows = train_baseline(name, world, steps, seed, eval_every, placements, out, log=log,
-                          show_progress=show_progress, on_final=final.append)
-    return [{"step": r["step"], "train_s": r["wall_s"], "updates": r.get("updates"),
-             **{k: r[k] for k in r if k.startswith("greedy_")}} for r in rows], final[0]
-
-
-def compare(world, algorithms: list[str], steps: int, seeds: list[int], eval_every: int, placements: int,
-            out: str | Path, params_dir: str | Path, planner: bool = True, log: Callable = print,
-            show_progress: bool = True) -> dict:
-    unknown = [a for a in algorithms if a not in ALGORITHMS]
+def config_files(algorithms: list[str], params_dir: str | Path) -> dict[str, str | None]:
+    """Each learner's MOSAC config file (``None`` for a baseline); a learner may also be a config file itself."""
+    unknown = [a for a in algorithms if a not in ALGORITHMS and not a.endswith((".yaml", ".yml"))]
     if unknown:
-        raise ValueError(f"compare: unknown algorithm {unknown[0]!r}; choose from {', '.join(ALGORITHMS)}")
-    for key, value in (("steps", steps), ("eval_every", eval_every), ("placements", placements)):
-        if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
-            raise ValueError(f"compare: {key} must be a positive integer, got {value!r}")
-    if not seeds:
-        raise ValueError("compare: at least one seed is needed")
-    out, params_dir = Path(out), Path(params_dir)
-    label = labels(algorithms, params_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    curves: list[dict] = []
-    fronts: dict[str, list[FrontReport]] = {}
-    started = time.perf_counter()
+        raise UserError(f"unknown learner {unknown[0][:60]!r}; choose from {', '.join(ALGORITHMS)}, or name a MOSAC "
+                        f"config file (*.yaml)")
+    files: dict[str, str | None] = {}
     for name in algorithms:
-        for seed in seeds:
-            run_dir = out / name / f"seed{seed}"
-            log(f"compare: {label[name]}, seed {seed}, {steps:,} steps → {run_dir}")
-            if name in MOSAC_CONFIGS:
-                rows, front = train_mosac(name, world, steps, seed, eval_every, placements, run_dir, params_dir,
-                                          show_progress)
-            else:
-                rows, front = train_baseline_run(name, world, steps, seed, eval_every, placements, run_dir, log,
-                                                 show_progress)
-            curves += [{"algorithm": name, "seed": seed, **r} for r in rows]
-            fronts.setdefault(name, []).append(front)
-            _write_curves(out / "curves.csv", curves)              # as it goes: a long run shows its progress
+        if name in BASELINES:
+            files[name] = None
+        else:
+            path = Path(params_dir) / "train" / MOSAC_CONFIGS[name] if name in MOSAC_CONFIGS else Path(name)
+            TrainConfig.load(path)                       # a config that does not load is refused before any trial
+            files[learner_key(name)] = str(path.resolve())
+    return files
+
+
+def learner_key(name: str) -> str:
+    """A learner's name in tables and folders: its own, or a config file's stem."""
+    return Path(name).stem.replace("_", "-") if name.endswith((".yaml", ".yml")) else name
+
+
+def labels(files: dict[str, str | None]) -> dict[str, str]:
+    """The label of each learner in the tables and figures: a MOSAC config's ``name``, a baseline's own."""
+    return {key: TrainConfig.load(path).name if path else BASELINE_LABELS[key] for key, path in files.items()}
+
+
+def _check_budget(steps: int, seeds: list[int], eval_every: int | None, placements: int, seconds: float | None,
+                  eval_seconds: float | None) -> None:
+    for key, value in (("steps", steps), ("placements", placements)) + ((("eval_every", eval_every),)
+                                                                        if eval_every is not None else ()):
+        if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+            raise UserError(f"compare: {key} must be a positive integer, got {value!r}")
+    for key, value in (("seconds", seconds), ("eval_seconds", eval_seconds)):
+        if value is not None and not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+            raise UserError(f"compare: {key} must be a positive number of seconds, got {value!r}")
+    if not seeds:
+        raise UserError("compare: at least one seed is needed")
+    bad = [s for s in seeds if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s < 999_998]
+    if bad:
+        raise UserError(f"compare: a seed is an integer in 0..999997, got {bad[0]!r}")
+
+
+def _check_restore(out: Path, asked: dict[str, Any]) -> None:
+    path = out / SPEC_FILE
+    if not path.exists():
+        raise ComparisonMismatch(f"{out}: no {SPEC_FILE} there, so no comparison to restore")
+    saved = json.loads(path.read_text())
+    differs = [key for key in sorted(set(saved) | set(asked)) if saved.get(key) != asked.get(key)]
+    if differs:
+        key = differs[0]
+        raise ComparisonMismatch(f"{out} holds another comparison: {key} is {str(saved.get(key))[:80]} there, "
+                                 f"{str(asked.get(key))[:80]} asked" + (f" (and {len(differs) - 1} more)"
+                                                                        if len(differs) > 1 else ""))
+
+
+def compare(world, algorithms: list[str], steps: int, seeds: list[int], eval_every: int | None, placements: int,
+            out: str | Path, params_dir: str | Path, planner: bool = True, log: Callable = print,
+            show_progress: bool = True, seconds: float | None = None, eval_seconds: float | None = None,
+            threads: int = 1, address: str | None = None, concurrency: int | None = None, restore: bool = False,
+            scenario_file: str | Path | None = None, report_only: bool = False) -> dict:
+    """Run the comparison (or continue it, with ``restore``) and write its tables and figures from its finished
+    trials; returns the summary (also ``summary.json``). ``report_only``: run nothing, write the tables and figures
+    of the comparison in ``out`` as it stands (its unfinished trials listed with their progress)."""
+    from uav_morl.drivers.tuning import read_trials, run_trials
+    from uav_morl.scenario import DEFAULT_SCENARIO_FILE
+
+    _check_budget(steps, seeds, eval_every, placements, seconds, eval_seconds)
+    if eval_every is None and eval_seconds is None:
+        eval_every = steps
+    files = config_files(algorithms, params_dir)
+    label = labels(files)
+    out = Path(out).resolve()
+    scenario_file = str(Path(scenario_file or DEFAULT_SCENARIO_FILE).resolve())
+    asked = {"learners": files, "seeds": seeds, "steps": steps, "seconds": seconds, "eval_every": eval_every,
+             "eval_seconds": eval_seconds, "placements": placements, "threads": threads, "scenario": scenario_file}
+    if address is not None:
+        from uav_morl.drivers.tuning import probe
+        probe(address)                               # a cluster that does not answer: nothing is started or written
+    if restore or report_only:
+        _check_restore(out, asked)
+    elif (out / "trials").exists():
+        raise UserError(f"{out} already holds a comparison: continue it with --restore, or choose another --out")
+    out.mkdir(parents=True, exist_ok=True)
+    if not report_only:
+        (out / SPEC_FILE).write_text(json.dumps(asked, indent=2))
+    specs = [TrialSpec(learner=key, seed=seed, steps=steps, placements=placements, scenario_file=scenario_file,
+                       runs_dir=str(out / "runs"), config_file=path, eval_every=eval_every, seconds=seconds,
+                       eval_seconds=eval_seconds, threads=threads)
+             for seed in seeds for key, path in files.items()]      # seed-major: every learner's first seed first
+    started = time.perf_counter()
+    if not report_only:
+        run_trials(specs, out, address=address, concurrency=concurrency, restore=restore, log=log,
+                   verbose=1 if show_progress else 0)
+    records = read_trials(out)
+    failures = {r.spec.name: r.error for r in records if r.state == "failed"}
+    unfinished = {r.spec.name: r.rows[-1] if r.rows else None for r in records if r.state == "unfinished"}
+    for name, error in failures.items():
+        log(f"compare: trial {name} failed: {error}")
+    curves = [{"algorithm": r.spec.learner, "seed": r.spec.seed, **{k: v for k, v in row.items() if k != "front"}}
+              for r in records if r.state == "finished" for row in r.rows]
+    _write_curves(out / "curves.csv", curves)
+    fronts: dict[str, list[FrontReport]] = {}
+    for r in records:
+        if r.state == "finished":
+            fronts.setdefault(r.spec.learner, []).append(front_from_record(r.rows[-1]["front"]))
     references = [evaluate_naive(world, placements=placements)]
     if planner:
         from uav_morl.references.planner import evaluate_planner
         references.append(evaluate_planner(world, placements=placements))
-    averaged = {name: average_front(reports, label[name]) for name, reports in fronts.items()}
-    table = summary_table(curves, averaged, references, steps)
-    _write_table(out, table, steps, seeds, placements, time.perf_counter() - started)
+    averaged = {key: average_front(reports, label[key]) for key, reports in fronts.items()}
+    table = summary_table(curves, averaged, references)
+    wall = time.perf_counter() - started
+    budget = f"{steps:,} steps" + (f" or {seconds / 60:g} min of training" if seconds else "")
+    _write_table(out, table, budget, seeds, placements, wall, failures, unfinished)
     _write_fronts(out / "fronts.csv", list(averaged.values()) + references)
     from uav_morl.evaluation.figures import comparison_curves_figure, comparison_fronts_figure
-    comparison_curves_figure(out / "fig1_learning_curves.png", curves, label,
-                             title=f"{steps:,} steps, seeds {', '.join(map(str, seeds))}, {placements} placements")
+    if curves:
+        comparison_curves_figure(out / "fig1_learning_curves.png", curves, label,
+                                 title=f"{budget} a trial, seeds {', '.join(map(str, seeds))}, {placements} placements",
+                                 references={r.name: r.metrics["hypervolume"] for r in references})
     comparison_fronts_figure(out / "fig2_fronts.png", list(averaged.values()), references,
-                             title=f"final greedy fronts (mean over {len(seeds)} seed(s)), {placements} placements")
-    summary = {"steps": steps, "seeds": seeds, "placements": placements, "algorithms": algorithms,
-               "wall_s": round(time.perf_counter() - started, 1), "table": table}
+                             title=f"final greedy fronts (mean over seeds), {placements} placements")
+    summary = {**asked, "wall_s": round(wall, 1), "failures": failures, "unfinished": sorted(unfinished),
+               "table": table}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
 
@@ -152,26 +194,38 @@ def average_front(reports: list[FrontReport], name: str) -> FrontReport:
     return FrontReport(name, weights, returns, data, battery, arrived, indicators(returns, weights))
 
 
-def summary_table(curves: list[dict], averaged: dict[str, FrontReport], references: list[FrontReport],
-                  steps: int) -> list[dict]:
+def summary_table(curves: list[dict], averaged: dict[str, FrontReport], references: list[FrontReport]) -> list[dict]:
+    """Table I: per learner, over its seeds, the final step, training seconds and throughput, the final greedy HV,
+    EUM and Sparsity, the HV of the mean front against the Planner's, and the training seconds to first reach each
+    of :data:`THRESHOLDS` (the mean over the seeds that reach it, and how many do)."""
     planner = next((r for r in references if r.name == "Planner"), None)
     rows = []
-    for name, front in averaged.items():
-        finals = [r for r in curves if r["algorithm"] == name and r["step"] >= steps]
+    for key, front in averaged.items():
+        seeds = sorted({r["seed"] for r in curves if r["algorithm"] == key})
+        runs = [sorted((r for r in curves if r["algorithm"] == key and r["seed"] == s), key=lambda r: r["step"])
+                for s in seeds]
+        finals = [run[-1] for run in runs]
         train_s = np.array([r["train_s"] for r in finals], float)
+        steps = np.array([r["step"] for r in finals], float)
+        updates = np.array([r["updates"] if r.get("updates") is not None else np.nan for r in finals], float)
         hv = np.array([r["greedy_hypervolume"] for r in finals], float)
-        rows.append({"algorithm": front.name, "key": name, "seeds": len(finals),
-                     "train_s_mean": float(train_s.mean()), "train_s_std": float(train_s.std()),
-                     "steps_per_s": float(steps / train_s.mean()) if train_s.mean() > 0 else float("nan"),
-                     "hv_mean": float(hv.mean()), "hv_std": float(hv.std()),
-                     "eum_mean": float(np.mean([r["greedy_eum"] for r in finals])),
-                     "sparsity_mean": float(np.mean([r["greedy_sparsity"] for r in finals])),
-                     "front_hv": front.metrics["hypervolume"],
-                     "planner_gap": (front.metrics["hypervolume"] / planner.metrics["hypervolume"]
-                                     if planner is not None else float("nan"))})
-    tau = next((r for r in rows if r["key"] == "mosac-tau"), None)
-    for r in rows:
-        r["speed_vs_mosac_tau"] = (tau["steps_per_s"] / r["steps_per_s"]) if tau else float("nan")
+        row = {"algorithm": front.name, "key": key, "seeds": len(finals),
+               "steps_mean": float(steps.mean()), "train_s_mean": float(train_s.mean()),
+               "train_s_std": float(train_s.std()),
+               "steps_per_s": float(np.mean(steps / np.maximum(train_s, 1e-9))),
+               "updates_per_s": float(np.mean(updates / np.maximum(train_s, 1e-9))),
+               "hv_mean": float(hv.mean()), "hv_std": float(hv.std()),
+               "eum_mean": float(np.mean([r["greedy_eum"] for r in finals])),
+               "sparsity_mean": float(np.mean([r["greedy_sparsity"] for r in finals])),
+               "front_hv": front.metrics["hypervolume"],
+               "planner_gap": (front.metrics["hypervolume"] / planner.metrics["hypervolume"]
+                               if planner is not None else float("nan"))}
+        for threshold in THRESHOLDS:
+            reached = [next((r["train_s"] for r in run if r["greedy_hypervolume"] >= threshold), None) for run in runs]
+            times = [t for t in reached if t is not None]
+            row[f"time_to_{threshold:g}_s"] = float(np.mean(times)) if times else float("nan")
+            row[f"reached_{threshold:g}"] = len(times)
+        rows.append(row)
     for ref in references:
         rows.append({"algorithm": ref.name, "key": ref.name.lower(), "seeds": 0, "front_hv": ref.metrics["hypervolume"],
                      "hv_mean": ref.metrics["hypervolume"], "sparsity_mean": ref.metrics.get("sparsity", float("nan")),
@@ -180,38 +234,48 @@ def summary_table(curves: list[dict], averaged: dict[str, FrontReport], referenc
     return rows
 
 
-COLUMNS = ["algorithm", "seeds", "train_s_mean", "train_s_std", "steps_per_s", "speed_vs_mosac_tau", "hv_mean",
-           "hv_std", "eum_mean", "sparsity_mean", "front_hv", "planner_gap"]
+COLUMNS = ["algorithm", "seeds", "steps_mean", "train_s_mean", "train_s_std", "steps_per_s", "updates_per_s",
+           "hv_mean", "hv_std", "eum_mean", "sparsity_mean", "front_hv", "planner_gap"] + \
+    [f"{kind}_{t:g}{unit}" for t in THRESHOLDS for kind, unit in (("time_to", "_s"), ("reached", ""))]
 
 
-def _write_table(out: Path, table: list[dict], steps: int, seeds: list[int], placements: int, wall: float) -> None:
+def _write_table(out: Path, table: list[dict], budget: str, seeds: list[int], placements: int, wall: float,
+                 failures: dict[str, str], unfinished: dict[str, dict | None]) -> None:
     with open(out / "table.csv", "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
         writer.writeheader()
         writer.writerows(table)
     fmt = lambda v, f: "–" if v is None or (isinstance(v, float) and not np.isfinite(v)) else format(v, f)  # noqa
-    lines = [f"Training budget {steps:,} environment steps per run, seeds {seeds}, greedy policies evaluated on "
-             f"{placements} held-out placements × 101 preferences; whole comparison {wall / 60:.1f} min on this "
-             f"machine.", "",
-             "| algorithm | training wall-clock (s), mean ± std | env-steps/s | MOSAC-τ's throughput ÷ this | "
-             "HV (mean ± std over seeds) | EUM | Sparsity | HV of the mean front | HV / HV_planner |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [f"Budget {budget} a trial, seeds {seeds}, greedy policies evaluated on {placements} held-out "
+             f"placements × 101 preferences; {wall / 60:.1f} min for this call.", "",
+             "| learner | seeds | steps | training s | env-steps/s | updates/s | HV (mean ± std over seeds) | EUM | "
+             "HV of the mean front | HV / HV_planner | " + " | ".join(f"time to HV {t:g} (s, seeds)" for t in THRESHOLDS)
+             + " |", "|---" * (10 + len(THRESHOLDS)) + "|"]
     for r in table:
         if r.get("seeds"):
-            lines.append(f"| {r['algorithm']} | {fmt(r['train_s_mean'], '.1f')} ± {fmt(r['train_s_std'], '.1f')} | "
-                         f"{fmt(r['steps_per_s'], '.1f')} | {fmt(r['speed_vs_mosac_tau'], '.2f')} | "
+            reach = " | ".join(f"{fmt(r[f'time_to_{t:g}_s'], '.0f')} ({r[f'reached_{t:g}']}/{r['seeds']})"
+                               for t in THRESHOLDS)
+            lines.append(f"| {r['algorithm']} | {r['seeds']} | {fmt(r['steps_mean'], ',.0f')} | "
+                         f"{fmt(r['train_s_mean'], '.0f')} ± {fmt(r['train_s_std'], '.0f')} | "
+                         f"{fmt(r['steps_per_s'], '.1f')} | {fmt(r['updates_per_s'], '.1f')} | "
                          f"{fmt(r['hv_mean'], '.3f')} ± {fmt(r['hv_std'], '.3f')} | {fmt(r['eum_mean'], '.3f')} | "
-                         f"{fmt(r['sparsity_mean'], '.4f')} | {fmt(r['front_hv'], '.3f')} | "
-                         f"{fmt(r['planner_gap'], '.2f')} |")
+                         f"{fmt(r['front_hv'], '.3f')} | {fmt(r['planner_gap'], '.2f')} | {reach} |")
         else:
-            lines.append(f"| {r['algorithm']} (reference) | – | – | – | – | – | {fmt(r['sparsity_mean'], '.4f')} | "
-                         f"{fmt(r['front_hv'], '.3f')} | {fmt(r['planner_gap'], '.2f')} |")
+            lines.append(f"| {r['algorithm']} (reference) | – | – | – | – | – | – | – | {fmt(r['front_hv'], '.3f')} | "
+                         f"{fmt(r['planner_gap'], '.2f')} | " + " | ".join("–" for _ in THRESHOLDS) + " |")
+    if failures:
+        lines += ["", "Failed trials: " + "; ".join(f"{name}: {error}" for name, error in failures.items())]
+    if unfinished:
+        lines += ["", "Not finished (not in the table): " + "; ".join(
+            f"{name} at step {row['step']:,}, {row['train_s']:.0f} s, HV {row['greedy_hypervolume']:.3f}"
+            if row else f"{name} not started" for name, row in unfinished.items())]
     (out / "table.md").write_text("\n".join(lines) + "\n")
 
 
 def _write_curves(path: Path, curves: list[dict]) -> None:
     keys = ["algorithm", "seed", "step", "train_s", "updates", "greedy_hypervolume", "greedy_eum", "greedy_eu_max",
             "greedy_sparsity"]
+    curves = sorted(curves, key=lambda r: (r["algorithm"], r["seed"], r["step"]))
     with open(path, "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=keys, extrasaction="ignore")
         writer.writeheader()

@@ -51,25 +51,49 @@ def curves_figure(path: str | Path, rows: list[dict], title: str = "") -> Path:
     return save_figure(fig, path, dpi=110)
 
 
-def comparison_curves_figure(path: str | Path, curves: list[dict], labels: dict[str, str], title: str = "") -> Path:
-    """The paper's Fig. 1: greedy HV, EUM and Sparsity against environment steps, mean ± std over seeds."""
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+def _on_grid(runs: list[tuple[np.ndarray, np.ndarray]], points: int = 60) -> tuple[np.ndarray, np.ndarray,
+                                                                                    np.ndarray]:
+    """Runs evaluated at their own x (steps or seconds) → mean and std over runs on a common grid, up to where the
+    shortest run ends (each run interpolated linearly between its evaluations)."""
+    end = min(x[-1] for x, _ in runs)
+    start = max(x[0] for x, _ in runs)
+    grid = np.linspace(start, end, points) if end > start else np.array([end])
+    values = np.array([np.interp(grid, x, y) for x, y in runs])
+    return grid, values.mean(axis=0), values.std(axis=0)
+
+
+def comparison_curves_figure(path: str | Path, curves: list[dict], labels: dict[str, str], title: str = "",
+                             references: dict[str, float] | None = None) -> Path:
+    """The paper's Fig. 1: greedy HV, EUM and Sparsity against environment steps (top) and against minutes of
+    training wall-clock (bottom), mean ± std over seeds (each seed interpolated between its evaluations); the
+    references' hypervolumes (Naive, the Planner) as horizontal lines."""
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7.2))
     algorithms = list(dict.fromkeys(r["algorithm"] for r in curves))
     for name in algorithms:
         rows = [r for r in curves if r["algorithm"] == name]
-        steps = sorted({r["step"] for r in rows})
-        for ax, key in zip(axes, ("hypervolume", "eum", "sparsity")):
-            values = [[r[f"greedy_{key}"] for r in rows if r["step"] == s] for s in steps]
-            mean = np.array([np.mean(v) for v in values])
-            std = np.array([np.std(v) for v in values])
-            line, = ax.plot(steps, mean, marker=".", label=labels.get(name, name))
-            ax.fill_between(steps, mean - std, mean + std, color=line.get_color(), alpha=0.15)
-    for ax, key in zip(axes, ("hypervolume", "EUM", "sparsity")):
-        ax.set_xlabel("environment steps")
-        ax.set_title(key)
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
+        seeds = list(dict.fromkeys(r["seed"] for r in rows))
+        by_seed = [sorted((r for r in rows if r["seed"] == seed), key=lambda r: r["step"]) for seed in seeds]
+        colour = None
+        for axes_row, x_key, scale in ((axes[0], "step", 1.0), (axes[1], "train_s", 1 / 60)):
+            for ax, key in zip(axes_row, ("hypervolume", "eum", "sparsity")):
+                runs = [(np.array([r[x_key] for r in run], float) * scale, np.array([r[f"greedy_{key}"] for r in run],
+                                                                                     float)) for run in by_seed]
+                grid, mean, std = _on_grid(runs)
+                line, = ax.plot(grid, mean, label=f"{labels.get(name, name)} ({len(runs)} seeds)", color=colour)
+                colour = line.get_color()
+                ax.fill_between(grid, mean - std, mean + std, color=colour, alpha=0.15)
+    for ref_name, hv in (references or {}).items():
+        for ax in axes[:, 0]:
+            ax.axhline(hv, color="grey" if ref_name == "Naive" else "black", ls="--" if ref_name == "Naive" else ":",
+                       lw=1, label=ref_name)
+    for axes_row, x_label in ((axes[0], "environment steps"), (axes[1], "training wall-clock (min)")):
+        for ax, key in zip(axes_row, ("hypervolume", "EUM", "sparsity")):
+            ax.set_xlabel(x_label)
+            ax.set_title(key)
+            ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7)
     fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
     return save_figure(fig, path, dpi=110)
 
 

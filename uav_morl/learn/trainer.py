@@ -14,7 +14,7 @@ import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 import torch
@@ -23,6 +23,7 @@ from tqdm import tqdm
 
 from uav_morl.evaluation.figures import curves_figure
 from uav_morl.evaluation.fronts import evaluate_preference_policy
+from uav_morl.evaluation.pacing import Pacing
 from uav_morl.learn import arithmetic, checkpoint
 from uav_morl.learn.config import TRAINER_NODE, TrainConfig, without_retired
 from uav_morl.learn.demonstrator import Demonstrator
@@ -247,32 +248,44 @@ class Trainer:
         checkpoint.save(self.out / "trainer_state.pt", self.state_dict())
 
     # --- the loop -----------------------------------------------------------------------------------------
-    def run(self, show_progress: bool = True, stop_after: int | None = None) -> Path:
-        """Train to ``total_steps`` (or to ``stop_after`` steps, for tests of resume); returns the run folder."""
+    def run(self, show_progress: bool = True, stop_after: int | None = None, pacing: Pacing | None = None,
+            on_evaluation: Callable[[dict[str, Any]], None] | None = None) -> Path:
+        """Train to ``total_steps`` (or to ``stop_after`` steps, for tests of resume); returns the run folder.
+
+        ``pacing`` (default: ``total_steps``, every ``eval_every`` steps) may end the run earlier, by steps or by
+        seconds of training, and evaluate it by seconds of training instead; the run's end is always evaluated.
+        ``on_evaluation`` receives each evaluation's row, after it is logged (a driver checkpoints there)."""
         cfg, p = self.cfg, self.progress
+        pacing = pacing if pacing is not None else Pacing(cfg.total_steps, eval_every=cfg.eval_every)
         self.out.mkdir(parents=True, exist_ok=True)
         (self.out / "config.yaml").write_text(arithmetic.header(self.choices) + yaml.safe_dump(
             {TRAINER_NODE: {"ros__parameters": cfg.parameters()}}, sort_keys=False, allow_unicode=True),
             encoding="utf-8")
-        end = cfg.total_steps if stop_after is None else min(stop_after, cfg.total_steps)
+        end = min(cfg.total_steps, pacing.steps, stop_after if stop_after is not None else cfg.total_steps)
         bar = tqdm(total=cfg.total_steps, initial=p.step, unit="step", dynamic_ncols=True, mininterval=2.0,
                    disable=not show_progress, desc=cfg.name)
         started, start_step, start_updates = time.perf_counter(), p.step, p.updates
         wall0 = p.wall_s
-        next_eval = (p.step // cfg.eval_every + 1) * cfg.eval_every
+        last_step, last_train_s = p.step, p.wall_s - p.eval_s
         next_ckpt = (p.step // cfg.checkpoint_every + 1) * cfg.checkpoint_every
         while p.step < end:
             self.collect_and_update()
             bar.update(cfg.num_envs)
             p.wall_s = wall0 + time.perf_counter() - started
-            if p.step >= next_eval or p.step >= cfg.total_steps:
-                next_eval += cfg.eval_every
+            train_s = p.wall_s - p.eval_s
+            over = p.step >= cfg.total_steps or pacing.spent(p.step, train_s)
+            if over or pacing.due(p.step, train_s, last_step, last_train_s):
+                last_step, last_train_s = p.step, train_s
                 row = self._log_evaluation(started, start_step, start_updates)
                 bar.set_postfix(hv=f"{row['greedy_hypervolume']:.3f}", eum=f"{row['greedy_eum']:.3f}",
                                 upd_s=f"{row['updates_per_s']:.0f}", refresh=False)
+                if on_evaluation is not None:
+                    on_evaluation(row)
             if p.step >= next_ckpt or p.step >= end:
                 next_ckpt += cfg.checkpoint_every
                 self.save()
+            if over:
+                break
         bar.close()
         self.save()
         return self.out

@@ -80,12 +80,13 @@ from tqdm import tqdm
 
 from uav_morl.evaluation.fronts import EVAL_SEED_BASE, BatchPolicy, FrontReport, evaluate_preference_policy
 from uav_morl.evaluation.metrics import REFERENCE_POINT
+from uav_morl.evaluation.pacing import Pacing
 from uav_morl.evaluation.report import write_front_csv
 from uav_morl.sim.env import HarvestEnv
 from uav_morl.sim.world import World
 
-ALGORITHMS = ("envelope", "gpi-ls")
-LABELS = {"envelope": "Envelope", "gpi-ls": "GPI-LS"}
+ALGORITHMS = ("envelope", "gpi-ls", "morld")
+LABELS = {"envelope": "Envelope", "gpi-ls": "GPI-LS", "morld": "MORL/D"}
 METRIC_COLUMNS = ["step", "wall_s", "updates", "greedy_hypervolume", "greedy_eum", "greedy_eu_max",
                   "greedy_sparsity"]
 INSTALL_HINT = ("pip install .[baselines]  (morl-baselines 1.3.0; its pycddlib 2.1.6 builds from source and needs "
@@ -97,19 +98,21 @@ class BudgetSpent(Exception):
 
 
 class StepCounter(gym.Wrapper):
-    """Counts environment steps; refuses step ``budget + 1`` (:class:`BudgetSpent`) and, before step n + 1 with n a
-    positive multiple of ``every``, calls ``checkpoint(n)``. ``budget=None``: count only."""
+    """Counts environment steps; refuses step ``budget + 1``, or any step once ``spent()`` says the time budget is
+    over (:class:`BudgetSpent`); before step n + 1, when ``due(n)`` holds, calls ``checkpoint(n)``.
+    ``budget=None``: count only. ``start`` is the count a resumed run starts from."""
 
-    def __init__(self, env: gym.Env, budget: int | None = None, every: int | None = None,
-                 checkpoint: Callable[[int], None] | None = None, bar: tqdm | None = None):
+    def __init__(self, env: gym.Env, budget: int | None = None, due: Callable[[int], bool] | None = None,
+                 checkpoint: Callable[[int], None] | None = None, bar: tqdm | None = None, start: int = 0,
+                 spent: Callable[[], bool] | None = None):
         super().__init__(env)
-        self.count = 0
-        self.budget, self.every, self.checkpoint, self.bar = budget, every, checkpoint, bar
+        self.count = start
+        self.budget, self.due, self.checkpoint, self.bar, self.spent = budget, due, checkpoint, bar, spent
 
     def step(self, action):
-        if self.count == self.budget:
+        if self.count == self.budget or (self.spent is not None and self.spent()):
             raise BudgetSpent
-        if self.checkpoint is not None and self.count > 0 and self.count % self.every == 0:
+        if self.checkpoint is not None and self.count > 0 and self.due(self.count):
             self.checkpoint(self.count)
         result = self.env.step(action)
         self.count += 1
@@ -140,70 +143,105 @@ def greedy_policy(agent) -> BatchPolicy:
 
 class EvaluationLog:
     """Evaluates the agent by DESIGN.md §4 and writes ``metrics.csv`` / ``metrics.jsonl``; keeps the training
-    wall-clock with the evaluations' time left out."""
+    wall-clock with the evaluations' time left out. A resumed run starts from the ``rows`` and ``wall_s`` of its
+    checkpoint (rows written after that checkpoint are dropped from the files)."""
 
     def __init__(self, label: str, world: World, agent, placements: int, out: Path, updates: Callable[[], int],
-                 log: Callable[[str], Any], bar: tqdm, selection_steps: Callable[[], int] | None):
+                 log: Callable[[str], Any], bar: tqdm, selection_steps: Callable[[], int] | None,
+                 rows: list[dict[str, Any]] | None = None, wall_s: float = 0.0):
         self.label, self.world, self.agent, self.placements, self.out = label, world, agent, placements, out
         self.updates, self.log, self.bar, self.selection_steps = updates, log, bar, selection_steps
-        self.rows: list[dict[str, Any]] = []
+        self.rows: list[dict[str, Any]] = list(rows or [])
         self.report: FrontReport | None = None
+        self.wall0 = wall_s
         self.started = time.perf_counter()
         self.evaluation_s = 0.0
+        self.on_evaluation: Callable[[dict[str, Any]], None] | None = None
+        self._rewrite()
+
+    def train_s(self) -> float:
+        """Seconds of training so far (this run's and, resumed, its checkpoint's), evaluations left out."""
+        return self.wall0 + time.perf_counter() - self.started - self.evaluation_s
+
+    def last(self) -> tuple[int, float]:
+        """The step and training seconds of the latest evaluation (0, 0.0 before the first)."""
+        return (self.rows[-1]["step"], self.rows[-1]["wall_s"]) if self.rows else (0, 0.0)
 
     def __call__(self, step: int) -> None:
         began = time.perf_counter()
-        wall_s = began - self.started - self.evaluation_s
+        wall_s = self.train_s()
         self.report = evaluate_preference_policy(self.world, greedy_policy(self.agent), self.label, self.placements)
         m = self.report.metrics
         row = {"step": step, "wall_s": round(wall_s, 3), "updates": self.updates(),
                "greedy_hypervolume": m["hypervolume"], "greedy_eum": m["eum"], "greedy_eu_max": m["eu_max"],
                "greedy_sparsity": m["sparsity"]}
-        self._write(row)
         self.rows.append(row)
+        self._append(row)
         self.bar.set_postfix(hv=f"{m['hypervolume']:.3f}", eum=f"{m['eum']:.3f}", refresh=False)
         selection = f", {self.selection_steps()} weight-selection steps" if self.selection_steps else ""
         self.log(f"{self.label} step {step}: hypervolume {m['hypervolume']:.4f}, EUM {m['eum']:.4f}, "
                  f"{row['updates']} updates in {wall_s:.1f} s{selection}")
+        if self.on_evaluation is not None:
+            self.on_evaluation(row)
         self.evaluation_s += time.perf_counter() - began
 
-    def _write(self, row: dict[str, Any]) -> None:
-        mode = "a" if self.rows else "w"
-        with open(self.out / "metrics.jsonl", mode) as fh:
+    def _append(self, row: dict[str, Any]) -> None:
+        with open(self.out / "metrics.jsonl", "a") as fh:
             fh.write(json.dumps(row) + "\n")
-        with open(self.out / "metrics.csv", mode, newline="") as fh:
+        new = not (self.out / "metrics.csv").exists()
+        with open(self.out / "metrics.csv", "a", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=METRIC_COLUMNS)
-            if not self.rows:
+            if new:
                 writer.writeheader()
             writer.writerow(row)
 
+    def _rewrite(self) -> None:
+        for name in ("metrics.jsonl", "metrics.csv"):
+            (self.out / name).unlink(missing_ok=True)
+        for row in self.rows:
+            self._append(row)
 
-def train_baseline(name: str, world: World, total_steps: int, seed: int, eval_every: int, eval_placements: int,
-                   out, log=print, show_progress: bool = True,
-                   on_final: Callable[[FrontReport], None] | None = None) -> list[dict]:
-    """Train `name` for exactly `total_steps` environment steps; every `eval_every` steps and at the end,
-    evaluate by DESIGN §4 and append a row {"step", "wall_s" (training wall-clock so far, evaluation time
-    EXCLUDED), "updates" (gradient updates so far, if countable, else None), and for mode "greedy":
-    "greedy_hypervolume", "greedy_eum", "greedy_eu_max", "greedy_sparsity"}. Writes out/metrics.csv and
-    out/metrics.jsonl (same rows), out/front.csv of the final evaluation; returns the rows. ``on_final`` receives
-    the final evaluation's report (full precision, unlike the CSV)."""
+
+def train_baseline(name: str, world: World, total_steps: int, seed: int, eval_every: int | None,
+                   eval_placements: int, out, log=print, show_progress: bool = True,
+                   on_final: Callable[[FrontReport], None] | None = None, *, seconds: float | None = None,
+                   eval_seconds: float | None = None, resume_from: str | Path | None = None,
+                   on_evaluation: Callable[[dict[str, Any], Callable[[Path], None], FrontReport], None] | None = None
+                   ) -> list[dict]:
+    """Train `name` for exactly `total_steps` environment steps (or until `seconds` of training wall-clock are
+    spent); every `eval_every` steps (or every `eval_seconds` of training) and at the end, evaluate by DESIGN §4
+    and append a row {"step", "wall_s" (training wall-clock so far, evaluation time EXCLUDED), "updates" (gradient
+    updates so far), "greedy_hypervolume", "greedy_eum", "greedy_eu_max", "greedy_sparsity"}. Writes
+    out/metrics.csv and out/metrics.jsonl (same rows), out/front.csv of the final evaluation; returns the rows.
+    ``on_final`` receives the final evaluation's report (full precision, unlike the CSV).
+
+    ``on_evaluation(row, save, front)`` is called after each evaluation, with its greedy front; ``save(path)``
+    writes the run's whole training state there (:mod:`uav_morl.references.baseline_state`). ``resume_from``
+    continues a run from such a file: the agent, its replay buffer, its counters and generators come back, and the
+    library's ``train()`` is entered again for the steps left (a new episode, and for GPI-LS a new iteration; see
+    :mod:`uav_morl.references.baseline_state`)."""
+    from uav_morl.references import baseline_state
+
     if name not in ALGORITHMS:
         raise ValueError(f"unknown baseline {name!r}: choose one of {', '.join(ALGORITHMS)}")
     for parameter, value in (("total_steps", total_steps), ("eval_every", eval_every),
                              ("eval_placements", eval_placements)):
-        if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+        if (value is not None or parameter != "eval_every") and (
+                isinstance(value, bool) or not isinstance(value, int) or value <= 0):
             raise ValueError(f"{parameter} must be a positive int, got {value!r}")
+    pacing = Pacing(total_steps, eval_every=eval_every, seconds=seconds, eval_seconds=eval_seconds)
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < EVAL_SEED_BASE - 1:
         raise ValueError(f"seed must be an int in 0..{EVAL_SEED_BASE - 2} (the training environments use seed and "
                          f"seed + 1, below the evaluation seeds), got {seed!r}")
+    if name == "morld":
+        raise NotImplementedError("MORL/D is not wired in yet")
     library = _import_library()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     label = LABELS[name]
 
     library["seed_everything"](seed)
-    bar = tqdm(total=total_steps, desc=label, unit="step", disable=not show_progress, dynamic_ncols=True)
-    env = StepCounter(HarvestEnv(world=world), budget=total_steps, every=eval_every, bar=bar)
+    env = StepCounter(HarvestEnv(world=world), budget=total_steps)
     env.reset(seed=seed)
     env.action_space.seed(seed)
     selection_env = None
@@ -214,24 +252,53 @@ def train_baseline(name: str, world: World, total_steps: int, seed: int, eval_ev
         selection_env = StepCounter(HarvestEnv(world=world))
         selection_env.reset(seed=seed + 1)
     updates = UpdateCounter(agent.q_optim)
+    extra: dict[str, Any] = {"rows": [], "wall_s": 0.0, "steps": 0, "updates": 0, "selection_steps": 0}
+    if resume_from is not None:
+        extra = baseline_state.load(resume_from, agent)
+        # the environments continue from seeds of their own, drawn from the run's seed and its step count
+        resumed = np.random.SeedSequence([seed, extra["steps"]]).generate_state(2)
+        env.reset(seed=int(resumed[0]))
+        if selection_env is not None:
+            selection_env.reset(seed=int(resumed[1]))
+            selection_env.count = extra["selection_steps"]
+        env.count, updates.count = extra["steps"], extra["updates"]
+    bar = tqdm(total=total_steps, initial=env.count, desc=label, unit="step", disable=not show_progress,
+               dynamic_ncols=True)
     evaluations = EvaluationLog(label, world, agent, eval_placements, out, lambda: updates.count, log, bar,
-                                None if selection_env is None else (lambda: selection_env.count))
+                                None if selection_env is None else (lambda: selection_env.count),
+                                rows=extra["rows"], wall_s=extra["wall_s"])
+
+    def save(path: Path) -> None:
+        baseline_state.save(path, agent, {"rows": evaluations.rows, "wall_s": evaluations.rows[-1]["wall_s"],
+                                          "steps": env.count, "updates": updates.count,
+                                          "selection_steps": selection_env.count if selection_env else 0})
+
+    if on_evaluation is not None:
+        evaluations.on_evaluation = lambda row: on_evaluation(row, save, evaluations.report)
+    env.bar = bar
     env.checkpoint = evaluations
-    log(f"{label}: morl-baselines defaults, {total_steps} steps, seed {seed}, evaluation every {eval_every} steps "
-        f"on {eval_placements} held-out placement(s)")
+    env.due = lambda step: pacing.due(step, evaluations.train_s(), *evaluations.last())
+    env.spent = lambda: pacing.spent(env.count, evaluations.train_s())
+    log(f"{label}: morl-baselines defaults, seed {seed}, {pacing.describe()} on {eval_placements} held-out "
+        f"placement(s)" + (f", resumed at step {env.count:,}" if resume_from is not None else ""))
+    left = total_steps - env.count
     try:
-        if name == "envelope":
-            agent.train(total_timesteps=total_steps)
-        else:
-            per_iteration = inspect.signature(agent.train).parameters["timesteps_per_iter"].default
-            iterations = -(-total_steps // per_iteration)
-            agent.train(total_timesteps=iterations * per_iteration, eval_env=selection_env,
-                        ref_point=REFERENCE_POINT, checkpoints=False)
+        if left > 0 and not env.spent():
+            if name == "envelope":
+                agent.train(total_timesteps=left, reset_num_timesteps=False)
+            else:
+                per_iteration = inspect.signature(agent.train).parameters["timesteps_per_iter"].default
+                iterations = -(-left // per_iteration)
+                agent.train(total_timesteps=iterations * per_iteration, eval_env=selection_env,
+                            ref_point=REFERENCE_POINT, checkpoints=False)
     except BudgetSpent:
         pass
-    if env.count != total_steps:
+    if env.count != total_steps and not env.spent():
         raise RuntimeError(f"{label} stopped after {env.count} of {total_steps} environment steps")
-    evaluations(total_steps)
+    if not evaluations.rows or evaluations.rows[-1]["step"] != env.count:
+        evaluations(env.count)
+    else:           # resumed from the checkpoint of its final evaluation: its front again, no new row
+        evaluations.report = evaluate_preference_policy(world, greedy_policy(agent), label, eval_placements)
     bar.close()
     write_front_csv(out / "front.csv", [evaluations.report])
     if on_final is not None:

@@ -1,0 +1,51 @@
+"""``uav-morl compare`` refuses a bad request on one line, before anything starts or is written: an unknown learner,
+a budget or a seed out of range, a seed list that does not parse, a cluster that does not answer, a restore of a
+folder that holds no comparison or another one."""
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from uav_morl import UserError
+from uav_morl.drivers.compare import compare
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"algorithms": ["dqn"]}, "unknown learner 'dqn'"),
+    ({"steps": 0}, "steps must be a positive integer, got 0"),
+    ({"seeds": []}, "at least one seed"),
+    ({"seeds": [-1]}, "seed is an integer in 0..999997, got -1"),
+    ({"seconds": float("nan")}, "seconds must be a positive number of seconds, got nan"),
+    ({"address": "127.0.0.1:1"}, "no Ray cluster answers at 127.0.0.1:1"),
+    ({"address": "nowhere"}, "--address must be host:port"),
+    ({"restore": True}, "no comparison.json there"),
+])
+def test_compare_refuses_bad_requests_before_starting_anything(tmp_path, world, kwargs, match):
+    args = dict(algorithms=["mosac-tau"], steps=100, seeds=[0], eval_every=50, placements=1)
+    out = tmp_path / "out"
+    began = time.monotonic()
+    with pytest.raises(UserError, match=match):
+        compare(world, **{**args, **kwargs}, out=out, params_dir=ROOT / "params", log=lambda *a: None)
+    assert time.monotonic() - began < 30
+    assert not out.exists()                          # nothing written, nothing started
+
+
+def test_a_restore_of_another_comparison_is_refused_naming_what_differs(tmp_path, world):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "comparison.json").write_text(json.dumps({"seeds": [0, 1], "steps": 100}))
+    with pytest.raises(UserError, match=r"holds another comparison: .*is .* there, .* asked"):
+        compare(world, ["envelope"], 100, [0], 50, 1, out, ROOT / "params", restore=True, log=lambda *a: None)
+
+
+@pytest.mark.parametrize("seeds, message", [("0-x", "seeds as 3, 0,1,2 or 0-2"), ("3-1", "got '3-1'")])
+def test_the_command_line_refuses_a_seed_list_that_does_not_parse(seeds, message):
+    done = subprocess.run([sys.executable, "-m", "uav_morl.cli", "compare", "--seeds", seeds], capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 2 and message in done.stderr and "Traceback" not in done.stderr
