@@ -1,4 +1,4 @@
-"""morl-baselines' Envelope and GPI-LS runners (uav_morl.references.baselines): step budget, evaluation rows,
+"""morl-baselines' Envelope, GPI-LS and MORL/D runners (uav_morl.references.baselines): step budget, evaluation rows,
 output files, a clean working directory, reproducibility and argument checks.
 
 The budgets are tiny (the library's defaults start updating at step 100), and torch runs one thread here: on
@@ -73,10 +73,15 @@ def run(request, world, tmp_path_factory):
 def test_trains_the_budget_and_reports_each_evaluation(run):
     train_env, *selection_envs = run["envs"]
     assert train_env.steps == TOTAL_STEPS
-    assert [env.steps for env in selection_envs] == [0] * len(selection_envs)   # none before 10 000 steps
     rows = run["rows"]
     assert [r["step"] for r in rows] == [EVAL_EVERY, TOTAL_STEPS]
-    assert [r["updates"] for r in rows] == [max(0, r["step"] - LEARNING_STARTS + 1) for r in rows]
+    if run["name"] == "morld":
+        # MORL/D evaluates its 6 members (5 episodes each) before its first turn; its members learn from step 20 000
+        assert len(selection_envs) == 1 and selection_envs[0].steps >= 30
+        assert [r["updates"] for r in rows] == [0, 0]
+    else:
+        assert [env.steps for env in selection_envs] == [0] * len(selection_envs)   # none before 10 000 steps
+        assert [r["updates"] for r in rows] == [max(0, r["step"] - LEARNING_STARTS + 1) for r in rows]
     assert 0.0 < rows[0]["wall_s"] < rows[1]["wall_s"]
     for r in rows:
         assert set(r) == set(METRIC_COLUMNS)

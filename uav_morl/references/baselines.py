@@ -66,8 +66,10 @@ float arrays. No MO-Gymnasium ``LinearReward`` wrapper or ``gym.make`` is used, 
 runs on it. Torch's thread count is left as the caller set it.
 """
 
+import contextlib
 import csv
 import inspect
+import io
 import json
 import os
 import time
@@ -76,6 +78,7 @@ from typing import Any, Callable
 
 import gymnasium as gym
 import numpy as np
+import torch
 from tqdm import tqdm
 
 from uav_morl.evaluation.fronts import EVAL_SEED_BASE, BatchPolicy, FrontReport, evaluate_preference_policy
@@ -122,18 +125,35 @@ class StepCounter(gym.Wrapper):
 
 
 class UpdateCounter:
-    """Gradient updates so far: the steps of the agent's optimizer (one per update), counted by a post-step hook."""
+    """Gradient updates so far: the steps of the agent's critic optimizer(s) (one per update), counted by a post-step
+    hook (MORL/D: the sum over its members)."""
 
-    def __init__(self, optimizer):
+    def __init__(self, *optimizers):
         self.count = 0
-        optimizer.register_step_post_hook(self._counted)
+        for optimizer in optimizers:
+            optimizer.register_step_post_hook(self._counted)
 
     def _counted(self, optimizer, args, kwargs) -> None:
         self.count += 1
 
 
 def greedy_policy(agent) -> BatchPolicy:
-    """The agent's own greedy ``eval(obs, w)``, row by row, as a batch policy (the mask is not the agent's to use)."""
+    """The agent's own greedy ``eval(obs, w)``, row by row, as a batch policy (the mask is not the agent's to use).
+    MORL/D answers a preference with the member whose weights are nearest it, acting on its actor's most likely
+    action (its members' own ``eval`` samples)."""
+    if hasattr(agent, "population"):
+        weights = np.array([p.weights for p in agent.population], dtype=np.float64)
+
+        def act(obs: np.ndarray, mask: np.ndarray, preference: np.ndarray) -> np.ndarray:
+            nearest = np.argmin(((np.asarray(preference)[:, None, :] - weights[None]) ** 2).sum(-1), axis=1)
+            actions = np.empty(len(obs), np.int64)
+            with torch.no_grad():
+                for member in np.unique(nearest):
+                    rows = nearest == member
+                    logits = agent.population[member].wrapped.actor(torch.as_tensor(obs[rows]).float())
+                    actions[rows] = logits.argmax(dim=1).numpy()
+            return actions
+        return act
 
     def act(obs: np.ndarray, mask: np.ndarray, preference: np.ndarray) -> np.ndarray:
         weights = np.asarray(preference, dtype=np.float32)
@@ -170,7 +190,9 @@ class EvaluationLog:
     def __call__(self, step: int) -> None:
         began = time.perf_counter()
         wall_s = self.train_s()
-        self.report = evaluate_preference_policy(self.world, greedy_policy(self.agent), self.label, self.placements)
+        with torch.random.fork_rng():                  # an evaluation draws nothing from training's generators
+            self.report = evaluate_preference_policy(self.world, greedy_policy(self.agent), self.label,
+                                                     self.placements)
         m = self.report.metrics
         row = {"step": step, "wall_s": round(wall_s, 3), "updates": self.updates(),
                "greedy_hypervolume": m["hypervolume"], "greedy_eum": m["eum"], "greedy_eu_max": m["eu_max"],
@@ -233,8 +255,6 @@ def train_baseline(name: str, world: World, total_steps: int, seed: int, eval_ev
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < EVAL_SEED_BASE - 1:
         raise ValueError(f"seed must be an int in 0..{EVAL_SEED_BASE - 2} (the training environments use seed and "
                          f"seed + 1, below the evaluation seeds), got {seed!r}")
-    if name == "morld":
-        raise NotImplementedError("MORL/D is not wired in yet")
     library = _import_library()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -247,11 +267,16 @@ def train_baseline(name: str, world: World, total_steps: int, seed: int, eval_ev
     selection_env = None
     if name == "envelope":
         agent = library["Envelope"](env, log=False, seed=seed, device="cpu")
-    else:
+    elif name == "gpi-ls":
         agent = library["GPILS"](env, log=False, seed=seed, device="cpu")
+    else:
+        with contextlib.redirect_stdout(io.StringIO()):               # it prints its weights and neighbourhoods
+            agent = library["MORLD"](env, policy_name="MOSACDiscrete", log=False, seed=seed, device="cpu")
+    if name != "envelope":                    # GPI-LS's weight selection and MORL/D's member evaluations fly here
         selection_env = StepCounter(HarvestEnv(world=world))
         selection_env.reset(seed=seed + 1)
-    updates = UpdateCounter(agent.q_optim)
+    optimizers = [p.wrapped.q_optimizer for p in agent.population] if name == "morld" else [agent.q_optim]
+    updates = UpdateCounter(*optimizers)
     extra: dict[str, Any] = {"rows": [], "wall_s": 0.0, "steps": 0, "updates": 0, "selection_steps": 0}
     if resume_from is not None:
         extra = baseline_state.load(resume_from, agent)
@@ -286,6 +311,10 @@ def train_baseline(name: str, world: World, total_steps: int, seed: int, eval_ev
         if left > 0 and not env.spent():
             if name == "envelope":
                 agent.train(total_timesteps=left, reset_num_timesteps=False)
+            elif name == "morld":
+                with contextlib.redirect_stdout(io.StringIO()):       # its progress prints, a line a member turn
+                    agent.train(total_timesteps=agent.global_step + left, eval_env=selection_env,
+                                ref_point=REFERENCE_POINT, checkpoints=False)
             else:
                 per_iteration = inspect.signature(agent.train).parameters["timesteps_per_iter"].default
                 iterations = -(-left // per_iteration)
@@ -316,4 +345,5 @@ def _import_library() -> dict[str, Any]:
         from morl_baselines.multi_policy.gpi_pd.gpi_pd import GPILS
     except ImportError as err:
         raise ImportError(f"the baselines need morl-baselines: {INSTALL_HINT} ({err})") from err
-    return {"seed_everything": seed_everything, "Envelope": Envelope, "GPILS": GPILS}
+    from morl_baselines.multi_policy.morld.morld import MORLD
+    return {"seed_everything": seed_everything, "Envelope": Envelope, "GPILS": GPILS, "MORLD": MORLD}
