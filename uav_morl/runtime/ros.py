@@ -194,7 +194,6 @@ class RclpyRuntime:
         """The per-sample guard, as over Cyclone DDS: the bytes are decoded here; a sample that does not decode is
         refused and counted (:meth:`Node.refused_sample`), one over ``MAX_SAMPLE_BYTES`` is refused undecoded
         (``oversized``), and no handler's exception leaves the callback (:meth:`Node.receive`)."""
-
         # one argument, not (data, MessageInfo): this rclpy's EventsExecutor fails on a callback that takes the
         # MessageInfo ("SystemError: null argument to internal routine"), so the arrival is this callback's time
         def callback(data: bytes):

@@ -18,7 +18,6 @@ from msg_adapters.topics import PREFERENCE, TOPICS
 from uav_morl.runtime.dds import DdsParticipant, domain_id
 
 
-
 def publish_preference(weights: list[float], wait: float = 5.0, out=None) -> int:
     """Publish ``[w_data, w_energy]`` once on /preference, after the policy node has been discovered."""
     out = out or sys.stdout                 # looked up now: a default bound at import would outlive a redirection
