@@ -1,6 +1,6 @@
 """Node-graph throughput: lockstep slots/s of the whole graph and the policy server's decision latency, per runtime.
 
-    python benchmarks/bench_graph.py [--missions 5] [--policy both|mosac|naive] [--runtime all|rclpy|dds|mixed]
+    python benchmarks/bench_graph.py [--missions 5] [--policy all|mosac|onnx|naive] [--runtime all|rclpy|dds|mixed]
                                      [--repeat 1]
 
 Launches the four nodes as separate processes on loopback (as ``uav-morl launch`` does) — every node on rclpy
@@ -9,7 +9,8 @@ policy on rclpy) — flies ``missions`` lockstep missions as fast as the graph a
 measured from the first to the last ``/mission/transition`` (startup excluded) and the policy node's latency
 (time from its last needed input to its published command) p50/p99 as it reports them on ``/mission/status``.
 For reference, the same missions in one process through the in-process bus (every message still serialised to
-CDR and back). Goals on 2 cores: ≥ 200 lockstep slots/s, p99 ≤ 5 ms; rclpy at least as fast as Cyclone DDS.
+CDR and back). ``onnx`` is the shipped MOSAC-τ exported by ``uav-morl export --onnx`` (into a temporary folder) and
+served by onnxruntime, ``mosac`` the same policy served by torch. Goals on 2 cores: ≥ 200 lockstep slots/s, p99 ≤ 5 ms; rclpy at least as fast as Cyclone DDS.
 With ``--repeat N`` the runtimes take turns N times and each row is the run of median slots/s: on a shared machine
 the load changes within a minute, and interleaving gives each runtime the same share of it.
 """
@@ -17,6 +18,7 @@ the load changes within a minute, and interleaving gives each runtime the same s
 import argparse
 import os
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -26,7 +28,7 @@ from msg_adapters import topics as tp  # noqa: E402
 from uav_morl.nodes.node import Node, status_dict  # noqa: E402
 from uav_morl.runtime.launcher import Graph  # noqa: E402
 
-POLICIES = {"mosac": "policies/mosac_tau/policy.pt", "naive": "naive"}
+POLICIES = {"mosac": "policies/mosac_tau/policy.pt", "onnx": "policies/mosac_tau/policy.pt", "naive": "naive"}
 RUNTIMES = {"rclpy": ("rclpy", {}), "dds": ("dds", {}),
             "mixed": ("dds", {"scheduler_node": "rclpy", "policy_node": "rclpy"})}
 """label → (default runtime, the nodes on another one)."""
@@ -36,9 +38,23 @@ class Listener(Node):
     name = "bench_listener"
 
 
+EXPORTED: dict[str, str] = {}
+"""benchmarked policy → the ONNX file it was exported to."""
+
+
 def policy_overrides(policy: str) -> dict:
-    """The policy node's parameters for one benchmarked policy (where a backend choice would go)."""
-    return {"policy": POLICIES[policy]}
+    """The policy node's parameters for one benchmarked policy."""
+    return {"policy": EXPORTED.get(policy, POLICIES[policy])}
+
+
+def export(folder: str) -> None:
+    """The shipped policy as ONNX, checked against torch on 10 000 mission observations as the command does."""
+    from uav_morl.learn.onnx_export import export_onnx
+    from uav_morl.scenario import DEFAULT_SCENARIO_FILE, Scenario
+    from uav_morl.sim.world import world_for
+    out = Path(folder) / "policy.onnx"
+    export_onnx(DEFAULT_SCENARIO_FILE.parent / POLICIES["onnx"], out, world_for(Scenario.load()))
+    EXPORTED["onnx"] = str(out)
 
 
 def over_the_wire(policy: str, runtime: str, missions: int, domain: int) -> dict:
@@ -99,12 +115,15 @@ def in_process(policy: str, missions: int) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--missions", type=int, default=5)
-    parser.add_argument("--policy", choices=("both", *POLICIES), default="both")
+    parser.add_argument("--policy", choices=("all", *POLICIES), default="all")
     parser.add_argument("--runtime", choices=("all", *RUNTIMES), default="all")
     parser.add_argument("--repeat", type=int, default=1, help="runs of each graph, interleaved; the median is shown")
     parser.add_argument("--domain", type=int, default=150, help="first ROS_DOMAIN_ID used (one per graph)")
     args = parser.parse_args()
-    policies = list(POLICIES) if args.policy == "both" else [args.policy]
+    policies = list(POLICIES) if args.policy == "all" else [args.policy]
+    folder = tempfile.mkdtemp(prefix="bench_graph_")
+    if "onnx" in policies:
+        export(folder)
     runtimes = list(RUNTIMES) if args.runtime == "all" else [args.runtime]
     print(f"{'policy':8s} {'runtime':16s} {'slots':>6s} {'slots/s':>9s} {'p50 ms':>8s} {'p99 ms':>8s}")
     domain = args.domain

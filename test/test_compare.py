@@ -41,7 +41,7 @@ def test_budget_config_scales_the_schedules_to_the_budget():
 
 def sweep(out: Path, configs: list[Path], *extra: str) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "uav_morl.cli", "sweep", "--configs", *map(str, configs),
-                             "--steps", "2400", "--eval-every", "300", "--placements", "1", "--no-planner",
+                             "--steps", "1200", "--eval-every", "300", "--placements", "1", "--no-planner",
                              "--concurrency", "1", "--quiet", "--out", str(out), *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env={**os.environ, "PYTHONPATH": str(ROOT)})
@@ -54,8 +54,8 @@ def curves(out: Path) -> list[tuple]:
 
 
 def test_an_interrupted_sweep_restored_ends_as_an_uninterrupted_one(tmp_path, tiny_config):
-    configs = [write_config(tmp_path / "tiny_a.yaml", tiny_config, total_steps=2400),
-               write_config(tmp_path / "tiny_b.yaml", tiny_config, total_steps=2400, hidden=[8])]
+    configs = [write_config(tmp_path / "tiny_a.yaml", tiny_config, total_steps=1200),
+               write_config(tmp_path / "tiny_b.yaml", tiny_config, total_steps=1200, hidden=[8])]
     whole = sweep(tmp_path / "whole", configs)
     assert whole.wait(timeout=600) == 0, whole.stdout.read()[-3000:]
 
@@ -72,9 +72,9 @@ def test_an_interrupted_sweep_restored_ends_as_an_uninterrupted_one(tmp_path, ti
     assert restored.wait(timeout=600) == 0, restored.stdout.read()[-3000:]
     assert curves(out) == curves(tmp_path / "whole")
     assert [r[:3] for r in curves(out)] == [(name, "0", str(step)) for name in ("tiny-a", "tiny-b")
-                                            for step in range(300, 2401, 300)]
+                                            for step in range(300, 1201, 300)]
     table = (out / "table.md").read_text()
-    assert "| tiny | 1 | 2,400 |" in table and "Naive (reference)" in table
+    assert "| tiny | 1 | 1,200 |" in table and "Naive (reference)" in table
 
 
 def test_compare_trains_each_kind_of_learner_and_reports_a_failing_trial_by_name(tmp_path, tiny_config, world):

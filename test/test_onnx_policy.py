@@ -180,6 +180,32 @@ def test_the_policy_node_serves_an_onnx_policy_without_importing_torch(exported)
     assert served["decisions"] == len(expected) and served["actions"] == expected
 
 
+ENTRY_WITHOUT_TORCH = """
+import importlib.abc, os, signal, sys
+
+class NoTorch(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name == "torch" or name.startswith("torch."):
+            raise ImportError(f"{name} imported by the ONNX policy node")
+
+sys.meta_path.insert(0, NoTorch())
+signal.signal(signal.SIGALRM, lambda *a: os._exit(0))      # serving: enough
+signal.alarm(int(sys.argv[2]))
+sys.argv = ["policy_node", "--runtime", "dds", "-p", f"policy:={sys.argv[1]}"]
+from uav_morl.runtime import main
+sys.exit(main.policy_node())
+"""
+
+
+def test_the_policy_node_process_started_as_the_launcher_starts_it_serves_onnx_without_torch(exported):
+    env = {**os.environ, "ROS_DOMAIN_ID": "231",
+           "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    run = subprocess.run([sys.executable, "-c", ENTRY_WITHOUT_TORCH, str(exported[0]), "12"], cwd=ROOT, env=env,
+                         capture_output=True, text=True, timeout=120)
+    assert "serving MOSAC" in run.stderr + run.stdout and "onnxruntime" in run.stderr + run.stdout, run.stderr
+    assert "imported by the ONNX policy node" not in run.stderr + run.stdout and run.returncode == 0
+
+
 # --- refused files ------------------------------------------------------------------------------------------
 def policy_node_with(path, **params):
     return PolicyServer(load_node_params("policy_node", None, {"policy": str(path), **params}))

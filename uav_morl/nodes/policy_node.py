@@ -44,10 +44,7 @@ def load_policy(params: PolicyParams, scenario: Scenario):
         from uav_morl.learn.onnx_policy import OnnxPolicy
         policy, backend = OnnxPolicy.load(path, scenario, greedy=params.greedy, seed=params.seed), "onnxruntime"
     else:
-        import torch
-
         from uav_morl.learn.policy import MosacPolicy
-        torch.set_num_threads(1)                   # one decision at a time: threads only add latency
         policy, backend = MosacPolicy.load(path, scenario, greedy=params.greedy, seed=params.seed), "torch"
     return policy.act, (lambda: None), f"{policy.meta.get('algorithm', 'MOSAC')} ({path.name}, {backend})"
 

@@ -10,6 +10,7 @@ parameter, a bad ``ROS_DOMAIN_ID`` or ``ROS_AUTOMATIC_DISCOVERY_RANGE``) says wh
 """
 
 import argparse
+import os
 import signal
 import sys
 from pathlib import Path
@@ -58,9 +59,10 @@ def run_node(name: str, argv: list[str] | None = None) -> int:
 
 
 def _run_node(name: str, argv: list[str]) -> int:
-    if name == "policy_node":               # one decision at a time: more torch threads would only add latency
-        import torch
-        torch.set_num_threads(1)
+    if name == "policy_node":
+        # one decision at a time: more torch threads would only add latency. Said to torch through the environment,
+        # read when (and if) the torch backend loads it: an ONNX policy node never imports torch
+        os.environ.setdefault("OMP_NUM_THREADS", "1")
     try:
         params_class(name)
         domain_id(), discovery_range()               # refused here, before any middleware reads them
