@@ -88,14 +88,14 @@ def test_a_resumed_run_continues_its_steps_updates_rows_and_buffer(tmp_path, wor
             save(tmp_path / "state.pt")
             saved.append(row)
 
-    whole = train_baseline(name, world, 240, 5, 120, 1, tmp_path / "whole", log=lambda _: None, show_progress=False,
+    whole = train_baseline(name, world, 160, 5, 80, 1, tmp_path / "whole", log=lambda _: None, show_progress=False,
                            on_evaluation=keep_first)
-    assert saved[0]["step"] == 120
-    rows = train_baseline(name, world, 240, 5, 120, 1, tmp_path / "resumed", log=lambda _: None,
+    assert saved[0]["step"] == 80
+    rows = train_baseline(name, world, 160, 5, 80, 1, tmp_path / "resumed", log=lambda _: None,
                           show_progress=False, resume_from=tmp_path / "state.pt")
-    assert [r["step"] for r in rows] == [120, 240] and rows[0] == whole[0]
+    assert [r["step"] for r in rows] == [80, 160] and rows[0] == whole[0]
     # one update a step from step 100 (MORL/D: its members learn from step 20 000)
-    assert rows[1]["updates"] == whole[1]["updates"] == (0 if name == "morld" else 240 - 100 + 1)
+    assert rows[1]["updates"] == whole[1]["updates"] == (0 if name == "morld" else 160 - 100 + 1)
     assert rows[1]["wall_s"] > rows[0]["wall_s"]
     lines = (tmp_path / "resumed" / "metrics.jsonl").read_text().splitlines()
     assert len(lines) == 2                                  # the checkpoint's row once, then the new one

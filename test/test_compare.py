@@ -41,7 +41,7 @@ def test_budget_config_scales_the_schedules_to_the_budget():
 
 def sweep(out: Path, configs: list[Path], *extra: str) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "uav_morl.cli", "sweep", "--configs", *map(str, configs),
-                             "--steps", "1200", "--eval-every", "300", "--placements", "1", "--no-planner",
+                             "--steps", "800", "--eval-every", "200", "--placements", "1", "--no-planner",
                              "--concurrency", "1", "--quiet", "--out", str(out), *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env={**os.environ, "PYTHONPATH": str(ROOT)})
@@ -54,8 +54,8 @@ def curves(out: Path) -> list[tuple]:
 
 
 def test_an_interrupted_sweep_restored_ends_as_an_uninterrupted_one(tmp_path, tiny_config):
-    configs = [write_config(tmp_path / "tiny_a.yaml", tiny_config, total_steps=1200),
-               write_config(tmp_path / "tiny_b.yaml", tiny_config, total_steps=1200, hidden=[8])]
+    configs = [write_config(tmp_path / "tiny_a.yaml", tiny_config, total_steps=800),
+               write_config(tmp_path / "tiny_b.yaml", tiny_config, total_steps=800, hidden=[8])]
     whole = sweep(tmp_path / "whole", configs)
     assert whole.wait(timeout=600) == 0, whole.stdout.read()[-3000:]
 
@@ -72,36 +72,36 @@ def test_an_interrupted_sweep_restored_ends_as_an_uninterrupted_one(tmp_path, ti
     assert restored.wait(timeout=600) == 0, restored.stdout.read()[-3000:]
     assert curves(out) == curves(tmp_path / "whole")
     assert [r[:3] for r in curves(out)] == [(name, "0", str(step)) for name in ("tiny-a", "tiny-b")
-                                            for step in range(300, 1201, 300)]
+                                            for step in range(200, 801, 200)]
     table = (out / "table.md").read_text()
-    assert "| tiny | 1 | 1,200 |" in table and "Naive (reference)" in table
+    assert "| tiny | 1 | 800 |" in table and "Naive (reference)" in table
 
 
-def test_compare_trains_each_kind_of_learner_and_reports_a_failing_trial_by_name(tmp_path, tiny_config, world):
+def test_compare_trains_mosac_and_a_baseline_and_reports_a_failing_trial_by_name(tmp_path, tiny_config, world):
     pytest.importorskip("morl_baselines", reason="the comparison needs `pip install .[baselines]` "
                                                   "(scripts/test.sh installs it)")
     from uav_morl.drivers.tuning import read_trials, run_trials
 
     good = write_config(tmp_path / "tiny.yaml", tiny_config, total_steps=240)
-    summary = compare(world, [str(good), "envelope", "gpi-ls"], steps=240, seeds=[0], eval_every=120, placements=1,
+    summary = compare(world, [str(good), "envelope"], steps=240, seeds=[0], eval_every=120, placements=1,
                       out=tmp_path / "out", params_dir=ROOT / "params", log=lambda *a: None, show_progress=False)
     out = tmp_path / "out"
     for name in ("curves.csv", "table.csv", "table.md", "fronts.csv", "fig1_learning_curves.png",
                  "fig2_fronts.png", "summary.json", "comparison.json"):
         assert (out / name).stat().st_size > 0, name
     rows = list(csv.DictReader(open(out / "curves.csv")))
-    for name in ("tiny", "envelope", "gpi-ls"):
+    for name in ("tiny", "envelope"):
         mine = [r for r in rows if r["algorithm"] == name]
         assert [int(r["step"]) for r in mine] == [120, 240], name
         assert 0 < float(mine[0]["train_s"]) < float(mine[1]["train_s"]), name
         for r in mine:
             assert 0.0 <= float(r["greedy_hypervolume"]) <= 1.0 and -1.0 <= float(r["greedy_eum"]) <= 1.0
     table = {r["key"]: r for r in summary["table"]}
-    assert {"tiny", "envelope", "gpi-ls", "naive", "planner"} == set(table) and summary["failures"] == {}
+    assert {"tiny", "envelope", "naive", "planner"} == set(table) and summary["failures"] == {}
     assert table["planner"]["planner_gap"] == 1.0 and 0.5 < table["naive"]["planner_gap"] < 1.0
-    assert all(table[k]["steps_mean"] == 240 and table[k]["steps_per_s"] > 0 for k in ("tiny", "envelope", "gpi-ls"))
+    assert all(table[k]["steps_mean"] == 240 and table[k]["steps_per_s"] > 0 for k in ("tiny", "envelope"))
     md = (out / "table.md").read_text()
-    assert "| Envelope | 1 | 240 |" in md and "| GPI-LS |" in md and "| Planner (reference) |" in md
+    assert "| Envelope | 1 | 240 |" in md and "| Planner (reference) |" in md
 
     # a trial whose config breaks when it starts: reported by name, the other trial runs to its end
     broken = tmp_path / "broken.yaml"

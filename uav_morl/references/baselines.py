@@ -293,10 +293,17 @@ def train_baseline(name: str, world: World, total_steps: int, seed: int, eval_ev
                                 None if selection_env is None else (lambda: selection_env.count),
                                 rows=extra["rows"], wall_s=extra["wall_s"])
 
+    # GPI-LS counts a step before flying it: a save before step n + 1 finds its counter at n + 1 already
+    ahead = 1 if name == "gpi-ls" else 0
+
     def save(path: Path) -> None:
-        baseline_state.save(path, agent, {"rows": evaluations.rows, "wall_s": evaluations.rows[-1]["wall_s"],
-                                          "steps": env.count, "updates": updates.count,
-                                          "selection_steps": selection_env.count if selection_env else 0})
+        agent.global_step -= ahead
+        try:
+            baseline_state.save(path, agent, {"rows": evaluations.rows, "wall_s": evaluations.rows[-1]["wall_s"],
+                                              "steps": env.count, "updates": updates.count,
+                                              "selection_steps": selection_env.count if selection_env else 0})
+        finally:
+            agent.global_step += ahead
 
     if on_evaluation is not None:
         evaluations.on_evaluation = lambda row: on_evaluation(row, save, evaluations.report)
