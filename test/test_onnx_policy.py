@@ -139,15 +139,19 @@ def test_the_graph_with_the_onnx_policy_flies_the_torch_policys_mission(exported
     assert_same_mission(transitions, replay(seed, mosac(lambda n: (0.3, 0.7))))
 
 
-SERVE_WITHOUT_TORCH = """
-import importlib.abc, json, sys
+NO_TORCH = """
+import importlib.abc, sys
 
 class NoTorch(importlib.abc.MetaPathFinder):
     def find_spec(self, name, path=None, target=None):
         if name == "torch" or name.startswith("torch."):
-            raise ImportError(f"{name} imported by the ONNX policy server")
+            raise ImportError(f"{name} imported by the ONNX policy node")
 
 sys.meta_path.insert(0, NoTorch())
+"""
+
+SERVE_WITHOUT_TORCH = NO_TORCH + """
+import json
 from msg_adapters import topics as tp
 from msg_adapters.transition import parse_transition
 from uav_morl.nodes.factory import build_node
@@ -180,15 +184,8 @@ def test_the_policy_node_serves_an_onnx_policy_without_importing_torch(exported)
     assert served["decisions"] == len(expected) and served["actions"] == expected
 
 
-ENTRY_WITHOUT_TORCH = """
-import importlib.abc, os, signal, sys
-
-class NoTorch(importlib.abc.MetaPathFinder):
-    def find_spec(self, name, path=None, target=None):
-        if name == "torch" or name.startswith("torch."):
-            raise ImportError(f"{name} imported by the ONNX policy node")
-
-sys.meta_path.insert(0, NoTorch())
+ENTRY_WITHOUT_TORCH = NO_TORCH + """
+import os, signal
 signal.signal(signal.SIGALRM, lambda *a: os._exit(0))      # serving: enough
 signal.alarm(int(sys.argv[2]))
 sys.argv = ["policy_node", "--runtime", "dds", "-p", f"policy:={sys.argv[1]}"]

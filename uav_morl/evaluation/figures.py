@@ -79,7 +79,8 @@ def comparison_curves_figure(path: str | Path, curves: list[dict], labels: dict[
                 runs = [(np.array([r[x_key] for r in run], float) * scale, np.array([r[f"greedy_{key}"] for r in run],
                                                                                      float)) for run in by_seed]
                 grid, mean, std = _on_grid(runs)
-                line, = ax.plot(grid, mean, label=f"{labels.get(name, name)} ({len(runs)} seeds)", color=colour)
+                seeds_said = f"{len(runs)} seed" + ("s" if len(runs) > 1 else "")
+                line, = ax.plot(grid, mean, label=f"{labels.get(name, name)} ({seeds_said})", color=colour)
                 colour = line.get_color()
                 ax.fill_between(grid, mean - std, mean + std, color=colour, alpha=0.15)
     for ref_name, hv in (references or {}).items():
