@@ -137,10 +137,16 @@ class UpdateCounter:
         self.count += 1
 
 
+def net_shape(agent) -> tuple[int, int]:
+    """(actions, objectives) of a Q-network's output row."""
+    return agent.action_dim, agent.reward_dim
+
+
 def greedy_policy(agent) -> BatchPolicy:
-    """The agent's own greedy ``eval(obs, w)``, row by row, as a batch policy (the mask is not the agent's to use).
-    MORL/D answers a preference with the member whose weights are nearest it, acting on its actor's most likely
-    action (its members' own ``eval`` samples)."""
+    """The agent's own greedy ``eval(obs, w)`` as a batch policy (the mask is not the agent's to use), in one call for
+    Envelope and GPI-LS (the same argmax as their ``eval`` row by row; tested). MORL/D answers a preference
+    with the member whose weights are nearest it, acting on its actor's most likely action (its members' own
+    ``eval`` samples)."""
     if hasattr(agent, "population"):
         weights = np.array([p.weights for p in agent.population], dtype=np.float64)
 
@@ -153,6 +159,35 @@ def greedy_policy(agent) -> BatchPolicy:
                     logits = agent.population[member].wrapped.actor(torch.as_tensor(obs[rows]).float())
                     actions[rows] = logits.argmax(dim=1).numpy()
             return actions
+        return act
+
+    if hasattr(agent, "q_nets") and agent.use_gpi:
+        # GPI-LS's eval(obs, w) is its GPI action over the weight support M: the action of the best (w_i, a) by
+        # w · Q(obs, w_i)[a], the first network in eval mode (its gpi_action), here for every row in one call
+        def act(obs: np.ndarray, mask: np.ndarray, preference: np.ndarray) -> np.ndarray:
+            net = agent.q_nets[0]
+            net.eval()
+            try:
+                with torch.no_grad():
+                    w = torch.as_tensor(np.asarray(preference), dtype=torch.float32)            # (B, R)
+                    support = torch.stack(list(agent.weight_support))                          # (S, R)
+                    rows, count = len(obs), len(support)
+                    o = torch.as_tensor(obs, dtype=torch.float32).repeat(count, 1)             # (S·B, D)
+                    q = net(o, support.repeat_interleave(rows, dim=0)).view(count, rows, *net_shape(agent))
+                    best_q, best_a = torch.einsum("br,sbar->sba", w, q).max(dim=2)               # (S, B)
+                    chosen = best_q.argmax(dim=0)                                               # (B,)
+                    return best_a[chosen, torch.arange(rows)].numpy().astype(np.int64)
+            finally:
+                net.train()
+        return act
+
+    if hasattr(agent, "q_net"):
+        # Envelope's eval(obs, w) is argmax_a w · Q(obs, w)[a] (its max_action), here for every row in one call
+        def act(obs: np.ndarray, mask: np.ndarray, preference: np.ndarray) -> np.ndarray:
+            with torch.no_grad():
+                w = torch.as_tensor(np.asarray(preference), dtype=torch.float32)
+                q = agent.q_net(torch.as_tensor(obs, dtype=torch.float32), w)
+                return torch.einsum("br,bar->ba", w, q).argmax(dim=1).numpy().astype(np.int64)
         return act
 
     def act(obs: np.ndarray, mask: np.ndarray, preference: np.ndarray) -> np.ndarray:
