@@ -268,7 +268,7 @@ def _write_table(out: Path, table: list[dict], budget: str, seeds: list[int], pl
     if unfinished:
         lines += ["", "Not finished (not in the table): " + "; ".join(
             f"{name} at step {row['step']:,}, {row['train_s']:.0f} s, HV {row['greedy_hypervolume']:.3f}"
-            if row else f"{name} not started" for name, row in unfinished.items())]
+            if row else f"{name} not evaluated yet" for name, row in unfinished.items())]
     (out / "table.md").write_text("\n".join(lines) + "\n")
 
 
