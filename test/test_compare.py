@@ -23,6 +23,14 @@ from uav_morl.scenario import DEFAULT_SCENARIO_FILE
 ROOT = Path(__file__).resolve().parent.parent
 
 
+@pytest.fixture(scope="module", autouse=True)
+def ray_stopped_after():
+    """The in-process comparisons start Ray in this process; it stops with the module, not with the session."""
+    yield
+    import ray
+    ray.shutdown()
+
+
 def write_config(path: Path, tiny_config, **overrides) -> Path:
     path.write_text(yaml.safe_dump({TRAINER_NODE: {"ros__parameters": tiny_config(**overrides).parameters()}}))
     return path
