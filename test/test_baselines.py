@@ -164,12 +164,16 @@ def test_missing_library_says_how_to_install(world, tmp_path, monkeypatch):
         train_baseline("gpi-ls", world, 100, 0, 50, 1, tmp_path)
 
 
-def test_envelopes_batched_greedy_policy_decides_as_its_own_eval_row_by_row(world):
+@pytest.mark.parametrize("kind", ["Envelope", "GPILS"])
+def test_the_batched_greedy_policy_decides_as_the_learners_own_eval_row_by_row(world, kind):
     env = HarvestEnv(world=world)
     env.reset(seed=0)
-    agent = baselines._import_library()["Envelope"](env, log=False, seed=0, device="cpu")
-    torch.nn.init.normal_(next(agent.q_net.parameters()), std=0.5, generator=torch.Generator().manual_seed(0))
-    generator = np.random.default_rng(0)
+    agent = baselines._import_library()[kind](env, log=False, seed=0, device="cpu")
+    for net in baseline_nets(agent):
+        torch.nn.init.normal_(next(net.parameters()), std=0.5, generator=torch.Generator().manual_seed(0))
+    if kind == "GPILS":                                   # GPI over a support of three weights
+        agent.set_weight_support([torch.tensor(w, dtype=torch.float32) for w in ([1, 0], [0, 1], [0.5, 0.5])])
+    generator = np.random.default_rng(1)
     obs = generator.random((300, agent.observation_dim)).astype(np.float32)
     preference = generator.dirichlet([1.0, 1.0], size=300).astype(np.float32)
     batched = baselines.greedy_policy(agent)(obs, None, preference)
@@ -178,17 +182,5 @@ def test_envelopes_batched_greedy_policy_decides_as_its_own_eval_row_by_row(worl
     assert (batched == one_by_one).mean() >= 0.99 and len(set(batched)) > 1
 
 
-def test_gpi_ls_batched_greedy_policy_decides_as_its_own_eval_row_by_row(world):
-    env = HarvestEnv(world=world)
-    env.reset(seed=0)
-    agent = baselines._import_library()["GPILS"](env, log=False, seed=0, device="cpu")
-    for net in agent.q_nets:
-        torch.nn.init.normal_(next(net.parameters()), std=0.5, generator=torch.Generator().manual_seed(0))
-    agent.set_weight_support([torch.tensor(w, dtype=torch.float32) for w in ([1.0, 0.0], [0.0, 1.0], [0.5, 0.5])])
-    generator = np.random.default_rng(1)
-    obs = generator.random((200, agent.observation_dim)).astype(np.float32)
-    preference = generator.dirichlet([1.0, 1.0], size=200).astype(np.float32)
-    batched = baselines.greedy_policy(agent)(obs, None, preference)
-    one_by_one = np.array([agent.eval(o, w) for o, w in zip(obs, preference)])
-    # the same argmax; a batched product may round a near-tie the other way (float32 blocking), rarely
-    assert (batched == one_by_one).mean() >= 0.99 and len(set(batched)) > 1
+def baseline_nets(agent) -> list:
+    return list(agent.q_nets) if hasattr(agent, "q_nets") else [agent.q_net]
