@@ -25,6 +25,7 @@ from uav_morl.drivers.trials import TrialSpec, run_trial
 
 EXPERIMENT = "trials"
 PROBE_TIMEOUT_S = 10.0
+OBJECT_STORE_BYTES = 256 * 1024 ** 2
 
 
 class ClusterError(UserError, ConnectionError):
@@ -80,8 +81,10 @@ def start_ray(address: str | None, cores: int | None = None) -> None:
     # would print at every evaluation
     os.environ.setdefault("TUNE_WARN_EXCESSIVE_EXPERIMENT_CHECKPOINT_SYNC_THRESHOLD_S", "0")
     if address is None:
+        # trials exchange only their specs and rows through Ray (checkpoints go through the file system): a small
+        # object store, which fits a container's small /dev/shm
         ray.init(num_cpus=cores or os.cpu_count(), include_dashboard=False, log_to_driver=False,
-                 configure_logging=False)
+                 configure_logging=False, object_store_memory=OBJECT_STORE_BYTES)
     else:
         probe(address)
         ray.init(address=address, log_to_driver=False, configure_logging=False)
