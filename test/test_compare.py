@@ -76,7 +76,11 @@ def test_an_interrupted_sweep_restored_ends_as_an_uninterrupted_one(tmp_path, ti
     run.send_signal(signal.SIGINT)                                           # Ctrl-C
     run.wait(timeout=120)
     assert not (out / "curves.csv").exists() or curves(out) != curves(tmp_path / "whole")
-    restored = sweep(out, configs, "--restore")
+    # the options not given are the comparison's own (its comparison.json)
+    restored = subprocess.Popen([sys.executable, "-m", "uav_morl.cli", "sweep", "--configs", *map(str, configs),
+                                 "--no-planner", "--quiet", "--out", str(out), "--restore"],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert restored.wait(timeout=600) == 0, restored.stdout.read()[-3000:]
     assert curves(out) == curves(tmp_path / "whole")
     assert [r[:3] for r in curves(out)] == [(name, "0", str(step)) for name in ("tiny-a", "tiny-b")

@@ -150,6 +150,32 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+COMPARISON_DEFAULTS = {"seeds": [[0]], "steps": 20_000, "placements": 5, "threads": 1,
+                       "params": str(DEFAULT_SCENARIO_FILE)}
+"""compare/sweep options a restore or a report takes from the comparison's folder when they are not given."""
+
+
+def _fill_comparison_options(args: argparse.Namespace) -> None:
+    """With --restore or --report, what is not given on the command line is what ``comparison.json`` in --out
+    says (what is given must agree with it: compare refuses otherwise, naming the difference); else the defaults."""
+    import json
+
+    from uav_morl.drivers.compare import ALGORITHMS, DEFAULT_ALGORITHMS, SPEC_FILE
+    saved_path = Path(args.out) / SPEC_FILE
+    if (args.restore or args.report) and saved_path.exists():
+        saved = json.loads(saved_path.read_text())
+        seconds = lambda key: None if saved.get(key) is None else saved[key] / 60.0      # noqa: E731
+        taken = {"algorithms": [key if key in ALGORITHMS else path for key, path in saved["learners"].items()],
+                 "seeds": [saved["seeds"]], "steps": saved["steps"], "placements": saved["placements"],
+                 "threads": saved["threads"], "params": saved["scenario"], "eval_every": saved["eval_every"],
+                 "minutes": seconds("seconds"), "eval_minutes": seconds("eval_seconds")}
+    else:
+        taken = {**COMPARISON_DEFAULTS, "algorithms": list(DEFAULT_ALGORITHMS)}
+    for key, value in taken.items():
+        if getattr(args, key, None) is None:
+            setattr(args, key, value)
+
+
 def _cmd_compare(args: argparse.Namespace) -> int:
     from uav_morl.console import make_console
     from uav_morl.drivers.compare import compare
@@ -157,6 +183,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from uav_morl.sim.world import world_for
 
     console = make_console()
+    _fill_comparison_options(args)
     scenario = Scenario.load(args.params)
     seeds = list(dict.fromkeys(seed for group in args.seeds for seed in group))
     minutes = lambda value: None if value is None else value * 60.0        # noqa: E731
@@ -509,37 +536,40 @@ def build_parser() -> argparse.ArgumentParser:
             ("sweep", "MOSAC config files × seeds as Ray Tune trials, with the same tables and figures")):
         parser_ = sub.add_parser(command, help=help_text)
         if command == "compare":
-            parser_.add_argument("--algorithms", nargs="+", default=list(DEFAULT_ALGORITHMS), metavar="LEARNER",
+            parser_.add_argument("--algorithms", nargs="+", default=None, metavar="LEARNER",
                                  help=f"any of {', '.join(ALGORITHMS)} (default: {', '.join(DEFAULT_ALGORITHMS)}; "
                                       f"*-paper: the paper's algorithm alone, no demonstrations), or a config file")
         else:
             parser_.add_argument("--configs", dest="algorithms", nargs="+", required=True, metavar="CONFIG.yaml",
                                  help="MOSAC config files, one learner each (named by the file's stem)")
-        parser_.add_argument("--seeds", type=_seeds, nargs="+", default=[[0]],
+        parser_.add_argument("--seeds", type=_seeds, nargs="+", default=None,
                              help="seeds: 0 1 2, 0,1,2 or 0-2 (default 0)")
-        parser_.add_argument("--steps", type=_count(1), default=20_000,
-                             help="environment steps a trial (MOSAC's schedules are scaled to it)")
+        parser_.add_argument("--steps", type=_count(1), default=None,
+                             help="environment steps a trial (MOSAC's schedules are scaled to it; default 20 000)")
         parser_.add_argument("--minutes", type=_number(0, open_low=True), default=None,
                              help="and at most this many minutes of training wall-clock a trial (equal wall-clock)")
         parser_.add_argument("--eval-every", dest="eval_every", type=_count(1), default=None,
                              help="steps between evaluations (default: only at the end)")
         parser_.add_argument("--eval-minutes", dest="eval_minutes", type=_number(0, open_low=True), default=None,
                              help="minutes of training between evaluations (instead of --eval-every)")
-        parser_.add_argument("--placements", type=_count(1, 1000), default=5, help="held-out placements an evaluation")
+        parser_.add_argument("--placements", type=_count(1, 1000), default=None,
+                             help="held-out placements an evaluation (default 5)")
         parser_.add_argument("--no-planner", dest="no_planner", action="store_true", help="skip the planner's front")
-        parser_.add_argument("--threads", type=_count(1, 256), default=1, help="torch threads (and CPUs) a trial")
+        parser_.add_argument("--threads", type=_count(1, 256), default=None,
+                             help="torch threads (and CPUs) a trial (default 1)")
         parser_.add_argument("--concurrency", type=_count(1, 4096), default=None,
                              help="trials at once (default: CPUs ÷ threads)")
         parser_.add_argument("--address", default=None,
                              help="a running Ray cluster, host:port or ray://host:port (default: Ray on this "
                                   "machine); --out must then be storage every node sees")
         parser_.add_argument("--restore", action="store_true",
-                             help="continue the interrupted comparison in --out where it stopped")
+                             help="continue the interrupted comparison in --out where it stopped (the options not "
+                                  "given are its own)")
         parser_.add_argument("--report", action="store_true",
                              help="run nothing: the tables and figures of the comparison in --out as it stands")
         parser_.add_argument("--out", default=f"runs/{command}")
         parser_.add_argument("--quiet", action="store_true", help="no progress table")
-        parser_.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")
+        parser_.add_argument("--params", default=None, help="scenario parameter file")
         parser_.set_defaults(func=_cmd_compare)
 
     planner = sub.add_parser("planner", help="the full-knowledge planner's front on held-out placements")
