@@ -83,6 +83,9 @@ def test_an_interrupted_sweep_restored_ends_as_an_uninterrupted_one(tmp_path, ti
                                 env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert restored.wait(timeout=600) == 0, restored.stdout.read()[-3000:]
     assert curves(out) == curves(tmp_path / "whole")
+    for run in ("tiny-a", "tiny-b"):                         # the runs' own metrics files: each evaluation once
+        rows = list(csv.DictReader(open(out / "runs" / run / "seed0" / "metrics.csv")))
+        assert [int(r["step"]) for r in rows] == list(range(200, 801, 200)), run
     assert [r[:3] for r in curves(out)] == [(name, "0", str(step)) for name in ("tiny-a", "tiny-b")
                                             for step in range(200, 801, 200)]
     table = (out / "table.md").read_text()

@@ -249,7 +249,8 @@ def _write_table(out: Path, table: list[dict], budget: str, seeds: list[int], pl
     lines = [f"Budget {budget} a trial, seeds {seeds}, greedy policies evaluated on {placements} held-out "
              f"placements × 101 preferences; {wall / 60:.1f} min for this call.", "",
              "| learner | seeds | steps | training s | env-steps/s | updates/s | HV (mean ± std over seeds) | EUM | "
-             "HV of the mean front | HV / HV_planner | " + " | ".join(f"time to HV {t:g} (s, seeds)" for t in THRESHOLDS)
+             "HV of the mean front | HV / HV_planner | "
+             + " | ".join(f"time to HV {t:g} (s, seeds)" for t in THRESHOLDS)
              + " |", "|---" * (10 + len(THRESHOLDS)) + "|"]
     for r in table:
         if r.get("seeds"):

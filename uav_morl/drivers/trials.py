@@ -15,6 +15,7 @@ indicators, and the greedy front of that evaluation (``front``: preferences, ret
 last row's is the trial's final front, from which the comparison's table and Fig. 2 are built.
 """
 
+import csv
 import dataclasses
 import json
 import shutil
@@ -24,9 +25,10 @@ from typing import Any, Callable
 
 import numpy as np
 
-from uav_morl.evaluation.fronts import FrontReport
+from uav_morl.evaluation.fronts import FrontReport, indicators
 from uav_morl.evaluation.pacing import Pacing
 from uav_morl.learn.config import TrainConfig
+from uav_morl.learn.trainer import METRIC_COLUMNS
 from uav_morl.references.baselines import ALGORITHMS as BASELINES
 
 PAPER_STEPS = 500_000
@@ -88,7 +90,6 @@ def front_record(report: FrontReport) -> dict[str, list]:
 
 
 def front_from_record(record: dict[str, list]) -> FrontReport:
-    from uav_morl.evaluation.fronts import indicators
     weights, returns = np.asarray(record["weights"], float), np.asarray(record["returns"], float)
     return FrontReport(record["name"], weights, returns, np.asarray(record["data"], float),
                        np.asarray(record["battery"], float), np.asarray(record["arrived"], float),
@@ -98,10 +99,15 @@ def front_from_record(record: dict[str, list]) -> FrontReport:
 def _drop_rows_after(run_dir: Path, step: int) -> None:
     """A restored run's metrics files keep the rows up to its checkpoint (later ones are flown again)."""
     path = run_dir / "metrics.jsonl"
-    if path.exists():
-        rows = [line for line in path.read_text().splitlines() if json.loads(line)["step"] <= step]
-        path.write_text("".join(f"{line}\n" for line in rows))
-    (run_dir / "metrics.csv").unlink(missing_ok=True)      # the trainer writes its header again with the next row
+    if not path.exists():
+        return
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    rows = [row for row in rows if row["step"] <= step]
+    path.write_text("".join(json.dumps(row) + "\n" for row in rows))
+    with open(run_dir / "metrics.csv", "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=METRIC_COLUMNS)
+        writer.writeheader()
+        writer.writerows({k: row.get(k) for k in METRIC_COLUMNS} for row in rows)
 
 
 def run_trial(spec: TrialSpec, report: Report, restore: Path | None = None, log: Callable[[str], Any] = print,
@@ -159,8 +165,7 @@ def _run_mosac(spec: TrialSpec, scenario, world, report: Report, restore: Path |
         folder = _checkpoint(lambda path: checkpoint.save(path, trainer.state_dict()), CHECKPOINT_FILE["mosac"])
         _report_and_clean(report, last, folder)
 
-    pacing = dataclasses.replace(spec.pacing(), steps=config.total_steps)
-    trainer.run(show_progress=show_progress, pacing=pacing, on_evaluation=evaluated)
+    trainer.run(show_progress=show_progress, pacing=spec.pacing(), on_evaluation=evaluated)   # total_steps = steps
     return last
 
 

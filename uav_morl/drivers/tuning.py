@@ -7,7 +7,8 @@
 * ``address``: a running Ray cluster (``host:port``, or ``ray://host:port`` for Ray Client); it is probed first,
   and one that does not answer is a one-line error within the probe's timeout, with nothing started. Without it
   Ray starts on this machine. Ray 2.61's own servers (GCS, raylet, workers) listen on every interface, whatever
-  node address they are given (``ss -ltnp``), behind Ray's token authentication: docs/robustness.md says more. On a cluster ``out`` must be storage every node sees (NFS, or an ``s3://`` URI).
+  node address they are given (``ss -ltnp``), behind Ray's token authentication: docs/robustness.md says more.
+  On a cluster ``out`` must be storage every node sees (NFS, or an ``s3://`` URI).
 * A trial asks for ``threads`` CPUs; at most ``cores // threads`` run at once unless ``concurrency`` says otherwise.
 * A trial that raises is reported by name with the last line of its error; the others run to their end.
 """
@@ -34,6 +35,7 @@ class ClusterError(UserError, ConnectionError):
 
 def trainable(config: dict[str, Any]) -> None:
     """The function trainable: ``config["trial"]`` is a :class:`TrialSpec` as a dict."""
+    import shutil
     import tempfile
 
     from ray import tune
@@ -49,7 +51,6 @@ def trainable(config: dict[str, Any]) -> None:
         return
     with checkpoint.as_directory() as restored, tempfile.TemporaryDirectory() as copy:
         # a private copy: the trial's next checkpoints must not write into the one it came from
-        import shutil
         shutil.copytree(restored, copy, dirs_exist_ok=True)
         run_trial(spec, report, restore=Path(copy))
 
@@ -71,7 +72,7 @@ def probe(address: str, timeout: float = PROBE_TIMEOUT_S) -> None:
                            f"{' '.join(str(err).split())[:80]}); nothing was started") from None
 
 
-def start_ray(address: str | None, cores: int | None = None) -> None:
+def start_ray(address: str | None) -> None:
     import ray
 
     if ray.is_initialized():
@@ -83,7 +84,7 @@ def start_ray(address: str | None, cores: int | None = None) -> None:
     if address is None:
         # trials exchange only their specs and rows through Ray (checkpoints go through the file system): a small
         # object store, which fits a container's small /dev/shm
-        ray.init(num_cpus=cores or os.cpu_count(), include_dashboard=False, log_to_driver=False,
+        ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False,
                  configure_logging=False, object_store_memory=OBJECT_STORE_BYTES)
     else:
         probe(address)
@@ -119,6 +120,10 @@ def run_trials(specs: list[TrialSpec], out: str | Path, address: str | None = No
                 checkpoint_config=tune.CheckpointConfig(num_to_keep=2)))
         log(f"{len(specs)} trial(s), at most {concurrency} at once, {threads} CPU(s) each → {experiment}")
     return tuner.fit()
+
+
+ROW_KEYS = ("step", "train_s", "updates", "front")
+"""What a trial's row keeps of a Tune result besides its ``greedy_*`` indicators."""
 
 
 @dataclasses.dataclass
@@ -159,6 +164,3 @@ def read_trials(out: str | Path) -> list[TrialRecord]:
         else:
             records.append(TrialRecord(spec, rows, "unfinished"))
     return records
-
-
-ROW_KEYS = ("step", "train_s", "updates", "front")

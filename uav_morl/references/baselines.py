@@ -137,11 +137,6 @@ class UpdateCounter:
         self.count += 1
 
 
-def net_shape(agent) -> tuple[int, int]:
-    """(actions, objectives) of a Q-network's output row."""
-    return agent.action_dim, agent.reward_dim
-
-
 def greedy_policy(agent) -> BatchPolicy:
     """The agent's own greedy ``eval(obs, w)`` as a batch policy (the mask is not the agent's to use), in one call for
     Envelope and GPI-LS (the same argmax as their ``eval`` row by row; tested). MORL/D answers a preference
@@ -173,7 +168,8 @@ def greedy_policy(agent) -> BatchPolicy:
                     support = torch.stack(list(agent.weight_support))                          # (S, R)
                     rows, count = len(obs), len(support)
                     o = torch.as_tensor(obs, dtype=torch.float32).repeat(count, 1)             # (S·B, D)
-                    q = net(o, support.repeat_interleave(rows, dim=0)).view(count, rows, *net_shape(agent))
+                    q = net(o, support.repeat_interleave(rows, dim=0))
+                    q = q.view(count, rows, agent.action_dim, agent.reward_dim)
                     best_q, best_a = torch.einsum("br,sbar->sba", w, q).max(dim=2)               # (S, B)
                     chosen = best_q.argmax(dim=0)                                               # (B,)
                     return best_a[chosen, torch.arange(rows)].numpy().astype(np.int64)
