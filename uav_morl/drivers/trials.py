@@ -15,9 +15,7 @@ indicators, and the greedy front of that evaluation (``front``: preferences, ret
 last row's is the trial's final front, from which the comparison's table and Fig. 2 are built.
 """
 
-import csv
 import dataclasses
-import json
 import shutil
 import tempfile
 from pathlib import Path
@@ -28,7 +26,6 @@ import numpy as np
 from uav_morl.evaluation.fronts import FrontReport, indicators
 from uav_morl.evaluation.pacing import Pacing
 from uav_morl.learn.config import TrainConfig
-from uav_morl.learn.trainer import METRIC_COLUMNS
 from uav_morl.references.baselines import ALGORITHMS as BASELINES
 
 PAPER_STEPS = 500_000
@@ -96,20 +93,6 @@ def front_from_record(record: dict[str, list]) -> FrontReport:
                        indicators(returns, weights))
 
 
-def _drop_rows_after(run_dir: Path, step: int) -> None:
-    """A restored run's metrics files keep the rows up to its checkpoint (later ones are flown again)."""
-    path = run_dir / "metrics.jsonl"
-    if not path.exists():
-        return
-    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
-    rows = [row for row in rows if row["step"] <= step]
-    path.write_text("".join(json.dumps(row) + "\n" for row in rows))
-    with open(run_dir / "metrics.csv", "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=METRIC_COLUMNS)
-        writer.writeheader()
-        writer.writerows({k: row.get(k) for k in METRIC_COLUMNS} for row in rows)
-
-
 def run_trial(spec: TrialSpec, report: Report, restore: Path | None = None, log: Callable[[str], Any] = print,
               show_progress: bool = False) -> dict[str, Any]:
     """Train ``spec`` (from ``restore``, a folder ``report`` was handed, when given); returns the last row."""
@@ -154,8 +137,7 @@ def _run_mosac(spec: TrialSpec, scenario, world, report: Report, restore: Path |
     config = dataclasses.replace(config, threads=spec.threads)
     trainer = trainer_for(config, scenario, spec.run_dir, resume=False, world=world)
     if restore is not None:
-        trainer.load_state_dict(checkpoint.load(restore / CHECKPOINT_FILE["mosac"]))
-        _drop_rows_after(spec.run_dir, trainer.progress.step)
+        trainer.load_state_dict(checkpoint.load(restore / CHECKPOINT_FILE["mosac"]))   # its metrics files trimmed
     last: dict[str, Any] = {}
 
     def evaluated(row: dict[str, Any]) -> None:

@@ -242,6 +242,21 @@ class Trainer:
         self.choices = [arithmetic.Choice(**c) for c in state.get("arithmetic", [])]
         if self.demonstrator is not None and state["warmup_rules"]:
             self.demonstrator.load_state(state["warmup_rules"])
+        self._keep_rows_until(self.progress.step)
+
+    def _keep_rows_until(self, step: int) -> None:
+        """The run folder's metrics files keep the evaluations up to ``step``, the resumed state's: later ones were
+        logged after that state was saved and are flown again."""
+        path = self.out / "metrics.jsonl"
+        if not path.exists():
+            return
+        rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+        rows = [row for row in rows if row["step"] <= step]
+        path.write_text("".join(json.dumps(row) + "\n" for row in rows))
+        with open(self.out / "metrics.csv", "w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=METRIC_COLUMNS)
+            writer.writeheader()
+            writer.writerows({k: row.get(k) for k in METRIC_COLUMNS} for row in rows)
 
     def save(self) -> None:
         checkpoint.save(self.out / "policy.pt", self.policy_payload())
