@@ -47,7 +47,7 @@ def time_to_ready(policy: str, domain: int) -> float:
                             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         for line in proc.stderr:
-            if "] serving " in line:
+            if "]: serving " in line:
                 return time.perf_counter() - started
         raise RuntimeError(f"the policy node for {policy} exited (rc {proc.wait()}) without serving")
     finally:

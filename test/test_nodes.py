@@ -43,6 +43,18 @@ def test_graph_reproduces_the_environment_with_mosac(seed):
     assert_same_mission(transitions, replay(seed, mosac(lambda n: (0.3, 0.7))))
 
 
+def test_the_policy_node_decides_the_same_with_its_kernels_uncompiled(monkeypatch):
+    # its process runs them as plain Python (NUMBA_DISABLE_JIT, for a quicker start): the same missions
+    import uav_morl.nodes.policy_node as policy_node
+    for kernel in ("observe_into", "action_mask_into", "battery_to_destination"):
+        monkeypatch.setattr(policy_node, kernel, getattr(policy_node, kernel).py_func)
+    g, sim, pol, transitions, _ = graph(1_000_004, preference=(0.8, 0.2))
+    g.start()
+    g.run()
+    assert pol.counters["decisions"] == len(transitions) > 10
+    assert_same_mission(transitions, replay(1_000_004, mosac(lambda n: (0.8, 0.2))))
+
+
 def test_graph_reproduces_the_environment_with_naive(scenario):
     g, sim, _, transitions, _ = graph(1_000_003, policy="naive")
     g.start()

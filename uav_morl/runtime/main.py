@@ -63,6 +63,9 @@ def _run_node(name: str, argv: list[str]) -> int:
         # one decision at a time: more torch threads would only add latency. Said to torch through the environment,
         # read when (and if) the torch backend loads it: an ONNX policy node never imports torch
         os.environ.setdefault("OMP_NUM_THREADS", "1")
+        # and one observation at a time: the observation and mask kernels run as plain Python (26 µs a decision
+        # here, against 2.6 µs compiled), which spares the node numba's compiler and cache loads (0.5 s of start-up)
+        os.environ.setdefault("NUMBA_DISABLE_JIT", "1")
     try:
         params_class(name)
         domain_id(), discovery_range()               # refused here, before any middleware reads them
