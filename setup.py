@@ -45,7 +45,7 @@ setup(
         "torch>=2.4",
     ],
     extras_require={
-        "test": ["pytest>=8", "hypothesis>=6.100", "rosbags>=0.10", "onnx>=1.16"],
+        "test": ["pytest>=8", "pytest-xdist>=3.5", "hypothesis>=6.100", "rosbags>=0.10", "onnx>=1.16"],
         # uav-morl export --onnx (writing the model and its metadata; serving needs onnxruntime only)
         "onnx": ["onnx>=1.16"],
         # the comparison (uav-morl compare and sweep: trials on Ray Tune; benchmarks/bench_learn.py --envelope);

@@ -4,7 +4,10 @@
 set -uo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/bootstrap.sh baselines || exit 1   # the comparison tests need morl-baselines, the rclpy ones ROS 2
-.venv/bin/python -m pytest -q "$@"
+# one pytest-xdist worker per core (at most 4: a graph test runs several node processes of its own); a module's
+# tests stay on one worker, so its fixtures (the shipped policy's evaluation, a Ray session) are made once
+workers=$(.venv/bin/python -c "import os; print(max(1, min(4, len(os.sched_getaffinity(0)))))")
+.venv/bin/python -m pytest -q -n "$workers" --dist loadscope "$@"
 rc=$?
 if [ "$rc" -eq 5 ]; then
   echo "pytest collected no tests: treating as failure" >&2

@@ -55,6 +55,7 @@ TIER_OF_PATH = {
     "test_baselines.py": "learning",
     "test_baseline_state.py": "learning",
     "test_compare.py": "learning",
+    "test_compare_restore.py": "learning",
     "test_mosac_recovers_front.py": "learning",
     "test_mosac_losses.py::test_compiled_losses_give_the_update_of_the_eager_ones": "learning",
     "test_trainer.py": "learning",

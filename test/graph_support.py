@@ -15,8 +15,13 @@ _domains = itertools.count()
 
 
 def unique_domain() -> int:
-    """A DDS domain no other test (nor a parallel test run) uses: 1..232 from the pid and a counter."""
-    return 1 + (os.getpid() * 7 + next(_domains) * 13) % 232
+    """A DDS domain no other test uses: 1..232 split between pytest-xdist's workers (``PYTEST_XDIST_WORKER``
+    ``gwN`` of ``PYTEST_XDIST_WORKER_COUNT``), then a counter in the worker's share, from an offset by the pid (a
+    second suite run beside this one starts elsewhere in it)."""
+    workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    worker = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw"))
+    share = 232 // workers
+    return 1 + worker * share + (os.getpid() + next(_domains)) % share
 
 
 def replay(seed: int, decide, steps: int | None = None):

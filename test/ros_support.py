@@ -2,19 +2,15 @@
 plain rclpy node of the test's own."""
 
 import importlib
-import itertools
 import os
 import time
 
 import pytest
 
-from graph_support import wait_until
+from graph_support import unique_domain, wait_until
 from msg_adapters import topics as tp
 from test_graph_dds import PEERS, GraphUnderTest
 from uav_morl.runtime.launcher import Graph
-
-_domains = itertools.count()
-
 
 def require(module: str):
     """Import ``module`` (a ROS 2 package); absent, skip — except under CI, whose setup installs the ``ros``
@@ -25,8 +21,8 @@ def require(module: str):
 
 
 def ros_domain() -> int:
-    """A domain in 150..199 from the pid and a counter (the DDS graph tests draw theirs from the whole range)."""
-    return 150 + (os.getpid() * 7 + next(_domains) * 13) % 50
+    """A domain of the test's own (:func:`graph_support.unique_domain`)."""
+    return unique_domain()
 
 
 class RosGraphUnderTest(GraphUnderTest):

@@ -32,7 +32,10 @@ class Listener(Node):
 class GraphUnderTest:
     def __init__(self, domain, sim=None, policy=None, nodes=None):
         self.log = tempfile.TemporaryFile(mode="w+")
-        overrides = {"sim_node": {"wait_for": PEERS, **(sim or {})}, "policy_node": policy or {}}
+        # the simulator waits for every peer however long a loaded machine takes to start them (its own default
+        # is 30 s, then it flies without the missing ones)
+        overrides = {"sim_node": {"wait_for": PEERS, "startup_timeout": 300.0, **(sim or {})},
+                     "policy_node": policy or {}}
         kwargs = {"nodes": nodes} if nodes else {}
         self.graph = Graph(overrides=overrides, domain=domain, stderr=self.log, **kwargs)
         import os

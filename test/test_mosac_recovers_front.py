@@ -51,7 +51,8 @@ def rollout(agent: Mosac, w: np.ndarray) -> np.ndarray:
     return total
 
 
-@pytest.mark.parametrize("precision, compiled", [("float32", False), ("bfloat16", False), ("bfloat16", True)])
+# bf16 products with the compiled losses (eager bf16 updates: test_mosac_losses.py, against float32)
+@pytest.mark.parametrize("precision, compiled", [("float32", False), ("bfloat16", True)])
 def test_mosac_recovers_the_corridor_front(precision, compiled):
     torch.set_num_threads(1)
     rng = np.random.default_rng(0)

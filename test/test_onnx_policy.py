@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 import torch
 
-from graph_support import SHIPPED, assert_same_mission, mosac, replay
+from graph_support import SHIPPED, assert_same_mission, mosac, replay, unique_domain
 from msg_adapters import topics as tp
 from msg_adapters.transition import parse_transition
 from uav_morl.cli import main
@@ -195,7 +195,7 @@ sys.exit(main.policy_node())
 
 
 def test_the_policy_node_process_started_as_the_launcher_starts_it_serves_onnx_without_torch(exported):
-    env = {**os.environ, "ROS_DOMAIN_ID": "231",
+    env = {**os.environ, "ROS_DOMAIN_ID": str(unique_domain()),
            "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
     run = subprocess.run([sys.executable, "-c", ENTRY_WITHOUT_TORCH, str(exported[0]), "12"], cwd=ROOT, env=env,
                          capture_output=True, text=True, timeout=120)

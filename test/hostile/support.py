@@ -10,8 +10,6 @@ from hostile import probe as p
 SEED = 1_000_003
 REFUSALS = ("undecodable", "malformed", "implausible_slots", "preferences_refused")
 """A node's counters of refused input: each hostile sample moves exactly one of them once."""
-DOMAINS = iter(range(201, 231))
-"""DDS domains of these tests, one per graph (other test suites use other ranges)."""
 
 
 def local_graph(seed: int = SEED, sim: dict | None = None, policy: dict | None = None, log=None):
@@ -66,7 +64,8 @@ class DdsGraph:
         from uav_morl.runtime.launcher import Graph
         self.domain = domain
         self.log = tempfile.TemporaryFile(mode="w+")
-        overrides = {"sim_node": {"seed": SEED, **(sim or {})}, "policy_node": {"policy": "naive", **(policy or {})}}
+        overrides = {"sim_node": {"seed": SEED, "startup_timeout": 300.0, **(sim or {})},   # however slow the start
+                     "policy_node": {"policy": "naive", **(policy or {})}}
         self.graph = Graph(overrides=overrides, domain=domain, stderr=self.log)
         self.probe = p.DdsProbe(domain)
         self.probe.reader("/mission/transition")

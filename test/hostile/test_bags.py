@@ -221,9 +221,9 @@ def test_bag_recover_on_a_recorder_process_killed_with_sigkill(tmp_path):
     import subprocess
     import sys
 
-    from hostile.support import DOMAINS
+    from graph_support import unique_domain
     from uav_morl.bags.recover import recover
-    domain = next(DOMAINS)
+    domain = unique_domain()
     path = tmp_path / "rec.mcap"
     probe = p.DdsProbe(domain)
     env = {**os.environ, "ROS_DOMAIN_ID": str(domain), "CYCLONEDDS_URI": os.environ["CYCLONEDDS_URI"]}

@@ -8,6 +8,7 @@ import sys
 import pytest
 import torch
 
+from graph_support import unique_domain
 from uav_morl.cli import main
 from uav_morl.scenario import PARAMS_DIR
 
@@ -110,7 +111,7 @@ def test_a_bad_dds_environment_is_one_line_before_anything_starts(monkeypatch, c
 
 def test_a_bad_dds_environment_is_one_line_in_a_real_process_too():
     """No line of Cyclone's own either: the file is checked before Cyclone reads the variable."""
-    env = {**os.environ, "CYCLONEDDS_URI": "/nowhere/cyclonedds.xml", "ROS_DOMAIN_ID": "211"}
+    env = {**os.environ, "CYCLONEDDS_URI": "/nowhere/cyclonedds.xml", "ROS_DOMAIN_ID": str(unique_domain())}
     done = subprocess.run([sys.executable, "-m", "uav_morl.cli", "preference", "0.5", "0.5"], env=env,
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 2 and done.stderr.count("\n") == 1 and "CYCLONEDDS_URI" in done.stderr, done.stderr

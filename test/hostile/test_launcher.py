@@ -11,10 +11,9 @@ import time
 
 import pytest
 
-from graph_support import wait_until
+from graph_support import unique_domain, wait_until
 
 pytestmark = pytest.mark.graph
-DOMAINS = iter(range(100, 120))
 NODE_NAMES = ("sim_node", "device_node", "scheduler_node", "policy_node", "recorder_node", "rerun_node")
 
 
@@ -23,7 +22,7 @@ class Launch:
 
     def __init__(self, *args: str):
         self.log = tempfile.TemporaryFile(mode="w+")
-        env = {**os.environ, "ROS_DOMAIN_ID": str(next(DOMAINS))}
+        env = {**os.environ, "ROS_DOMAIN_ID": str(unique_domain())}
         self.started = time.monotonic()
         self.proc = subprocess.Popen([sys.executable, "-m", "uav_morl.cli", "launch", "--runtime", "dds", *args],
                                      env=env, stderr=self.log, stdout=self.log)

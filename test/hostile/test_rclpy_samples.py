@@ -9,9 +9,10 @@ import pytest
 
 from hostile import probe as p
 from msg_adapters.topics import MAX_SAMPLE_BYTES
+from graph_support import unique_domain
 from ros_support import require
 
-DOMAIN = 231
+DOMAIN = unique_domain()
 
 
 @pytest.mark.parametrize("executor_kind", ["events", "single"])

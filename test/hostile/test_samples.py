@@ -9,8 +9,9 @@ preference.
 import numpy as np
 import pytest
 
+from graph_support import unique_domain
 from hostile import probe as p
-from hostile.support import DOMAINS, DdsGraph, flown, inject, last_status, local_graph, refusals
+from hostile.support import DdsGraph, flown, inject, last_status, local_graph, refusals
 
 KINDS = ("non-utf8", "truncated", "wrong-typed")
 
@@ -127,7 +128,7 @@ def test_a_probe_on_dds_sends_every_node_bad_samples_and_the_graph_flies_on(clea
     """Non-UTF-8 strings, truncated CDR and another type's bytes on every topic a node subscribes to, mid-mission
     (today: /preference kills the policy node, /uav/cmd and /mission/status kill the simulator)."""
     expected = dict.fromkeys(("sim_node", "device_node", "scheduler_node", "policy_node"), 0)
-    with DdsGraph(next(DOMAINS), sim={"pace_hz": 30.0}) as g:
+    with DdsGraph(unique_domain(), sim={"pace_hz": 30.0}) as g:
         assert g.wait(lambda: len(g.transitions) >= 5, 60), g.output()
         for topic in p.SUBSCRIBERS:
             assert g.wait(lambda: g.probe.matched(topic) >= len(p.SUBSCRIBERS[topic]), 10), (topic, g.output())
@@ -148,7 +149,7 @@ def test_a_probe_on_dds_sends_every_node_bad_samples_and_the_graph_flies_on(clea
 def test_latched_bad_samples_left_on_the_domain_do_not_stop_a_new_graph(clean):
     """A participant that latched an undecodable /mission/status and /devices/positions before the graph
     started (today: every new graph's simulator dies on the status)."""
-    domain = next(DOMAINS)
+    domain = unique_domain()
     poison = p.DdsProbe(domain)
     for topic in sorted(p.LATCHED):
         assert poison.send(topic, p.non_utf8(topic))
@@ -166,7 +167,7 @@ def test_a_4_mb_preference_over_dds_is_refused_without_missing_a_slot():
     """Today its text is copied whole into a 5 MB log line and into every later status, and the slot it arrives
     in misses its command (628 ms; the timeout is 0.5 s). Now it is refused undecoded (over 64 KiB), and one of
     60 KB is parsed, refused and quoted short."""
-    with DdsGraph(next(DOMAINS), sim={"pace_hz": 20.0}, policy={"policy": "naive"}) as g:
+    with DdsGraph(unique_domain(), sim={"pace_hz": 20.0}, policy={"policy": "naive"}) as g:
         assert g.wait(lambda: len(g.transitions) >= 5, 60), g.output()
         assert g.wait(lambda: g.probe.matched("/preference") >= 1, 10), g.output()
         for _ in range(2):
@@ -212,7 +213,7 @@ def test_topics_echo_skips_a_sample_that_does_not_decode(capsys):
     import time
 
     from uav_morl.runtime.tools import echo_topic
-    domain = next(DOMAINS)
+    domain = unique_domain()
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     probe = p.DdsProbe(domain)
     done = {}
