@@ -1,0 +1,57 @@
+"""The set encoder (uav_morl.learn.set_encoder): invariant to the devices' numbering, for any number of devices,
+absent devices ignored, weights drawn from the generator handed in."""
+
+import torch
+
+from uav_morl.learn.set_encoder import SetEncoder
+
+
+def observations(batch: int, k: int, seed: int = 0):
+    g = torch.Generator().manual_seed(seed)
+    return torch.rand(batch, 4 + 6 * k, generator=g), torch.rand(batch, 2, generator=g)
+
+
+def permuted(obs: torch.Tensor, order: torch.Tensor) -> torch.Tensor:
+    k = (obs.shape[-1] - 4) // 6
+    devices = obs[:, 4:].view(len(obs), k, 6)[:, order]
+    return torch.cat([obs[:, :4], devices.flatten(1)], dim=1)
+
+
+def test_renumbering_the_devices_changes_nothing_for_every_k():
+    net = SetEncoder(2, 10, [32], width=16, heads=4, layers=2)
+    for k in (1, 3, 6, 9, 16):
+        obs, w = observations(64, k, seed=k)
+        reference = net(obs, w)
+        for seed in range(3):
+            order = torch.randperm(k, generator=torch.Generator().manual_seed(seed))
+            assert torch.allclose(net(permuted(obs, order), w), reference, atol=1e-5), (k, order)
+        assert reference.shape == (64, 10)
+
+
+def test_the_output_depends_on_the_devices_and_on_the_preference():
+    net = SetEncoder(2, 5, [32], width=16)
+    obs, w = observations(8, 6)
+    changed = obs.clone()
+    changed[:, 4 + 6 * 2 + 3] += 1.0                 # one device's buffer
+    assert not torch.allclose(net(changed, w), net(obs, w))
+    assert not torch.allclose(net(obs, w.flip(-1)), net(obs, w))
+
+
+def test_absent_devices_are_as_if_the_mission_had_fewer():
+    net = SetEncoder(2, 5, [32], width=16)
+    obs, w = observations(8, 4, seed=1)
+    padding = torch.rand(8, 6 * 3) * 100.0           # three more device blocks, any content, marked absent
+    padded = torch.cat([obs, padding], dim=1)
+    present = torch.tensor([True] * 4 + [False] * 3).expand(8, 7)
+    assert torch.allclose(net(padded, w, present), net(obs, w), atol=1e-5)
+    none = torch.zeros(8, 7, dtype=torch.bool)        # no device at all: finite
+    assert torch.isfinite(net(padded, w, none)).all()
+
+
+def test_weights_come_from_the_generator_handed_in():
+    a = SetEncoder(2, 5, [32], width=16, generator=torch.Generator().manual_seed(3))
+    torch.manual_seed(123)
+    b = SetEncoder(2, 5, [32], width=16, generator=torch.Generator().manual_seed(3))
+    c = SetEncoder(2, 5, [32], width=16, generator=torch.Generator().manual_seed(4))
+    pa, pb, pc = (torch.cat([p.flatten() for p in n.parameters()]) for n in (a, b, c))
+    assert torch.equal(pa, pb) and not torch.equal(pa, pc)

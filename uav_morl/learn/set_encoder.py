@@ -1,0 +1,89 @@
+"""A set encoder for the actor and the critics: the devices as a set of tokens, attention, pooling (not in the paper).
+
+The observation (DESIGN §2, :mod:`uav_morl.sim.observation`) is the UAV's 4 numbers and one block of 6 numbers per
+device. Here each device block is a token, and the UAV's numbers with the preference w form one more token. The
+tokens pass through ``layers`` blocks of multi-head self-attention and a feed-forward map, each with a residual
+connection and layer normalisation, without positional encoding; the UAV token's output and the element-wise
+maximum of the device tokens' outputs are then read by an MLP. So the encoder is a function of the devices as a
+set — renumbering them changes nothing, by construction — and of any number of them: a batch may mix missions
+of different K, their missing devices marked absent (``present``), which attention ignores and pooling skips.
+
+MOSAC-ATT (arXiv 2601.14092) tokenises the same way and max-pools over devices; this encoder is written from that
+description (its code is not public).
+
+Every weight is drawn from the ``torch.Generator`` handed in, with ``nn.Linear``'s default rule (as
+:mod:`uav_morl.learn.networks`), never from torch's global generator.
+"""
+
+import math
+
+import torch
+from torch import nn
+
+from uav_morl.learn.networks import DEVICE_FEATURES, UAV_FEATURES, linear
+
+
+def device_tokens(obs: torch.Tensor) -> torch.Tensor:
+    """The observation's device blocks, (…, K, 6)."""
+    k = (obs.shape[-1] - UAV_FEATURES) // DEVICE_FEATURES
+    return obs[..., UAV_FEATURES:].reshape(*obs.shape[:-1], k, DEVICE_FEATURES)
+
+
+class AttentionBlock(nn.Module):
+    """Multi-head self-attention then a feed-forward map, each added to its input and layer-normalised."""
+
+    def __init__(self, width: int, heads: int, generator: torch.Generator):
+        super().__init__()
+        if width % heads:
+            raise ValueError(f"set encoder: width {width} is not a multiple of heads {heads}")
+        self.heads = heads
+        self.qkv = linear(width, 3 * width, generator)
+        self.mix = linear(width, width, generator)
+        self.ff1, self.ff2 = linear(width, 2 * width, generator), linear(2 * width, width, generator)
+        self.norm1, self.norm2 = nn.LayerNorm(width), nn.LayerNorm(width)
+
+    def forward(self, x: torch.Tensor, absent: torch.Tensor | None) -> torch.Tensor:
+        *lead, tokens, width = x.shape
+        q, k, v = self.qkv(x).view(*lead, tokens, 3, self.heads, width // self.heads).unbind(-3)
+        q, k, v = (t.transpose(-3, -2) for t in (q, k, v))                       # (…, heads, tokens, d)
+        scores = q @ k.transpose(-1, -2) / math.sqrt(width // self.heads)
+        if absent is not None:                                                    # absent tokens are not heard
+            scores = scores.masked_fill(absent[..., None, None, :], float("-inf"))
+        heard = (scores.softmax(-1) @ v).transpose(-3, -2).reshape(*lead, tokens, width)
+        x = self.norm1(x + self.mix(heard))
+        return self.norm2(x + self.ff2(torch.relu(self.ff1(x))))
+
+
+class SetEncoder(nn.Module):
+    """(obs, w[, present]) → ``out_features`` numbers, invariant to the order of the devices."""
+
+    def __init__(self, num_objectives: int, out_features: int, hidden: list[int], width: int = 64, heads: int = 4,
+                 layers: int = 2, generator: torch.Generator | None = None):
+        super().__init__()
+        generator = generator if generator is not None else torch.Generator().manual_seed(0)
+        self.uav = linear(UAV_FEATURES + num_objectives, width, generator)
+        self.device = linear(DEVICE_FEATURES, width, generator)
+        self.blocks = nn.ModuleList(AttentionBlock(width, heads, generator) for _ in range(layers))
+        sizes = [2 * width] + list(hidden)
+        self.head = nn.ModuleList(linear(a, b, generator) for a, b in zip(sizes[:-1], sizes[1:]))
+        self.out = linear(sizes[-1], out_features, generator)
+
+    def forward(self, obs: torch.Tensor, preference: torch.Tensor,
+                present: torch.Tensor | None = None) -> torch.Tensor:
+        uav = self.uav(torch.cat([obs[..., :UAV_FEATURES], preference], dim=-1)).unsqueeze(-2)
+        x = torch.cat([uav, self.device(device_tokens(obs))], dim=-2)             # the UAV token first
+        absent = None
+        if present is not None:
+            absent = torch.cat([torch.zeros_like(present[..., :1]), ~present], dim=-1)
+        for block in self.blocks:
+            x = block(x, absent)
+        devices = x[..., 1:, :]
+        if present is not None:
+            devices = devices.masked_fill(~present[..., None], float("-inf"))
+        pooled = devices.amax(dim=-2)
+        if present is not None:                                                   # a mission with no devices
+            pooled = torch.where(torch.isfinite(pooled), pooled, torch.zeros_like(pooled))
+        y = torch.cat([x[..., 0, :], pooled], dim=-1)
+        for layer in self.head:
+            y = torch.relu(layer(y))
+        return self.out(y)
