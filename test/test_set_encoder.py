@@ -55,3 +55,16 @@ def test_weights_come_from_the_generator_handed_in():
     c = SetEncoder(2, 5, [32], width=16, generator=torch.Generator().manual_seed(4))
     pa, pb, pc = (torch.cat([p.flatten() for p in n.parameters()]) for n in (a, b, c))
     assert torch.equal(pa, pb) and not torch.equal(pa, pc)
+
+
+def test_the_actor_and_the_critics_with_the_set_encoder_ignore_the_numbering():
+    from uav_morl.learn.networks import Actor, TwinCritic
+
+    actor = Actor(4 + 6 * 6, 2, 5, [32], encoder="set")
+    critic = TwinCritic(4 + 6 * 6, 2, 5, [32], encoder="set")
+    obs, w = observations(16, 6, seed=5)
+    order = torch.tensor([3, 0, 5, 1, 4, 2])
+    assert torch.allclose(actor(permuted(obs, order), w), actor(obs, w), atol=1e-5)
+    q = critic(obs, w)
+    assert q.shape == (2, 16, 2, 5) and torch.allclose(critic(permuted(obs, order), w), q, atol=1e-5)
+    assert not torch.allclose(q[0], q[1])                   # two critics, two sets of weights

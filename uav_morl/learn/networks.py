@@ -15,6 +15,8 @@ from torch import nn
 
 UAV_FEATURES, DEVICE_FEATURES = 4, 6          # the observation's layout (uav_morl.sim.observation)
 DEVICE_ORDERS = ("fixed", "nearest")
+ENCODERS = ("mlp", "set")
+"""``mlp``: the paper's networks on the observation's fixed layout; ``set``: :mod:`uav_morl.learn.set_encoder`."""
 
 
 def network_input(obs: torch.Tensor, device_order: str) -> torch.Tensor:
@@ -41,6 +43,11 @@ def nearest_first(obs: torch.Tensor) -> torch.Tensor:
 def _check_order(device_order: str) -> None:
     if device_order not in DEVICE_ORDERS:
         raise ValueError(f"device_order must be one of {DEVICE_ORDERS}, got {device_order!r}")
+
+
+def _check_encoder(encoder: str) -> None:
+    if encoder not in ENCODERS:
+        raise ValueError(f"encoder must be one of {ENCODERS}, got {encoder!r}")
 
 
 def _generator(generator: torch.Generator | None) -> torch.Generator:
@@ -91,13 +98,20 @@ class Actor(nn.Module):
     """Logits l(s, w) over the actions; masking and the temperature are applied by the caller."""
 
     def __init__(self, obs_dim: int, num_objectives: int, num_actions: int, hidden: list[int],
-                 device_order: str = "fixed", generator: torch.Generator | None = None):
+                 device_order: str = "fixed", generator: torch.Generator | None = None, encoder: str = "mlp"):
         super().__init__()
         _check_order(device_order)
-        self.device_order = device_order
-        self.net = mlp(obs_dim + num_objectives, hidden, num_actions, generator)
+        _check_encoder(encoder)
+        self.device_order, self.encoder = device_order, encoder
+        if encoder == "set":
+            from uav_morl.learn.set_encoder import SetEncoder
+            self.net = SetEncoder(num_objectives, num_actions, hidden, generator=generator)
+        else:
+            self.net = mlp(obs_dim + num_objectives, hidden, num_actions, generator)
 
     def forward(self, obs: torch.Tensor, preference: torch.Tensor) -> torch.Tensor:
+        if self.encoder == "set":
+            return self.net(obs, preference).float()
         obs = network_input(obs, self.device_order)
         return self.net(torch.cat([obs, preference], dim=-1)).float()   # float32 under bf16 autocast too
 
@@ -123,18 +137,28 @@ class TwinCritic(nn.Module):
     """
 
     def __init__(self, obs_dim: int, num_objectives: int, num_actions: int, hidden: list[int],
-                 layer_norm: bool = False, device_order: str = "fixed", generator: torch.Generator | None = None):
+                 layer_norm: bool = False, device_order: str = "fixed", generator: torch.Generator | None = None,
+                 encoder: str = "mlp"):
         super().__init__()
         _check_order(device_order)
+        _check_encoder(encoder)
         generator = _generator(generator)
-        self.device_order = device_order
+        self.device_order, self.encoder = device_order, encoder
         self.num_objectives, self.num_actions = num_objectives, num_actions
+        if encoder == "set":                # two set encoders, one a critic (no stacked layers to share)
+            from uav_morl.learn.set_encoder import SetEncoder
+            self.members = nn.ModuleList(SetEncoder(num_objectives, num_objectives * num_actions, hidden,
+                                                    generator=generator) for _ in range(2))
+            return
         sizes = [obs_dim + num_objectives] + list(hidden)
         self.hidden = nn.ModuleList(EnsembleLinear(2, a, b, generator) for a, b in zip(sizes[:-1], sizes[1:]))
         self.norms = nn.ModuleList(EnsembleLayerNorm(2, b) for b in sizes[1:]) if layer_norm else None
         self.out = EnsembleLinear(2, sizes[-1], num_objectives * num_actions, generator)
 
     def forward(self, obs: torch.Tensor, preference: torch.Tensor) -> torch.Tensor:
+        if self.encoder == "set":
+            q = torch.stack([member(obs, preference) for member in self.members]).float()
+            return q.view(2, q.shape[1], self.num_objectives, self.num_actions)
         obs = network_input(obs, self.device_order)
         x = torch.cat([obs, preference], dim=-1).expand(2, -1, -1)
         for i, layer in enumerate(self.hidden):
