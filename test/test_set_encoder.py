@@ -68,3 +68,19 @@ def test_the_actor_and_the_critics_with_the_set_encoder_ignore_the_numbering():
     q = critic(obs, w)
     assert q.shape == (2, 16, 2, 5) and torch.allclose(critic(permuted(obs, order), w), q, atol=1e-5)
     assert not torch.allclose(q[0], q[1])                   # two critics, two sets of weights
+
+
+def test_a_run_with_the_set_encoder_trains_saves_and_serves_its_policy(tmp_path, scenario, world, tiny_config):
+    import numpy as np
+
+    from uav_morl.drivers.training import trainer_for
+    from uav_morl.learn.policy import MosacPolicy
+
+    trainer = trainer_for(tiny_config(encoder="set", total_steps=200, eval_every=200), scenario, tmp_path,
+                          resume=False, world=world)
+    trainer.run(show_progress=False)
+    policy = MosacPolicy.load(tmp_path / "policy.pt", scenario)
+    assert policy.actor.encoder == "set" and policy.meta["encoder"] == "set"
+    obs = trainer.obs.astype(np.float32)
+    actions = policy.act_batch(obs, trainer.mask, np.full((len(obs), 2), 0.5, np.float32))
+    assert actions.shape == (len(obs),) and all(trainer.mask[np.arange(len(obs)), actions])

@@ -110,8 +110,9 @@ def probe(hp, obs_dim: int, num_actions: int, num_objectives: int, rows: int, th
     from uav_morl.learn.networks import Actor, TwinCritic
 
     init = torch.Generator().manual_seed(0)
-    actor = Actor(obs_dim, num_objectives, num_actions, hp.hidden, hp.device_order, init)
-    critic = TwinCritic(obs_dim, num_objectives, num_actions, hp.hidden, hp.critic_layer_norm, hp.device_order, init)
+    actor = Actor(obs_dim, num_objectives, num_actions, hp.hidden, hp.device_order, init, hp.encoder)
+    critic = TwinCritic(obs_dim, num_objectives, num_actions, hp.hidden, hp.critic_layer_norm, hp.device_order, init,
+                        hp.encoder)
     obs = torch.rand(rows, obs_dim, generator=init)
     w = torch.rand(rows, num_objectives, generator=init)
     contexts = {"float32": contextlib.nullcontext, "bfloat16": lambda: torch.autocast("cpu", dtype=torch.bfloat16)}

@@ -14,7 +14,7 @@ from typing import Any, Callable, Mapping, NamedTuple
 from uav_morl.evaluation.fronts import EVAL_SEED_BASE
 from uav_morl.learn.arithmetic import AUTO, PRECISIONS
 from uav_morl.learn.mosac import MosacHyperparameters
-from uav_morl.learn.networks import DEVICE_ORDERS
+from uav_morl.learn.networks import DEVICE_ORDERS, ENCODERS
 from uav_morl.ros_params import node_parameters
 
 TRAINER_NODE = "mosac_trainer"
@@ -208,7 +208,7 @@ RULES: dict[str, Rule] = {
     "critic_lr": POSITIVE, "actor_lr": POSITIVE, "alpha_lr": POSITIVE,
     "polyak": Rule("a number in (0, 1]", lambda v: _number(v) and 0 < v <= 1),
     "num_preferences": POSITIVE_INT, "initial_alpha": POSITIVE, "critic_layer_norm": BOOL,
-    "device_order": one_of(*DEVICE_ORDERS), "precision": one_of(*PRECISIONS), "compile_losses": BOOL,
+    "device_order": one_of(*DEVICE_ORDERS), "encoder": one_of(*ENCODERS), "precision": one_of(*PRECISIONS), "compile_losses": BOOL,
     "self_imitation": NON_NEGATIVE, "self_imitation_critic": NON_NEGATIVE,
     "actor_average": Rule("a number in [0, 1)", lambda v: _number(v) and 0 <= v < 1),
     # the trainer

@@ -84,6 +84,9 @@ class MosacHyperparameters:
     critic_layer_norm: bool = False
     """Layer normalisation in the critics' hidden layers (not in the paper; see :class:`TwinCritic`)."""
     device_order: str = "fixed"
+    encoder: str = "mlp"
+    """The networks: ``mlp`` (the paper's, on the observation's layout) or ``set`` (device tokens, attention and
+    pooling: any number of devices, invariant to their numbering; :mod:`uav_morl.learn.set_encoder`)."""
     """How the networks see the devices: ``fixed`` (the observation's order, the paper) or ``nearest``
     (:func:`uav_morl.learn.networks.nearest_first`: exactly invariant to the devices' numbering)."""
     precision: str = "auto"
@@ -209,9 +212,10 @@ class Mosac(nn.Module):
             raise ValueError(f"actor_average must lie in [0, 1), got {self.hp.actor_average!r}")
         self.obs_dim, self.num_actions, self.num_objectives = obs_dim, num_actions, num_objectives
         init = torch.Generator().manual_seed(seed)                              # the initial weights: φ, then θ
-        self.actor = Actor(obs_dim, num_objectives, num_actions, self.hp.hidden, self.hp.device_order, init)
+        self.actor = Actor(obs_dim, num_objectives, num_actions, self.hp.hidden, self.hp.device_order, init,
+                           self.hp.encoder)
         self.critic = TwinCritic(obs_dim, num_objectives, num_actions, self.hp.hidden, self.hp.critic_layer_norm,
-                                 self.hp.device_order, init)
+                                 self.hp.device_order, init, self.hp.encoder)
         self.target_critic = copy.deepcopy(self.critic).requires_grad_(False)   # θ̄ = θ, Alg. 1 step 3
         self.log_alpha = nn.Parameter(torch.tensor(math.log(self.hp.initial_alpha)))
         # fused Adam: one kernel per optimizer step instead of a dozen elementwise passes per tensor

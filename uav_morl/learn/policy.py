@@ -38,7 +38,7 @@ class MosacPolicy:
                              f"these networks do not have")
         obs_dim = len(meta["observation_layout"])
         actor = Actor(obs_dim, meta["num_objectives"], meta["num_actions"], meta["hidden"],
-                      meta.get("device_order", "fixed"))
+                      meta.get("device_order", "fixed"), encoder=meta.get("encoder", "mlp"))
         checkpoint.load_state(actor, payload["actor"], path)
         return cls(actor, meta, greedy, seed)
 

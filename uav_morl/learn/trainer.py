@@ -193,6 +193,7 @@ class Trainer:
         meta = checkpoint.policy_metadata(self.scenario, self.cfg.hidden, self.cfg.name, self.progress.step)
         meta["config"] = self.cfg.parameters()
         meta["device_order"] = self.cfg.device_order          # how the actor reads the devices (MosacPolicy.load)
+        meta["encoder"] = self.cfg.encoder
         payload = {"meta": meta, "actor": self.agent.deployed_actor.state_dict(),
                    "critic": self.agent.critic.state_dict()}
         if self.cfg.actor_average > 0:      # the averaged actor ships; the online one rides along for diagnosis
