@@ -84,3 +84,7 @@ def test_a_run_with_the_set_encoder_trains_saves_and_serves_its_policy(tmp_path,
     obs = trainer.obs.astype(np.float32)
     actions = policy.act_batch(obs, trainer.mask, np.full((len(obs), 2), 0.5, np.float32))
     assert actions.shape == (len(obs),) and all(trainer.mask[np.arange(len(obs)), actions])
+
+    from uav_morl.learn.onnx_export import export_onnx
+    exported = export_onnx(tmp_path / "policy.pt", tmp_path / "policy.onnx", world, samples=500)
+    assert exported.agreement.greedy_same == exported.agreement.samples == 500
