@@ -88,3 +88,17 @@ def test_a_run_with_the_set_encoder_trains_saves_and_serves_its_policy(tmp_path,
     from uav_morl.learn.onnx_export import export_onnx
     exported = export_onnx(tmp_path / "policy.pt", tmp_path / "policy.onnx", world, samples=500)
     assert exported.agreement.greedy_same == exported.agreement.samples == 500
+
+
+def test_the_pooled_device_set_function_is_invariant_and_ignores_absent_devices():
+    from uav_morl.learn.set_encoder import PooledDevices
+
+    net = PooledDevices(2, 5, [32], width=16)
+    for k in (1, 6, 16):
+        obs, w = observations(32, k, seed=k)
+        order = torch.randperm(k, generator=torch.Generator().manual_seed(k))
+        assert torch.allclose(net(permuted(obs, order), w), net(obs, w), atol=1e-5)
+    obs, w = observations(8, 4, seed=2)
+    padded = torch.cat([obs, torch.rand(8, 6 * 2) * 50.0], dim=1)
+    present = torch.tensor([True] * 4 + [False] * 2).expand(8, 6)
+    assert torch.allclose(net(padded, w, present), net(obs, w), atol=1e-5)

@@ -87,3 +87,37 @@ class SetEncoder(nn.Module):
         for layer in self.head:
             y = torch.relu(layer(y))
         return self.out(y)
+
+
+class PooledDevices(nn.Module):
+    """A cheaper set function: each device's block with the UAV's numbers and w through one MLP (φ), max- and
+    mean-pooled over the present devices, then read with the UAV's numbers and w by the head (ρ). No attention:
+    devices see each other only through the pools."""
+
+    def __init__(self, num_objectives: int, out_features: int, hidden: list[int], width: int = 64,
+                 generator: torch.Generator | None = None):
+        super().__init__()
+        generator = generator if generator is not None else torch.Generator().manual_seed(0)
+        context = UAV_FEATURES + num_objectives
+        self.phi = nn.ModuleList([linear(DEVICE_FEATURES + context, width, generator), linear(width, width, generator)])
+        sizes = [2 * width + context] + list(hidden)
+        self.head = nn.ModuleList(linear(a, b, generator) for a, b in zip(sizes[:-1], sizes[1:]))
+        self.out = linear(sizes[-1], out_features, generator)
+
+    def forward(self, obs: torch.Tensor, preference: torch.Tensor,
+                present: torch.Tensor | None = None) -> torch.Tensor:
+        context = torch.cat([obs[..., :UAV_FEATURES], preference], dim=-1)
+        devices = device_tokens(obs)
+        x = torch.cat([devices, context.unsqueeze(-2).expand(*devices.shape[:-1], context.shape[-1])], dim=-1)
+        for layer in self.phi:
+            x = torch.relu(layer(x))
+        if present is None:
+            peak, mean = x.amax(dim=-2), x.mean(dim=-2)
+        else:
+            weight = present[..., None].to(x.dtype)
+            peak = x.masked_fill(~present[..., None], 0.0).amax(dim=-2)          # ReLU features are ≥ 0
+            mean = (x * weight).sum(-2) / weight.sum(-2).clamp(min=1.0)
+        y = torch.cat([peak, mean, context], dim=-1)
+        for layer in self.head:
+            y = torch.relu(layer(y))
+        return self.out(y)
