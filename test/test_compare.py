@@ -23,6 +23,14 @@ from uav_morl.scenario import DEFAULT_SCENARIO_FILE
 ROOT = Path(__file__).resolve().parent.parent
 
 
+@pytest.fixture(scope="module", autouse=True)
+def ray_stopped_after():
+    """The in-process comparisons start Ray in this process; it stops with the module, not with the session."""
+    yield
+    import ray
+    ray.shutdown()
+
+
 def write_config(path: Path, tiny_config, **overrides) -> Path:
     path.write_text(yaml.safe_dump({TRAINER_NODE: {"ros__parameters": tiny_config(**overrides).parameters()}}))
     return path
@@ -68,9 +76,16 @@ def test_an_interrupted_sweep_restored_ends_as_an_uninterrupted_one(tmp_path, ti
     run.send_signal(signal.SIGINT)                                           # Ctrl-C
     run.wait(timeout=120)
     assert not (out / "curves.csv").exists() or curves(out) != curves(tmp_path / "whole")
-    restored = sweep(out, configs, "--restore")
+    # the options not given are the comparison's own (its comparison.json)
+    restored = subprocess.Popen([sys.executable, "-m", "uav_morl.cli", "sweep", "--configs", *map(str, configs),
+                                 "--no-planner", "--quiet", "--out", str(out), "--restore"],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert restored.wait(timeout=600) == 0, restored.stdout.read()[-3000:]
     assert curves(out) == curves(tmp_path / "whole")
+    for run in ("tiny-a", "tiny-b"):                         # the runs' own metrics files: each evaluation once
+        rows = list(csv.DictReader(open(out / "runs" / run / "seed0" / "metrics.csv")))
+        assert [int(r["step"]) for r in rows] == list(range(200, 801, 200)), run
     assert [r[:3] for r in curves(out)] == [(name, "0", str(step)) for name in ("tiny-a", "tiny-b")
                                             for step in range(200, 801, 200)]
     table = (out / "table.md").read_text()

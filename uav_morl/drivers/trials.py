@@ -16,7 +16,6 @@ last row's is the trial's final front, from which the comparison's table and Fig
 """
 
 import dataclasses
-import json
 import shutil
 import tempfile
 from pathlib import Path
@@ -24,7 +23,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from uav_morl.evaluation.fronts import FrontReport
+from uav_morl.evaluation.fronts import FrontReport, indicators
 from uav_morl.evaluation.pacing import Pacing
 from uav_morl.learn.config import TrainConfig
 from uav_morl.references.baselines import ALGORITHMS as BASELINES
@@ -88,20 +87,10 @@ def front_record(report: FrontReport) -> dict[str, list]:
 
 
 def front_from_record(record: dict[str, list]) -> FrontReport:
-    from uav_morl.evaluation.fronts import indicators
     weights, returns = np.asarray(record["weights"], float), np.asarray(record["returns"], float)
     return FrontReport(record["name"], weights, returns, np.asarray(record["data"], float),
                        np.asarray(record["battery"], float), np.asarray(record["arrived"], float),
                        indicators(returns, weights))
-
-
-def _drop_rows_after(run_dir: Path, step: int) -> None:
-    """A restored run's metrics files keep the rows up to its checkpoint (later ones are flown again)."""
-    path = run_dir / "metrics.jsonl"
-    if path.exists():
-        rows = [line for line in path.read_text().splitlines() if json.loads(line)["step"] <= step]
-        path.write_text("".join(f"{line}\n" for line in rows))
-    (run_dir / "metrics.csv").unlink(missing_ok=True)      # the trainer writes its header again with the next row
 
 
 def run_trial(spec: TrialSpec, report: Report, restore: Path | None = None, log: Callable[[str], Any] = print,
@@ -148,8 +137,7 @@ def _run_mosac(spec: TrialSpec, scenario, world, report: Report, restore: Path |
     config = dataclasses.replace(config, threads=spec.threads)
     trainer = trainer_for(config, scenario, spec.run_dir, resume=False, world=world)
     if restore is not None:
-        trainer.load_state_dict(checkpoint.load(restore / CHECKPOINT_FILE["mosac"]))
-        _drop_rows_after(spec.run_dir, trainer.progress.step)
+        trainer.load_state_dict(checkpoint.load(restore / CHECKPOINT_FILE["mosac"]))   # its metrics files trimmed
     last: dict[str, Any] = {}
 
     def evaluated(row: dict[str, Any]) -> None:
@@ -159,8 +147,7 @@ def _run_mosac(spec: TrialSpec, scenario, world, report: Report, restore: Path |
         folder = _checkpoint(lambda path: checkpoint.save(path, trainer.state_dict()), CHECKPOINT_FILE["mosac"])
         _report_and_clean(report, last, folder)
 
-    pacing = dataclasses.replace(spec.pacing(), steps=config.total_steps)
-    trainer.run(show_progress=show_progress, pacing=pacing, on_evaluation=evaluated)
+    trainer.run(show_progress=show_progress, pacing=spec.pacing(), on_evaluation=evaluated)   # total_steps = steps
     return last
 
 
