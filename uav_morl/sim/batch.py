@@ -28,25 +28,39 @@ from gymnasium.utils import seeding
 from uav_morl.scenario import Scenario
 from uav_morl.sim.env import resolve_scenario
 from uav_morl.sim.observation import observation_size
-from uav_morl.sim.transition import BatchState, advance, begin
+from uav_morl.sim.devices import draw_placement
+from uav_morl.sim.family import Family, Mission
+from uav_morl.sim.transition import BatchState, Physics, Rows, advance_rows, begin_rows
 from uav_morl.sim.uav import NUM_ACTIONS
 from uav_morl.sim.world import World, world_for
 
 
 class HarvestBatch:
-    """``num_envs`` independent episodes of one scenario, advanced by one compiled call per step."""
+    """``num_envs`` independent episodes of one scenario — or, with ``family``, each of a scenario drawn from the
+    family for it — advanced by one compiled call per step."""
 
     def __init__(self, num_envs: int, scenario: Scenario | str | Path | None = None, world: World | None = None,
-                 exploring_starts: float = 0.0):
+                 exploring_starts: float = 0.0, family: Family | None = None):
         if int(num_envs) != num_envs or num_envs <= 0:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         if not 0.0 <= exploring_starts <= 1.0:
             raise ValueError(f"exploring_starts must be a probability in [0, 1], got {exploring_starts!r}")
         self.exploring_starts = float(exploring_starts)
-        self.scenario = resolve_scenario(scenario) if world is None else world.scenario
-        self.world = world if world is not None else world_for(self.scenario)
+        self.family = family
+        if family is not None:
+            self.scenario = family.base.replace(num_devices=family.num_devices[1])
+            self.cities = [world_for(family.base.replace(city_file=c)) for c in family.city_files]
+            self.world = self.cities[0]
+        else:
+            self.scenario = resolve_scenario(scenario) if world is None else world.scenario
+            self.world = world if world is not None else world_for(self.scenario)
+            self.cities = [self.world]
         n, k, s = int(num_envs), self.scenario.num_devices, self.scenario
         self.num_envs = n
+        self.los_tables = _stacked([w.los for w in self.cities])
+        self.rows = Rows.alike(n, Physics.from_scenario(s), k)
+        s_mission = Mission(k, s.battery_capacity, s.initial_data, s.start_index, s.destination_index, 0)
+        self.missions: list[Mission] = [s_mission] * n      # each row's scenario (a family's draws)
         self.state = BatchState.empty(n, k, s.max_steps)
         self.obs = np.zeros((n, observation_size(k)), np.float32)
         self.mask = np.zeros((n, NUM_ACTIONS), np.uint8)
@@ -77,15 +91,21 @@ class HarvestBatch:
         return self.obs.copy(), {"action_mask": self.mask.copy()}
 
     def _restart(self, which: np.ndarray) -> None:
-        st, s = self.state, self.scenario
+        st = self.state
         for e in which:
-            cells, shadowing = self.world.draw_episode(self._rngs[e])
-            st.device_cell[e] = cells
-            st.device_xy[e] = self.world.free_xy[cells]
-            st.shadowing[e] = shadowing
-        st.position[which] = s.start_index
-        st.battery[which] = s.battery_capacity
-        st.remaining[which] = s.initial_data
+            if self.family is not None:
+                self._draw_mission(e)
+            else:
+                cells, shadowing = self.world.draw_episode(self._rngs[e])
+                st.device_cell[e] = cells
+                st.device_xy[e] = self.world.free_xy[cells]
+                st.shadowing[e] = shadowing
+        for e in which:
+            m = self.missions[e]
+            st.position[e] = m.start
+            st.battery[e] = m.battery_capacity
+            st.remaining[e, :m.num_devices] = m.initial_data
+            st.remaining[e, m.num_devices:] = 0.0
         st.step[which] = 0
         self.exploring[which] = False
         if self.exploring_starts > 0.0:
@@ -93,21 +113,41 @@ class HarvestBatch:
                 if self._rngs[e].random() < self.exploring_starts:
                     self._random_start(e)
         self._episode[which] = 0.0
-        begin(which.astype(np.int64), *st.arrays(), self.world.los, self.world.physics, self.obs, self.mask)
+        begin_rows(which.astype(np.int64), *st.arrays(), self.los_tables, self.world.physics, *self.rows, self.obs,
+                   self.mask)
+
+    def _draw_mission(self, e: int) -> None:
+        """Row ``e``'s next mission: a scenario of the family, then its placement and draws, as a single
+        environment of that scenario would draw them from the same generator."""
+        st, rng = self.state, self._rngs[e]
+        m = self.missions[e] = self.family.draw(rng)
+        world, k = self.cities[m.city], m.num_devices
+        cells = draw_placement(rng, len(world.free_cells), k)
+        st.device_cell[e] = 0
+        st.device_cell[e, :k] = cells
+        st.device_xy[e] = 0.0
+        st.device_xy[e, :k] = world.free_xy[cells]
+        st.shadowing[e] = 0.0
+        st.shadowing[e, :, :k] = rng.standard_normal((self.scenario.max_steps + 1, k))
+        r = self.rows
+        r.destination[e] = m.destination
+        r.battery_capacity[e], r.initial_data[e], r.total_data[e] = m.battery_capacity, m.initial_data, \
+            k * m.initial_data
+        r.devices[e], r.city[e] = k, m.city
 
     def _random_start(self, e: int) -> None:
-        st, s, rng = self.state, self.scenario, self._rngs[e]
-        (ni, nj), (fi, fj) = s.lattice_shape, s.destination_index
+        st, s, m, rng = self.state, self.scenario, self.missions[e], self._rngs[e]
+        (ni, nj), (fi, fj), b0, k = s.lattice_shape, m.destination, m.battery_capacity, m.num_devices
         while True:
             i, j = int(rng.integers(ni)), int(rng.integers(nj))
             b_sc = s.move_cost * (abs(i - fi) + abs(j - fj))
-            if (i, j) != (fi, fj) and b_sc <= s.battery_capacity:
+            if (i, j) != (fi, fj) and b_sc <= b0:
                 break
         grid = s.hover_cost
         st.position[e] = (i, j)
-        st.battery[e] = b_sc + grid * int(rng.integers(int((s.battery_capacity - b_sc) / grid) + 1))
-        drained = rng.random(s.num_devices) < 0.5
-        st.remaining[e] = np.where(drained, s.initial_data * rng.random(s.num_devices), s.initial_data)
+        st.battery[e] = b_sc + grid * int(rng.integers(int((b0 - b_sc) / grid) + 1))
+        drained = rng.random(k) < 0.5
+        st.remaining[e, :k] = np.where(drained, m.initial_data * rng.random(k), m.initial_data)
         self.exploring[e] = True
 
     STATE_FIELDS = ("position", "battery", "remaining", "step", "device_cell", "device_xy", "shadowing", "snr_db", "los")
@@ -116,7 +156,10 @@ class HarvestBatch:
         """Everything in flight (arrays, generators, running totals), for a checkpoint that resumes exactly."""
         return {"arrays": {name: getattr(self.state, name).copy() for name in self.STATE_FIELDS},
                 "rngs": [g.bit_generator.state for g in self._rngs], "episode": self._episode.copy(),
-                "obs": self.obs.copy(), "mask": self.mask.copy(), "exploring": self.exploring.copy()}
+                "obs": self.obs.copy(), "mask": self.mask.copy(), "exploring": self.exploring.copy(),
+                "rows": {name: getattr(self.rows, name).copy() for name in Rows._fields},
+                "missions": [[m.num_devices, m.battery_capacity, m.initial_data, *m.start, *m.destination, m.city]
+                             for m in self.missions]}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         for name in self.STATE_FIELDS:
@@ -129,15 +172,20 @@ class HarvestBatch:
         self.mask[...] = np.asarray(state["mask"])
         if "exploring" in state:
             self.exploring[...] = np.asarray(state["exploring"])
+        if "rows" in state:
+            for name in Rows._fields:
+                getattr(self.rows, name)[...] = np.asarray(state["rows"][name])
+            self.missions = [Mission(int(k), float(b), float(d), (int(si), int(sj)), (int(fi), int(fj)), int(c))
+                             for k, b, d, si, sj, fi, fj, c in state["missions"]]
 
     def step(self, actions: np.ndarray):
         """Advance every scenario one slot. Returns ``obs, reward (N, 2) float32, terminated, truncated, info``."""
         actions = np.asarray(actions, dtype=np.int64)
         if actions.shape != (self.num_envs,):
             raise ValueError(f"actions must have shape ({self.num_envs},), got {actions.shape}")
-        advance(actions, *self.state.arrays(), self.world.los, self.world.physics, self.obs, self.mask,
-                self._reward, self._terminated, self._truncated, self._collected, self._energy, self._granted,
-                self._applied, self._refused)
+        advance_rows(actions, *self.state.arrays(), self.los_tables, self.world.physics, *self.rows, self.obs,
+                     self.mask, self._reward, self._terminated, self._truncated, self._collected, self._energy,
+                     self._granted, self._applied, self._refused)
         self._episode[:, 0] += self._collected
         self._episode[:, 1] += self._energy
         self._episode[:, 2] += 1.0
@@ -157,5 +205,17 @@ class HarvestBatch:
             info["episode_exploring"] = self.exploring[which].copy()
             self._restart(which)
         info["action_mask"] = self.mask.copy()
+        if self.family is not None:
+            info["devices"] = self.rows.devices.copy()               # each row's K (its mission's, after a reset)
         return (self.obs.copy(), self._reward.astype(np.float32), self._terminated.copy(),
                 self._truncated.copy(), info)
+
+
+def _stacked(tables: list[np.ndarray]) -> np.ndarray:
+    """The cities' LoS tables in one array (C, most free cells, lattice points), padded with False."""
+    if len(tables) == 1:
+        return tables[0][None]
+    out = np.zeros((len(tables), max(t.shape[0] for t in tables), tables[0].shape[1]), np.bool_)
+    for c, t in enumerate(tables):
+        out[c, :t.shape[0]] = t
+    return out

@@ -26,7 +26,7 @@ which is what a checkpoint's family answers to a scenario it was not trained for
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -41,6 +41,18 @@ MAX_DEVICES = 16
 MAX_CHOICES = 64
 RANGE_KEYS = ("num_devices", "battery_capacity", "initial_data")
 KEYS = ("scenario_file", *RANGE_KEYS, "starts", "destinations", "city_files", "city_seeds")
+
+
+class Mission(NamedTuple):
+    """A scenario drawn from a family, as the batched simulator takes it: K, b0, D0, p_I and p_F as lattice indices,
+    and the city's index in the family's list."""
+
+    num_devices: int
+    battery_capacity: float
+    initial_data: float
+    start: tuple[int, int]
+    destination: tuple[int, int]
+    city: int
 
 
 class FamilyError(ScenarioError):
@@ -90,8 +102,8 @@ class Family:
         return None
 
     # --- drawing ----------------------------------------------------------------------------------------
-    def sample(self, rng: np.random.Generator) -> Scenario:
-        """One scenario of the family, drawn uniformly over each range and list."""
+    def draw(self, rng: np.random.Generator) -> "Mission":
+        """One mission's scenario, as numbers (uniform over each range and list)."""
         k = int(rng.integers(self.num_devices[0], self.num_devices[1] + 1))
         battery = float(rng.uniform(*self.battery_capacity))
         data = float(rng.uniform(*self.initial_data))
@@ -100,9 +112,23 @@ class Family:
             destination = self.destinations[int(rng.integers(len(self.destinations)))]
             if start != destination:
                 break
-        city = self.city_files[int(rng.integers(len(self.city_files)))]
-        return self.base.replace(num_devices=k, battery_capacity=battery, initial_data=data, start=start,
-                                 destination=destination, city_file=city)
+        step = self.base.step_length
+        return Mission(k, battery, data, (round(start[0] / step), round(start[1] / step)),
+                       (round(destination[0] / step), round(destination[1] / step)),
+                       int(rng.integers(len(self.city_files))))
+
+    def scenario(self, mission: "Mission") -> Scenario:
+        """The scenario of a mission drawn by :meth:`draw`."""
+        step = self.base.step_length
+        return self.base.replace(num_devices=mission.num_devices, battery_capacity=mission.battery_capacity,
+                                 initial_data=mission.initial_data,
+                                 start=(mission.start[0] * step, mission.start[1] * step),
+                                 destination=(mission.destination[0] * step, mission.destination[1] * step),
+                                 city_file=self.city_files[mission.city])
+
+    def sample(self, rng: np.random.Generator) -> Scenario:
+        """One scenario of the family (:meth:`draw`, as a :class:`~uav_morl.scenario.Scenario`)."""
+        return self.scenario(self.draw(rng))
 
     def as_dict(self) -> dict[str, Any]:
         """What a checkpoint carries: the ranges, the choices and the cities' digests (not their paths)."""

@@ -19,10 +19,13 @@ import numba
 import numpy as np
 
 from uav_morl.sim.channel import ChannelParams, path_gain_db, rate, snr_db
-from uav_morl.sim.observation import observe_into
+from uav_morl.sim.observation import DEVICE_FEATURES, UAV_FEATURES, observe_into
 from uav_morl.sim.scheduler import delivered, grant
 from uav_morl.sim.uav import DX, DY, HOVER, NUM_ACTIONS, action_cost, action_mask_into, battery_to_destination, \
     toward_destination
+
+
+UAV_SIZE, DEVICE_SIZE = len(UAV_FEATURES), len(DEVICE_FEATURES)
 
 
 class Physics(NamedTuple):
@@ -54,6 +57,23 @@ class Physics(NamedTuple):
                    ChannelParams.from_scenario(s))
 
 
+class Rows(NamedTuple):
+    """What may differ between the N missions of a batch drawn from a family (:mod:`uav_morl.sim.family`); one
+    scenario's batch has every row alike (:meth:`alike`)."""
+
+    destination: np.ndarray        # (N, 2) int64, lattice indices of p_F
+    battery_capacity: np.ndarray   # (N,) float64, b0
+    initial_data: np.ndarray       # (N,) float64, D0
+    total_data: np.ndarray         # (N,) float64, K·D0, the normaliser of the data objective
+    devices: np.ndarray            # (N,) int64, the mission's K: devices k >= K are absent (no data, a zero block)
+    city: np.ndarray               # (N,) int64, the mission's city: its table in the stacked LoS tables
+
+    @classmethod
+    def alike(cls, n: int, ph: "Physics", num_devices: int) -> "Rows":
+        """N rows of one scenario."""
+        return cls(*_alike(n, num_devices, ph))
+
+
 @dataclass
 class BatchState:
     """Everything that changes during N episodes (arrays, leading axis = scenario)."""
@@ -80,13 +100,18 @@ class BatchState:
 
 
 @numba.njit(cache=True)
-def channel_into(e, position, step, device_cell, device_xy, shadowing, snr_out, los_out, los_table, ph):
-    """Draw the channel of env ``e``'s current slot: LoS from the table, gain, SNR."""
+def channel_into(e, position, step, device_cell, device_xy, shadowing, snr_out, los_out, los_table, ph, count=-1):
+    """Draw the channel of env ``e``'s current slot: LoS from the table, gain, SNR; of its first ``count``
+    devices (all by default; the others are absent: no signal, SNR −∞)."""
     i, j = position[e, 0], position[e, 1]
     x, y = i * ph.step_length, j * ph.step_length
     u = i * ph.lattice_y + j
     n = step[e]
-    for k in range(device_cell.shape[1]):
+    present = device_cell.shape[1] if count < 0 else count
+    for k in range(present, device_cell.shape[1]):
+        los_out[e, k] = False
+        snr_out[e, k] = -np.inf
+    for k in range(present):
         dx = x - device_xy[e, k, 0]
         dy = y - device_xy[e, k, 1]
         distance = np.sqrt(dx * dx + dy * dy + ph.altitude * ph.altitude)
@@ -96,24 +121,45 @@ def channel_into(e, position, step, device_cell, device_xy, shadowing, snr_out, 
 
 
 @numba.njit(cache=True)
-def _observe(e, position, battery, remaining, device_xy, snr, obs_out, mask_out, ph):
+def _observe(e, position, battery, remaining, device_xy, snr, obs_out, mask_out, ph, destination, battery_capacity,
+             initial_data, devices):
     i, j = position[e, 0], position[e, 1]
-    b_sc = battery_to_destination(i, j, ph.destination_i, ph.destination_j, ph.move_cost)
+    fi, fj = destination[e, 0], destination[e, 1]
+    b_sc = battery_to_destination(i, j, fi, fj, ph.move_cost)
     observe_into(obs_out[e], i * ph.step_length, j * ph.step_length, battery[e], b_sc, remaining[e],
-                 device_xy[e], snr[e], ph.altitude, ph.destination_i * ph.step_length,
-                 ph.destination_j * ph.step_length, ph.battery_capacity, ph.initial_data, ph.length_scale,
-                 ph.threshold_db)
-    action_mask_into(mask_out[e], i, j, battery[e], ph.destination_i, ph.destination_j, ph.lattice_x,
-                     ph.lattice_y, ph.move_cost, ph.hover_cost)
+                 device_xy[e], snr[e], ph.altitude, fi * ph.step_length, fj * ph.step_length, battery_capacity[e],
+                 initial_data[e], ph.length_scale, ph.threshold_db)
+    obs_out[e, UAV_SIZE + DEVICE_SIZE * devices[e]:] = 0.0                    # absent devices: a zero block
+    action_mask_into(mask_out[e], i, j, battery[e], fi, fj, ph.lattice_x, ph.lattice_y, ph.move_cost, ph.hover_cost)
 
 
 @numba.njit(cache=True)
 def begin(which, position, battery, remaining, step, device_cell, device_xy, shadowing, snr, los, los_table,
           ph, obs_out, mask_out):
-    """Draw the first slot's channel and write the observation and mask of the envs in ``which``."""
+    """Draw the first slot's channel and write the observation and mask of the envs in ``which`` (one scenario)."""
+    n, k = position.shape[0], device_cell.shape[1]
+    begin_rows(which, position, battery, remaining, step, device_cell, device_xy, shadowing, snr, los,
+               los_table.reshape((1,) + los_table.shape), ph, *_alike(n, k, ph), obs_out, mask_out)
+
+
+@numba.njit(cache=True)
+def begin_rows(which, position, battery, remaining, step, device_cell, device_xy, shadowing, snr, los, los_tables,
+               ph, destination, battery_capacity, initial_data, total_data, devices, city, obs_out, mask_out):
+    """:func:`begin` where the rows' missions differ (:class:`Rows`; ``los_tables`` stacked, one per city)."""
     for e in which:
-        channel_into(e, position, step, device_cell, device_xy, shadowing, snr, los, los_table, ph)
-        _observe(e, position, battery, remaining, device_xy, snr, obs_out, mask_out, ph)
+        channel_into(e, position, step, device_cell, device_xy, shadowing, snr, los, los_tables[city[e]], ph,
+                     devices[e])
+        _observe(e, position, battery, remaining, device_xy, snr, obs_out, mask_out, ph, destination,
+                 battery_capacity, initial_data, devices)
+
+
+@numba.njit(cache=True)
+def _alike(n, k, ph):
+    destination = np.empty((n, 2), np.int64)
+    destination[:, 0] = ph.destination_i
+    destination[:, 1] = ph.destination_j
+    return (destination, np.full(n, ph.battery_capacity), np.full(n, ph.initial_data), np.full(n, ph.total_data),
+            np.full(n, k, np.int64), np.zeros(n, np.int64))
 
 
 @numba.njit(cache=True)
@@ -122,12 +168,25 @@ def advance(actions, position, battery, remaining, step, device_cell, device_xy,
             granted_out, applied_out, refused_out):
     """One slot for every env: collect, move, draw the next channel, observe. ``mask_out`` must hold the masks
     of the current observations on entry; it holds those of the next ones on exit."""
+    n, k = position.shape[0], device_cell.shape[1]
+    advance_rows(actions, position, battery, remaining, step, device_cell, device_xy, shadowing, snr, los,
+                 los_table.reshape((1,) + los_table.shape), ph, *_alike(n, k, ph), obs_out, mask_out, reward_out,
+                 terminated_out, truncated_out, collected_out, energy_out, granted_out, applied_out, refused_out)
+
+
+@numba.njit(cache=True)
+def advance_rows(actions, position, battery, remaining, step, device_cell, device_xy, shadowing, snr, los,
+                 los_tables, ph, destination, battery_capacity, initial_data, total_data, devices, city, obs_out,
+                 mask_out, reward_out, terminated_out, truncated_out, collected_out, energy_out, granted_out,
+                 applied_out, refused_out):
+    """:func:`advance` where the rows' missions differ (:class:`Rows`; ``los_tables`` stacked, one per city)."""
     for e in range(actions.shape[0]):
         i, j = position[e, 0], position[e, 1]
+        fi, fj = destination[e, 0], destination[e, 1]
         a = actions[e]
         refused = a < 0 or a >= NUM_ACTIONS or mask_out[e, a] == 0
         if refused:
-            a = HOVER if mask_out[e, HOVER] == 1 else toward_destination(i, j, ph.destination_i, ph.destination_j)
+            a = HOVER if mask_out[e, HOVER] == 1 else toward_destination(i, j, fi, fj)
         # 1. collection during slot n at p_n (eq. 7-8)
         k = grant(snr[e], remaining[e], ph.threshold_db)
         collected = 0.0
@@ -141,9 +200,9 @@ def advance(actions, position, battery, remaining, step, device_cell, device_xy,
         battery[e] -= energy
         step[e] += 1
         # 3. reward (eq. 16, normalised) and episode end
-        reward_out[e, 0] = collected / ph.total_data
-        reward_out[e, 1] = -energy / ph.battery_capacity
-        arrived = position[e, 0] == ph.destination_i and position[e, 1] == ph.destination_j
+        reward_out[e, 0] = collected / total_data[e]
+        reward_out[e, 1] = -energy / battery_capacity[e]
+        arrived = position[e, 0] == fi and position[e, 1] == fj
         terminated_out[e] = arrived
         truncated_out[e] = (not arrived) and step[e] >= ph.max_steps
         collected_out[e] = collected
@@ -152,5 +211,7 @@ def advance(actions, position, battery, remaining, step, device_cell, device_xy,
         applied_out[e] = a
         refused_out[e] = refused
         # 4. the next slot's channel and observation
-        channel_into(e, position, step, device_cell, device_xy, shadowing, snr, los, los_table, ph)
-        _observe(e, position, battery, remaining, device_xy, snr, obs_out, mask_out, ph)
+        channel_into(e, position, step, device_cell, device_xy, shadowing, snr, los, los_tables[city[e]], ph,
+                     devices[e])
+        _observe(e, position, battery, remaining, device_xy, snr, obs_out, mask_out, ph, destination,
+                 battery_capacity, initial_data, devices)

@@ -4,8 +4,10 @@ Everything here is fixed for a scenario and shared read-only by every environmen
 a placement and the episode's shadowing table from its generator; nothing else is random.
 """
 
+import dataclasses
 from dataclasses import dataclass
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 
@@ -37,6 +39,16 @@ class World:
         index[free[:, 0], free[:, 1]] = np.arange(len(free))
         table = los_table(city, scenario.altitude, scenario.lattice_shape, scenario.step_length)
         return cls(scenario, city, free, City.cell_centres(free), index, table, Physics.from_scenario(scenario))
+
+    def under(self, scenario: Scenario) -> "World":
+        """This city's tables under another scenario's constants (K, battery, start, destination, data): the same
+        city, altitude and lattice, so no table is built again."""
+        mine, theirs = self.scenario, scenario
+        same = (mine.area_x, mine.area_y, mine.altitude, mine.step_length) == \
+            (theirs.area_x, theirs.area_y, theirs.altitude, theirs.step_length)
+        if not same or Path(mine.city_path).resolve() != Path(theirs.city_path).resolve():
+            return world_for(scenario)
+        return dataclasses.replace(self, scenario=scenario, physics=Physics.from_scenario(scenario))
 
     def draw_episode(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """A placement (free-cell indices) and the episode's shadowing draws (max_steps + 1, K)."""
