@@ -102,3 +102,24 @@ def test_the_pooled_device_set_function_is_invariant_and_ignores_absent_devices(
     padded = torch.cat([obs, torch.rand(8, 6 * 2) * 50.0], dim=1)
     present = torch.tensor([True] * 4 + [False] * 2).expand(8, 6)
     assert torch.allclose(net(padded, w, present), net(obs, w), atol=1e-5)
+
+
+def test_the_family_batchs_zero_blocks_are_read_as_absent_devices_by_both_set_functions():
+    from pathlib import Path
+
+    from uav_morl.learn.networks import Actor
+    from uav_morl.sim.batch import HarvestBatch
+    from uav_morl.sim.family import Family
+
+    family = Family.load(Path(__file__).resolve().parent.parent / "params" / "family.yaml")
+    batch = HarvestBatch(32, family=family)
+    obs, _ = batch.reset(seed=4)
+    ks = batch.rows.devices
+    assert ks.min() < 16
+    w = torch.rand(32, 2, generator=torch.Generator().manual_seed(0))
+    for encoder in ("set", "pooled"):
+        actor = Actor(4 + 6 * 16, 2, 5, [32], encoder=encoder)
+        padded = actor(torch.from_numpy(obs), w)
+        for e in range(32):                       # each row as its mission's own observation, of K blocks
+            own = torch.from_numpy(obs[e:e + 1, :4 + 6 * int(ks[e])])
+            assert torch.allclose(actor(own, w[e:e + 1]), padded[e:e + 1], atol=1e-5), (encoder, e, ks[e])

@@ -74,12 +74,19 @@ def _cmd_train(args: argparse.Namespace) -> int:
     if overrides:       # the run folder's config.yaml records the parameters as run
         cfg = TrainConfig.from_mapping({**cfg.parameters(), **overrides})
     scenario = _scenario_of_config(config_path, cfg)
+    family = None
+    if cfg.family:
+        from uav_morl.sim.family import Family
+        family = Family.load(Path(cfg.family) if Path(cfg.family).is_absolute() else config_path.parent / cfg.family)
+        if args.from_bags:
+            print(f"training parameter 'family' = {cfg.family!r}: a family trains online only", file=sys.stderr)
+            return 2
     if args.from_bags and (Path(args.out) / "metrics.csv").exists():
         print(f"{args.out} already holds a run; offline training does not resume (the replay is rebuilt from "
               f"the bags): use a new --out", file=sys.stderr)
         return 2
     trainer = train(cfg, scenario, args.out, resume=not args.no_resume, snapshots=args.snapshots,
-                    bags=args.from_bags, show_progress=not args.quiet)
+                    bags=args.from_bags, show_progress=not args.quiet, family=family)
     out = Path(args.out)
     if args.from_bags:
         print(f"trained {cfg.name} offline from {trainer.source['transitions']:,} transitions to "

@@ -15,6 +15,7 @@ from uav_morl.learn.config import TrainConfig
 from uav_morl.learn.trainer import Trainer, resume_or_start
 from uav_morl.references.demonstrator import PlannedTours
 from uav_morl.scenario import Scenario
+from uav_morl.sim.family import Family
 from uav_morl.sim.world import World, world_for
 
 
@@ -26,16 +27,18 @@ def demonstrator_for(config: TrainConfig, world: World) -> PlannedTours:
 
 
 def trainer_for(config: TrainConfig, scenario: Scenario, out: str | Path, resume: bool = True,
-                snapshots: bool = False, world: World | None = None) -> Trainer:
-    """A trainer for ``config`` writing to ``out``, with its demonstrator; with ``resume``, continued from the
-    ``trainer_state.pt`` in ``out`` if there is one."""
+                snapshots: bool = False, world: World | None = None, family: Family | None = None) -> Trainer:
+    """A trainer for ``config`` writing to ``out``, with its demonstrator (none for a family's missions); with
+    ``resume``, continued from the ``trainer_state.pt`` in ``out`` if there is one."""
     world = world if world is not None else world_for(scenario)
-    return resume_or_start(config, scenario, out, demonstrator_for(config, world), resume=resume,
-                           snapshots=snapshots, world=world)
+    demonstrator = demonstrator_for(config, world) if family is None else None
+    return resume_or_start(config, scenario, out, demonstrator, resume=resume, snapshots=snapshots, world=world,
+                           family=family)
 
 
 def train(config: TrainConfig, scenario: Scenario, out: str | Path, resume: bool = True, snapshots: bool = False,
-          bags: str | Path | None = None, show_progress: bool = True, log: Callable[[str], object] = print) -> Trainer:
+          bags: str | Path | None = None, show_progress: bool = True, log: Callable[[str], object] = print,
+          family: Family | None = None) -> Trainer:
     """Train ``config`` into the run folder ``out`` on ``config.threads`` torch threads (set for this process).
 
     Online it resumes a run found in ``out`` (unless ``resume`` is false); with ``bags`` (a bag or a folder of
@@ -46,7 +49,7 @@ def train(config: TrainConfig, scenario: Scenario, out: str | Path, resume: bool
         from uav_morl.learn.offline import OfflineTrainer
         trainer = OfflineTrainer(config, scenario, out, bags, log=log, snapshots=snapshots)
     else:
-        trainer = trainer_for(config, scenario, out, resume=resume, snapshots=snapshots)
+        trainer = trainer_for(config, scenario, out, resume=resume, snapshots=snapshots, family=family)
         if trainer.progress.step:
             log(f"resuming {out} at step {trainer.progress.step:,}")
     for choice in trainer.choices:

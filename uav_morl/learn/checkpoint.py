@@ -12,6 +12,7 @@ from typing import Any
 from msg_adapters.quoting import quote
 from uav_morl import UserError
 from uav_morl.scenario import Scenario
+from uav_morl.sim.family import Family
 from uav_morl.sim.observation import observation_names
 from uav_morl.sim.uav import NUM_ACTIONS
 
@@ -95,6 +96,11 @@ def check_compatible(meta: dict[str, Any], scenario: Scenario, path: str | Path 
     if meta.get("format") != FORMAT:
         raise CheckpointMismatch(f"{path}: format {quote(meta.get('format'))}, expected {FORMAT!r}")
     check_metadata(meta, path)
+    if "family" in meta:                 # a generalist: any scenario of its family
+        why = Family.described(meta["family"], Scenario.from_mapping(meta["scenario"])).outside(scenario)
+        if why is not None:
+            raise CheckpointMismatch(f"{path} was trained for a family of scenarios without this one: {why}")
+        return
     problems = []
     if meta["num_devices"] != scenario.num_devices:
         problems.append(f"K = {meta['num_devices']} in the checkpoint, {scenario.num_devices} in the scenario")

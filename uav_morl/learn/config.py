@@ -32,6 +32,9 @@ class TrainConfig(MosacHyperparameters):
     """Run label (appears in logs and plots)."""
     scenario: str = "scenario.yaml"
     """Scenario parameter file, relative to this config's folder."""
+    family: str = ""
+    """A scenario family file (:mod:`uav_morl.sim.family`), relative to this config's folder: each mission's
+    scenario is drawn from it, and ``scenario`` is where the policy is evaluated. Empty: ``scenario`` alone."""
     seed: int = 0
     """Seeds networks, preferences, replay sampling and the training placements."""
     total_steps: int = 500_000
@@ -102,6 +105,12 @@ class TrainConfig(MosacHyperparameters):
             raise ConfigError("training parameter 'self_imitation_source' = 'planned' needs planned missions: "
                               f"guided_missions = {short(self.guided_missions)} and guided_planned = "
                               f"{short(self.guided_planned)} must both be positive")
+        if self.family and self.encoder == "mlp":
+            raise ConfigError(f"training parameter 'family' = {short(self.family)} needs a set function: encoder "
+                              f"'set' or 'pooled', not 'mlp' (the fixed layout reads one K)")
+        if self.family and (self.guided_missions > 0 or self.exploring_starts > 0):
+            raise ConfigError(f"training parameter 'family' = {short(self.family)} trains on the family's missions "
+                              f"alone: guided_missions and exploring_starts must be 0")
         if self.seed + self.num_envs >= EVAL_SEED_BASE:
             raise ConfigError(f"training parameter 'seed' = {self.seed} would reach the evaluation seeds "
                               f"({EVAL_SEED_BASE:,})")
@@ -212,7 +221,7 @@ RULES: dict[str, Rule] = {
     "self_imitation": NON_NEGATIVE, "self_imitation_critic": NON_NEGATIVE,
     "actor_average": Rule("a number in [0, 1)", lambda v: _number(v) and 0 <= v < 1),
     # the trainer
-    "name": TEXT, "scenario": TEXT, "seed": NON_NEGATIVE_INT, "total_steps": POSITIVE_INT, "num_envs": POSITIVE_INT,
+    "name": TEXT, "scenario": TEXT, "family": TEXT, "seed": NON_NEGATIVE_INT, "total_steps": POSITIVE_INT, "num_envs": POSITIVE_INT,
     "warmup_steps": NON_NEGATIVE_INT, "exploring_starts": FRACTION, "guided_missions": FRACTION,
     "guided_planned": FRACTION, "guided_planned_random": FRACTION, "self_imitation_source": one_of("all", "planned"),
     "updates_per_step": POSITIVE, "batch_size": POSITIVE_INT, "buffer_size": POSITIVE_INT,

@@ -15,8 +15,9 @@ from torch import nn
 
 UAV_FEATURES, DEVICE_FEATURES = 4, 6          # the observation's layout (uav_morl.sim.observation)
 DEVICE_ORDERS = ("fixed", "nearest")
-ENCODERS = ("mlp", "set")
-"""``mlp``: the paper's networks on the observation's fixed layout; ``set``: :mod:`uav_morl.learn.set_encoder`."""
+ENCODERS = ("mlp", "set", "pooled")
+"""``mlp``: the paper's networks on the observation's fixed layout; ``set`` (attention) and ``pooled`` (a deep set):
+the set functions of :mod:`uav_morl.learn.set_encoder`, for any number of devices."""
 
 
 def network_input(obs: torch.Tensor, device_order: str) -> torch.Tensor:
@@ -103,14 +104,14 @@ class Actor(nn.Module):
         _check_order(device_order)
         _check_encoder(encoder)
         self.device_order, self.encoder = device_order, encoder
-        if encoder == "set":
-            from uav_morl.learn.set_encoder import SetEncoder
-            self.net = SetEncoder(num_objectives, num_actions, hidden, generator=generator)
+        if encoder != "mlp":
+            from uav_morl.learn.set_encoder import set_function
+            self.net = set_function(encoder)(num_objectives, num_actions, hidden, generator=generator)
         else:
             self.net = mlp(obs_dim + num_objectives, hidden, num_actions, generator)
 
     def forward(self, obs: torch.Tensor, preference: torch.Tensor) -> torch.Tensor:
-        if self.encoder == "set":
+        if self.encoder != "mlp":
             return self.net(obs, preference).float()
         obs = network_input(obs, self.device_order)
         return self.net(torch.cat([obs, preference], dim=-1)).float()   # float32 under bf16 autocast too
@@ -145,10 +146,10 @@ class TwinCritic(nn.Module):
         generator = _generator(generator)
         self.device_order, self.encoder = device_order, encoder
         self.num_objectives, self.num_actions = num_objectives, num_actions
-        if encoder == "set":                # two set encoders, one a critic (no stacked layers to share)
-            from uav_morl.learn.set_encoder import SetEncoder
-            self.members = nn.ModuleList(SetEncoder(num_objectives, num_objectives * num_actions, hidden,
-                                                    generator=generator) for _ in range(2))
+        if encoder != "mlp":                # two set functions, one a critic (no stacked layers to share)
+            from uav_morl.learn.set_encoder import set_function
+            self.members = nn.ModuleList(set_function(encoder)(num_objectives, num_objectives * num_actions, hidden,
+                                                               generator=generator) for _ in range(2))
             return
         sizes = [obs_dim + num_objectives] + list(hidden)
         self.hidden = nn.ModuleList(EnsembleLinear(2, a, b, generator) for a, b in zip(sizes[:-1], sizes[1:]))
@@ -156,7 +157,7 @@ class TwinCritic(nn.Module):
         self.out = EnsembleLinear(2, sizes[-1], num_objectives * num_actions, generator)
 
     def forward(self, obs: torch.Tensor, preference: torch.Tensor) -> torch.Tensor:
-        if self.encoder == "set":
+        if self.encoder != "mlp":
             q = torch.stack([member(obs, preference) for member in self.members]).float()
             return q.view(2, q.shape[1], self.num_objectives, self.num_actions)
         obs = network_input(obs, self.device_order)

@@ -23,6 +23,21 @@ from torch import nn
 from uav_morl.learn.networks import DEVICE_FEATURES, UAV_FEATURES, linear
 
 
+DISTANCE = 2
+"""A device block's distance entry: ≥ h / L > 0 for a device, 0 in the zero block of an absent one (a mission of
+fewer devices than the batch's widest, :class:`uav_morl.sim.transition.Rows`)."""
+
+
+def present_devices(obs: torch.Tensor) -> torch.Tensor:
+    """(…, K) bool: the devices of the observation, by their distance entry."""
+    return device_tokens(obs)[..., DISTANCE] > 0
+
+
+def set_function(encoder: str) -> type:
+    """The class of an ``encoder`` other than the fixed-layout ``mlp``."""
+    return {"set": SetEncoder, "pooled": PooledDevices}[encoder]
+
+
 def device_tokens(obs: torch.Tensor) -> torch.Tensor:
     """The observation's device blocks, (…, K, 6)."""
     k = (obs.shape[-1] - UAV_FEATURES) // DEVICE_FEATURES
@@ -70,19 +85,14 @@ class SetEncoder(nn.Module):
 
     def forward(self, obs: torch.Tensor, preference: torch.Tensor,
                 present: torch.Tensor | None = None) -> torch.Tensor:
+        present = present_devices(obs) if present is None else present
         uav = self.uav(torch.cat([obs[..., :UAV_FEATURES], preference], dim=-1)).unsqueeze(-2)
         x = torch.cat([uav, self.device(device_tokens(obs))], dim=-2)             # the UAV token first
-        absent = None
-        if present is not None:
-            absent = torch.cat([torch.zeros_like(present[..., :1]), ~present], dim=-1)
+        absent = torch.cat([torch.zeros_like(present[..., :1]), ~present], dim=-1)
         for block in self.blocks:
             x = block(x, absent)
-        devices = x[..., 1:, :]
-        if present is not None:
-            devices = devices.masked_fill(~present[..., None], float("-inf"))
-        pooled = devices.amax(dim=-2)
-        if present is not None:                                                   # a mission with no devices
-            pooled = torch.where(torch.isfinite(pooled), pooled, torch.zeros_like(pooled))
+        pooled = x[..., 1:, :].masked_fill(~present[..., None], float("-inf")).amax(dim=-2)
+        pooled = torch.where(torch.isfinite(pooled), pooled, torch.zeros_like(pooled))   # a mission of no device
         y = torch.cat([x[..., 0, :], pooled], dim=-1)
         for layer in self.head:
             y = torch.relu(layer(y))
@@ -106,17 +116,15 @@ class PooledDevices(nn.Module):
 
     def forward(self, obs: torch.Tensor, preference: torch.Tensor,
                 present: torch.Tensor | None = None) -> torch.Tensor:
+        present = present_devices(obs) if present is None else present
         context = torch.cat([obs[..., :UAV_FEATURES], preference], dim=-1)
         devices = device_tokens(obs)
         x = torch.cat([devices, context.unsqueeze(-2).expand(*devices.shape[:-1], context.shape[-1])], dim=-1)
         for layer in self.phi:
             x = torch.relu(layer(x))
-        if present is None:
-            peak, mean = x.amax(dim=-2), x.mean(dim=-2)
-        else:
-            weight = present[..., None].to(x.dtype)
-            peak = x.masked_fill(~present[..., None], 0.0).amax(dim=-2)          # ReLU features are ≥ 0
-            mean = (x * weight).sum(-2) / weight.sum(-2).clamp(min=1.0)
+        weight = present[..., None].to(x.dtype)
+        peak = x.masked_fill(~present[..., None], 0.0).amax(dim=-2)              # ReLU features are ≥ 0
+        mean = (x * weight).sum(-2) / weight.sum(-2).clamp(min=1.0)
         y = torch.cat([peak, mean, context], dim=-1)
         for layer in self.head:
             y = torch.relu(layer(y))

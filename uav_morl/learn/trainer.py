@@ -31,6 +31,7 @@ from uav_morl.learn.mosac import Mosac
 from uav_morl.learn.replay import ReplayBuffer
 from uav_morl.scenario import Scenario
 from uav_morl.sim.batch import HarvestBatch
+from uav_morl.sim.family import Family
 from uav_morl.sim.observation import observation_size
 from uav_morl.sim.uav import NUM_ACTIONS
 from uav_morl.sim.world import World, world_for
@@ -73,11 +74,17 @@ class Trainer:
     """
 
     def __init__(self, config: TrainConfig, scenario: Scenario, out: str | Path,
-                 demonstrator: Demonstrator | None = None, world: World | None = None, snapshots: bool = False):
+                 demonstrator: Demonstrator | None = None, world: World | None = None, snapshots: bool = False,
+                 family: Family | None = None):
         if config.guided_missions > 0 and demonstrator is None:
             raise ValueError(f"training parameter 'guided_missions' = {config.guided_missions!r} needs a demonstrator "
                              f"to fly them (uav_morl.drivers.training.demonstrator_for)")
-        obs_dim = observation_size(scenario.num_devices)
+        if bool(config.family) != (family is not None):
+            raise ValueError(f"training parameter 'family' = {config.family!r} and the family handed in "
+                             f"({'none' if family is None else 'one'}) disagree")
+        self.family = family
+        # the replay's observations: the family's widest missions (the others padded with absent devices)
+        obs_dim = observation_size(family.num_devices[1] if family is not None else scenario.num_devices)
         # auto precision and threads are chosen here, once per run (a resumed run is handed its start's choice)
         config, self.choices = arithmetic.resolve(config, obs_dim, NUM_ACTIONS, 2)
         self.cfg, self.scenario, self.out = config, scenario, Path(out)
@@ -86,7 +93,8 @@ class Trainer:
         self.agent = Mosac(obs_dim, NUM_ACTIONS, 2, config.hyperparameters(), seed=config.seed)
         self.buffer = ReplayBuffer(config.buffer_size, obs_dim, NUM_ACTIONS, 2, seed=config.seed + 1,
                                    gamma=config.gamma, streams=config.num_envs, returns=config.imitates)
-        self.batch = HarvestBatch(config.num_envs, world=self.world, exploring_starts=config.exploring_starts)
+        self.batch = HarvestBatch(config.num_envs, world=self.world, exploring_starts=config.exploring_starts) \
+            if family is None else HarvestBatch(config.num_envs, family=family)
         self.rng = np.random.default_rng(config.seed + 2)            # warm-up actions, behaviour preferences
         self.act_generator = torch.Generator().manual_seed(config.seed + 3)
         self.eval_generator = torch.Generator().manual_seed(config.seed + 4)
@@ -194,6 +202,8 @@ class Trainer:
         meta["config"] = self.cfg.parameters()
         meta["device_order"] = self.cfg.device_order          # how the actor reads the devices (MosacPolicy.load)
         meta["encoder"] = self.cfg.encoder
+        if self.family is not None:          # the scenarios the policy answers for (MosacPolicy.load checks them)
+            meta["family"] = self.family.as_dict()
         payload = {"meta": meta, "actor": self.agent.deployed_actor.state_dict(),
                    "critic": self.agent.critic.state_dict()}
         if self.cfg.actor_average > 0:      # the averaged actor ships; the online one rides along for diagnosis
@@ -220,11 +230,14 @@ class Trainer:
             "config": self.cfg.parameters(),
             "arithmetic": [dataclasses.asdict(c) for c in self.choices],     # what auto became at the start, and why
             "scenario_fingerprint": self.scenario.fingerprint(),
+            "family": self.family.as_dict() if self.family is not None else None,
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         if state["scenario_fingerprint"] not in self.scenario.fingerprints():     # by content, or the legacy one
             raise checkpoint.CheckpointMismatch("trainer state was saved for another scenario")
+        if state.get("family") != (self.family.as_dict() if self.family is not None else None):
+            raise checkpoint.CheckpointMismatch("trainer state was saved for another scenario family")
         self.agent.load_state_dict(state["agent"])
         self.agent.critic_opt.load_state_dict(state["optimizers"]["critic"])
         self.agent.actor_opt.load_state_dict(state["optimizers"]["actor"])
@@ -382,14 +395,14 @@ def _arrays(value):
 
 def resume_or_start(config: TrainConfig, scenario: Scenario, out: str | Path,
                     demonstrator: Demonstrator | None = None, resume: bool = True, snapshots: bool = False,
-                    world: World | None = None) -> Trainer:
+                    world: World | None = None, family: Family | None = None) -> Trainer:
     """A trainer for ``out``: resumed from its ``trainer_state.pt`` when there is one (and ``resume``), else new."""
     state_path = Path(out) / "trainer_state.pt"
     state = checkpoint.load(state_path) if resume and state_path.exists() else None
     if state is not None:
         saved = without_retired(state["config"])
         config = arithmetic.adopt(config, saved)        # auto precision and threads: what the run chose at its start
-    trainer = Trainer(config, scenario, out, demonstrator, world=world, snapshots=snapshots)
+    trainer = Trainer(config, scenario, out, demonstrator, world=world, snapshots=snapshots, family=family)
     if state is not None:
         # a run may be extended (a larger total_steps) or relabelled (name); any other change would make the resumed
         # run a different one

@@ -137,6 +137,13 @@ class Family:
                 "destinations": [list(p) for p in self.destinations],
                 "cities": sorted(self.cities)}
 
+    @classmethod
+    def described(cls, described: dict[str, Any], base: Scenario) -> "Family":
+        """The family of :meth:`as_dict` (a checkpoint's) over ``base``: enough to answer :meth:`outside`."""
+        return cls(base, tuple(described["num_devices"]), tuple(described["battery_capacity"]),
+                   tuple(described["initial_data"]), tuple(tuple(p) for p in described["starts"]),
+                   tuple(tuple(p) for p in described["destinations"]), (), tuple(described["cities"]))
+
     # --- loading ----------------------------------------------------------------------------------------
     @classmethod
     def load(cls, path: str | Path) -> "Family":

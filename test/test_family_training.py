@@ -1,0 +1,73 @@
+"""A run over a scenario family: missions of mixed K in one replay, a policy that loads for any member of the
+family and refuses, in one line, a scenario outside it; the run resumes as it would have gone on."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from uav_morl.drivers.training import trainer_for
+from uav_morl.learn.checkpoint import CheckpointMismatch
+from uav_morl.learn.policy import MosacPolicy
+from uav_morl.sim.family import Family
+from uav_morl.sim.world import world_for
+
+ROOT = Path(__file__).resolve().parent.parent
+pytestmark = pytest.mark.learning
+
+
+@pytest.fixture(scope="module")
+def family():
+    return Family.load(ROOT / "params" / "family.yaml")
+
+
+def family_run(tmp_path, tiny_config, scenario, family, **overrides):
+    cfg = tiny_config(family=str(ROOT / "params" / "family.yaml"), encoder="pooled", num_envs=4, **overrides)
+    return trainer_for(cfg, scenario, tmp_path, resume=False, family=family)
+
+
+def test_a_family_run_learns_from_mixed_missions_and_its_policy_serves_any_member(tmp_path, tiny_config, scenario,
+                                                                                 family):
+    trainer = family_run(tmp_path, tiny_config, scenario, family, total_steps=400, eval_every=400)
+    trainer.run(show_progress=False)
+    stored = trainer.buffer.obs[:trainer.buffer.size].numpy()
+    blocks = stored[:, 4:].reshape(len(stored), 16, 6)
+    ks = (blocks[:, :, 2] > 0).sum(axis=1)
+    assert stored.shape[1] == 4 + 6 * 16 and len(set(ks.tolist())) >= 3          # several K in one replay
+    for k, battery in ((3, 80.0), (10, 120.0), (16, 150.0)):
+        member = scenario.replace(num_devices=k, battery_capacity=battery)
+        policy = MosacPolicy.load(tmp_path / "policy.pt", member)
+        env_world = world_for(member)
+        obs = np.zeros((2, 4 + 6 * k), np.float32)
+        obs[:, 2] = 0.1
+        obs[:, 4 + 2::6] = 0.2                                                   # k devices, all present
+        mask = np.ones((2, 5), np.uint8)
+        actions = policy.act_batch(obs, mask, np.array([[1, 0], [0, 1]], np.float32))
+        assert actions.shape == (2,) and env_world.scenario.num_devices == k
+    with pytest.raises(CheckpointMismatch) as err:
+        MosacPolicy.load(tmp_path / "policy.pt", scenario.replace(num_devices=17))
+    assert str(err.value).endswith("scenario parameter 'num_devices' = 17 lies outside the family's range [1, 16]")
+    with pytest.raises(CheckpointMismatch, match="'altitude' = 70.0 differs from the family's 60.0"):
+        MosacPolicy.load(tmp_path / "policy.pt", scenario.replace(altitude=70.0))
+
+
+def test_a_family_run_resumed_goes_on_as_the_uninterrupted_one(tmp_path, tiny_config, scenario, family):
+    whole = family_run(tmp_path / "whole", tiny_config, scenario, family, total_steps=400, checkpoint_every=200)
+    whole.run(show_progress=False)
+    half = family_run(tmp_path / "half", tiny_config, scenario, family, total_steps=200, checkpoint_every=200)
+    half.run(show_progress=False)
+    from uav_morl.learn.trainer import resume_or_start
+    cfg = tiny_config(family=str(ROOT / "params" / "family.yaml"), encoder="pooled", num_envs=4, total_steps=400,
+                      checkpoint_every=200)
+    resumed = resume_or_start(cfg, scenario, tmp_path / "half", family=family)
+    assert resumed.progress.step == 200
+    resumed.run(show_progress=False)
+    assert np.array_equal(resumed.obs, whole.obs) and resumed.progress.updates == whole.progress.updates
+    for a, b in zip(resumed.agent.actor.parameters(), whole.agent.actor.parameters()):
+        assert np.array_equal(a.detach().numpy(), b.detach().numpy())
+
+
+def test_a_family_config_with_the_fixed_layout_networks_is_refused(tiny_config):
+    from uav_morl.learn.config import ConfigError
+    with pytest.raises(ConfigError, match="'family' = .* needs a set function: encoder 'set' or 'pooled', not 'mlp'"):
+        tiny_config(family="family.yaml", encoder="mlp")
