@@ -52,10 +52,9 @@ def test_the_default_scenario_is_a_member_and_its_neighbours_are_named_when_they
         family.outside(base.replace(start=(140.0, 200.0)))
     assert family.outside(base.replace(altitude=70.0)) == \
         "scenario parameter 'altitude' = 70.0 differs from the family's 60.0"
-    other = tmp_path / "city101.npz"
+    other = tmp_path / "city101.npz"                       # a city training never saw: a member too
     City.generate(101, (600.0, 800.0)).save(other)
-    assert "'city_file'" in family.outside(base.replace(city_file=str(other))) and "9 cities" in \
-        family.outside(base.replace(city_file=str(other)))
+    assert family.outside(base.replace(city_file=str(other))) is None and city_key(other) not in family.cities
 
 
 def test_more_devices_than_the_family_holds_is_named(tmp_path):

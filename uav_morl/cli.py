@@ -248,6 +248,29 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _named_policy(text: str) -> tuple[str, str]:
+    name, sep, path = text.partition("=")
+    if not sep or not name or not path:
+        raise argparse.ArgumentTypeError(f"a policy as NAME=PATH, got {text[:80]!r}")
+    if not Path(path).exists():
+        raise argparse.ArgumentTypeError(f"policy {name!r}: {path[:200]!r} not found")
+    return name, path
+
+
+def _cmd_across(args: argparse.Namespace) -> int:
+    from uav_morl.drivers.across_scenarios import across, scenarios, write
+    from uav_morl.scenario import Scenario
+
+    sweep = scenarios(Scenario.load(args.params), args.ks, args.city_seeds, args.batteries)
+    rows, skipped = across(dict(args.policy), sweep, args.placements, args.seed_base)
+    for what, why in skipped.items():
+        print(f"left out {what}: {why}")
+    paths = write(args.out, rows, skipped, f"{', '.join(n for n, _ in args.policy)}: {args.placements} placements "
+                                           f"(seeds {args.seed_base}+) a scenario")
+    print("wrote " + ", ".join(map(str, paths)))
+    return 0
+
+
 def _cmd_planner(args: argparse.Namespace) -> int:
     import csv
 
@@ -457,6 +480,22 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--planner", action="store_true",
                           help="also the full-knowledge planner's front, and each front's share of its hypervolume")
     evaluate.set_defaults(func=_cmd_evaluate)
+
+    across_ = sub.add_parser("across", help="policies scenario by scenario (K, city, battery) beside Naive and the "
+                                            "planner: hypervolume ratio and data share with their spread")
+    across_.add_argument("--policy", type=_named_policy, action="append", required=True, metavar="NAME=PATH",
+                         help="a policy checkpoint and its label (repeatable)")
+    across_.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="the base scenario")
+    across_.add_argument("--ks", type=int, nargs="+", default=[3, 5, 6, 9, 10, 12, 16], choices=range(1, 17),
+                         metavar="K", help="device counts (1..16)")
+    across_.add_argument("--city-seeds", type=int, nargs="*", default=[101, 102, 103], help="unseen cities")
+    across_.add_argument("--batteries", type=_number(0.0, 1e6, open_low=True), nargs="*",
+                         default=[70.0, 90.0, 110.0, 130.0, 150.0], help="battery capacities b0")
+    across_.add_argument("--placements", type=int, default=10, choices=range(1, 1001), metavar="P",
+                         help="held-out placements a scenario (1..1000)")
+    across_.add_argument("--seed-base", type=int, default=3_000_000, help="first placement seed")
+    across_.add_argument("--out", required=True)
+    across_.set_defaults(func=_cmd_across)
 
     select = sub.add_parser("select", help="choose one policy among runs' snapshots on validation placements "
                                            "(battery and Naive constraints, then the data end, then hypervolume)")

@@ -81,7 +81,9 @@ class Family:
 
     # --- membership -------------------------------------------------------------------------------------
     def outside(self, scenario: Scenario) -> str | None:
-        """Why ``scenario`` is not a member (the parameter, its value and what the family allows), or None."""
+        """Why ``scenario`` is not a member (the parameter, its value and what the family allows), or None. The
+        cities are what training draws from, not a bound: any city of the family's area is a member (another
+        city is the test of a generalist), as the fixed parameters (area, altitude, lattice) are checked."""
         for key in RANGE_KEYS:
             low, high = getattr(self, key)
             value = getattr(scenario, key)
@@ -91,9 +93,6 @@ class Family:
             if tuple(getattr(scenario, key)) not in choices:
                 return (f"scenario parameter {key!r} = {list(getattr(scenario, key))} is none of the family's "
                         f"{_points(choices)}")
-        if city_key(scenario.city_path) not in self.cities:
-            return (f"scenario parameter 'city_file' = {quote(scenario.city_file)} holds none of the family's "
-                    f"{len(self.city_files)} cities")
         fixed = set(self.base.parameters()) - set(RANGE_KEYS) - {"start", "destination", "city_file"}
         for key in sorted(fixed):
             if getattr(scenario, key) != getattr(self.base, key):

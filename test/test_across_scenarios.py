@@ -1,0 +1,44 @@
+"""``uav-morl across``: each scenario of the sweep, each policy where it answers, Naive and the planner on the same
+placements; ratios to the planner with their spread; a specialist is left out away from its scenario, naming why."""
+
+import csv
+from pathlib import Path
+
+import pytest
+
+from uav_morl.cli import main
+from uav_morl.drivers.across_scenarios import across, scenarios
+
+ROOT = Path(__file__).resolve().parent.parent
+SHIPPED = ROOT / "params" / "policies" / "mosac_tau" / "policy.pt"
+pytestmark = pytest.mark.learning
+
+
+def test_a_specialist_is_measured_on_its_own_scenario_and_left_out_elsewhere(scenario):
+    sweep = scenarios(scenario, ks=(6, 4), city_seeds=(), batteries=(120.0,))
+    rows, skipped = across({"specialist": SHIPPED}, sweep, placements=2, log=lambda *a: None)
+    by = {(r.axis, r.value, r.learner): r for r in rows}
+    own = by[("K", 6.0, "specialist")]
+    assert 0.9 < own.hv_ratio < 1.3 and own.placements == 2 and own.hv_ratio_std > 0.0   # it beats the plans on one
+    assert 0.5 < own.planner_data_end <= 1.0 and 0.5 < own.data_end <= own.planner_data_end + 0.05
+    naive = by[("K", 6.0, "Naive")]
+    assert 0.5 < naive.hv_ratio < own.hv_ratio
+    assert ("K", 4.0, "specialist") not in by and ("K", 4.0, "Naive") in by
+    assert ("battery", 120.0, "specialist") not in by
+    assert "K = 6 in the checkpoint, 4 in the scenario" in skipped["specialist at K 4"]
+
+
+def test_the_command_writes_the_table_and_the_figure(tmp_path):
+    out = tmp_path / "across"
+    assert main(["across", "--policy", f"specialist={SHIPPED}", "--ks", "6", "--city-seeds", "--batteries",
+                 "--placements", "1", "--out", str(out)]) == 0
+    rows = list(csv.DictReader(open(out / "across.csv")))
+    assert [(r["axis"], r["learner"]) for r in rows] == [("K", "specialist"), ("K", "Naive")]
+    assert (out / "across.png").stat().st_size > 10_000 and "| K | 6 | specialist |" in (out / "across.md").read_text()
+
+
+def test_a_policy_not_named_name_equals_path_is_refused_in_one_line(tmp_path, capsys):
+    assert main(["across", "--policy", str(SHIPPED), "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert "argument --policy: a policy as NAME=PATH, got" in err and err.count("\n") == 1
+    assert not (tmp_path / "x").exists()

@@ -1,0 +1,151 @@
+"""``uav-morl across``: policies measured scenario by scenario — against K, the city and the battery — each beside
+Naive and the full-knowledge planner.
+
+For every scenario and every placement (held-out seeds from ``seed_base``) the policy's greedy front over W_test,
+Naive's and the planner's are computed on that placement alone; a row gives, over the placements, the mean and
+the standard deviation of the policy's hypervolume as a fraction of the planner's on the same placement, and of
+its data share at w = (1, 0) beside the planner's. A policy that does not answer for a scenario (a specialist away
+from its own, a generalist outside its family) is left out of that scenario's rows, with the reason.
+
+The scenarios: the base scenario with K in ``ks``, with each city of ``city_seeds`` (``uav-morl city --seed``),
+and with each battery of ``batteries``. Writes ``across.csv``, ``across.md`` and ``across.png`` (the ratio against
+each axis, a line a policy, the spread shaded).
+"""
+
+import csv
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from uav_morl.evaluation.fronts import EVAL_SEED_BASE, FrontReport, evaluate_preference_policy
+from uav_morl.learn.checkpoint import CheckpointMismatch
+from uav_morl.learn.policy import MosacPolicy
+from uav_morl.references.naive import evaluate_naive
+from uav_morl.references.planner import evaluate_planner
+from uav_morl.scenario import Scenario
+from uav_morl.sim.family import city_of_seed
+from uav_morl.sim.world import world_for
+
+KS = (3, 5, 6, 9, 10, 12, 16)
+CITY_SEEDS = (101, 102, 103)
+BATTERIES = (70.0, 90.0, 110.0, 130.0, 150.0)
+NAIVE = "Naive"
+
+
+@dataclass
+class Row:
+    axis: str                  # "K", "city seed" or "battery"
+    value: float
+    learner: str
+    hv_ratio: float            # mean over placements of HV(front) / HV(planner's front), same placement
+    hv_ratio_std: float
+    data_end: float            # mean data share at w = (1, 0) (Naive: at N = K)
+    data_end_std: float
+    planner_data_end: float
+    placements: int
+
+
+def scenarios(base: Scenario, ks=KS, city_seeds=CITY_SEEDS, batteries=BATTERIES) -> list[tuple[str, float, Scenario]]:
+    """The sweep: K, then the cities, then the batteries, one axis at a time from ``base``."""
+    out = [("K", float(k), base.replace(num_devices=int(k))) for k in ks]
+    out += [("city seed", float(s), base.replace(city_file=str(city_of_seed(int(s), (base.area_x, base.area_y)))))
+            for s in city_seeds]
+    out += [("battery", float(b), base.replace(battery_capacity=float(b))) for b in batteries]
+    return out
+
+
+def data_end(report: FrontReport) -> float:
+    """The data share at w = (1, 0); for Naive's rule family, its most data (N = K)."""
+    return report.ends()[0] if report.weights is not None else float(report.returns[:, 0].max())
+
+
+def across(policies: dict[str, str | Path], sweep: list[tuple[str, float, Scenario]], placements: int = 10,
+           seed_base: int = EVAL_SEED_BASE, log: Callable[[str], object] = print) -> tuple[list[Row], dict[str, str]]:
+    """Rows for every scenario of ``sweep`` and every policy (and Naive); the reasons a policy was left out."""
+    rows, skipped = [], {}
+    for axis, value, scenario in sweep:
+        world = world_for(scenario)
+        learners: dict[str, Callable] = {}
+        for name, path in policies.items():
+            try:
+                learners[name] = MosacPolicy.load(path, scenario, greedy=True).act_batch
+            except CheckpointMismatch as err:
+                skipped[f"{name} at {axis} {value:g}"] = str(err)
+        ratios: dict[str, list[float]] = {n: [] for n in [*learners, NAIVE]}
+        ends: dict[str, list[float]] = {n: [] for n in ratios}
+        planner_ends = []
+        for p in range(placements):
+            seed = seed_base + p
+            planner = evaluate_planner(world, placements=1, seed_base=seed)
+            hv = planner.metrics["hypervolume"]
+            planner_ends.append(data_end(planner))
+            reports = {n: evaluate_preference_policy(world, act, n, placements=1, seed_base=seed)
+                       for n, act in learners.items()}
+            reports[NAIVE] = evaluate_naive(world, placements=1, seed_base=seed)
+            for n, r in reports.items():
+                ratios[n].append(r.metrics["hypervolume"] / hv if hv > 0 else float("nan"))
+                ends[n].append(data_end(r))
+        for n in ratios:
+            rows.append(Row(axis, value, n, float(np.mean(ratios[n])), float(np.std(ratios[n])),
+                            float(np.mean(ends[n])), float(np.std(ends[n])), float(np.mean(planner_ends)),
+                            placements))
+        log(f"{axis} {value:g}: " + ", ".join(f"{r.learner} {r.hv_ratio:.1%} ± {r.hv_ratio_std:.1%}"
+                                               for r in rows if (r.axis, r.value) == (axis, value)))
+    return rows, skipped
+
+
+def write(out: str | Path, rows: list[Row], skipped: dict[str, str], title: str = "") -> list[Path]:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "across.csv", "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(asdict(rows[0])))
+        writer.writeheader()
+        writer.writerows(asdict(r) for r in rows)
+    lines = [f"# {title}" if title else "# Across scenarios", "",
+             "| axis | value | learner | HV / planner's | data at w = (1, 0) | planner's data | placements |",
+             "|---|---|---|---|---|---|---|"]
+    lines += [f"| {r.axis} | {r.value:g} | {r.learner} | {r.hv_ratio:.1%} ± {r.hv_ratio_std:.1%} | "
+              f"{r.data_end:.1%} ± {r.data_end_std:.1%} | {r.planner_data_end:.1%} | {r.placements} |" for r in rows]
+    if skipped:
+        lines += ["", "Left out:", ""] + [f"- {k}: {v}" for k, v in skipped.items()]
+    (out / "across.md").write_text("\n".join(lines) + "\n")
+    (out / "skipped.json").write_text(json.dumps(skipped, indent=1))
+    return [out / "across.csv", out / "across.md", _figure(out / "across.png", rows, title)]
+
+
+def _figure(path: Path, rows: list[Row], title: str) -> Path:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    axes_names = list(dict.fromkeys(r.axis for r in rows))
+    fig, axes = plt.subplots(1, len(axes_names), figsize=(4.2 * len(axes_names), 3.6), squeeze=False)
+    for ax, axis in zip(axes[0], axes_names):
+        for learner in dict.fromkeys(r.learner for r in rows):
+            mine = [r for r in rows if r.axis == axis and r.learner == learner]
+            if not mine:
+                continue
+            x = np.array([r.value for r in mine])
+            y, s = np.array([r.hv_ratio for r in mine]), np.array([r.hv_ratio_std for r in mine])
+            style = dict(linestyle="--", color="grey") if learner == NAIVE else {}
+            if axis == "city seed":
+                x = np.arange(len(mine))
+                ax.set_xticks(x, [f"{r.value:g}" for r in mine])
+            ax.plot(x, y, marker="o", label=learner, **style)
+            ax.fill_between(x, y - s, y + s, alpha=0.15, **({"color": "grey"} if learner == NAIVE else {}))
+        ax.axhline(1.0, color="black", linewidth=0.8)
+        ax.axhline(0.95, color="black", linewidth=0.6, linestyle=":")
+        ax.set_xlabel(axis)
+        ax.set_ylabel("hypervolume / planner's (same placement)")
+        ax.set_ylim(0.0, max([1.1] + [r.hv_ratio + r.hv_ratio_std + 0.05 for r in rows]))
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=8)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
