@@ -14,7 +14,7 @@ from typing import Any, Callable, Mapping, NamedTuple
 from uav_morl.evaluation.fronts import EVAL_SEED_BASE
 from uav_morl.learn.arithmetic import AUTO, PRECISIONS
 from uav_morl.learn.mosac import MosacHyperparameters
-from uav_morl.learn.networks import DEVICE_ORDERS
+from uav_morl.learn.networks import DEVICE_ORDERS, ENCODERS
 from uav_morl.ros_params import node_parameters
 
 TRAINER_NODE = "mosac_trainer"
@@ -32,6 +32,9 @@ class TrainConfig(MosacHyperparameters):
     """Run label (appears in logs and plots)."""
     scenario: str = "scenario.yaml"
     """Scenario parameter file, relative to this config's folder."""
+    family: str = ""
+    """A scenario family file (:mod:`uav_morl.sim.family`), relative to this config's folder: each mission's
+    scenario is drawn from it, and ``scenario`` is where the policy is evaluated. Empty: ``scenario`` alone."""
     seed: int = 0
     """Seeds networks, preferences, replay sampling and the training placements."""
     total_steps: int = 500_000
@@ -102,6 +105,12 @@ class TrainConfig(MosacHyperparameters):
             raise ConfigError("training parameter 'self_imitation_source' = 'planned' needs planned missions: "
                               f"guided_missions = {short(self.guided_missions)} and guided_planned = "
                               f"{short(self.guided_planned)} must both be positive")
+        if self.family and self.encoder == "mlp":
+            raise ConfigError(f"training parameter 'family' = {short(self.family)} needs a set function: encoder "
+                              f"'set' or 'pooled', not 'mlp' (the fixed layout reads one K)")
+        if self.family and (self.guided_missions > 0 or self.exploring_starts > 0):
+            raise ConfigError(f"training parameter 'family' = {short(self.family)} trains on the family's missions "
+                              f"alone: guided_missions and exploring_starts must be 0")
         if self.seed + self.num_envs >= EVAL_SEED_BASE:
             raise ConfigError(f"training parameter 'seed' = {self.seed} would reach the evaluation seeds "
                               f"({EVAL_SEED_BASE:,})")
@@ -208,11 +217,11 @@ RULES: dict[str, Rule] = {
     "critic_lr": POSITIVE, "actor_lr": POSITIVE, "alpha_lr": POSITIVE,
     "polyak": Rule("a number in (0, 1]", lambda v: _number(v) and 0 < v <= 1),
     "num_preferences": POSITIVE_INT, "initial_alpha": POSITIVE, "critic_layer_norm": BOOL,
-    "device_order": one_of(*DEVICE_ORDERS), "precision": one_of(*PRECISIONS), "compile_losses": BOOL,
+    "device_order": one_of(*DEVICE_ORDERS), "encoder": one_of(*ENCODERS), "precision": one_of(*PRECISIONS), "compile_losses": BOOL,
     "self_imitation": NON_NEGATIVE, "self_imitation_critic": NON_NEGATIVE,
     "actor_average": Rule("a number in [0, 1)", lambda v: _number(v) and 0 <= v < 1),
     # the trainer
-    "name": TEXT, "scenario": TEXT, "seed": NON_NEGATIVE_INT, "total_steps": POSITIVE_INT, "num_envs": POSITIVE_INT,
+    "name": TEXT, "scenario": TEXT, "family": TEXT, "seed": NON_NEGATIVE_INT, "total_steps": POSITIVE_INT, "num_envs": POSITIVE_INT,
     "warmup_steps": NON_NEGATIVE_INT, "exploring_starts": FRACTION, "guided_missions": FRACTION,
     "guided_planned": FRACTION, "guided_planned_random": FRACTION, "self_imitation_source": one_of("all", "planned"),
     "updates_per_step": POSITIVE, "batch_size": POSITIVE_INT, "buffer_size": POSITIVE_INT,
