@@ -21,7 +21,7 @@ from uav_morl.bags.reader import BagDamage, read_bag
 from uav_morl.bags.writer import BagWriter
 from msg_adapters import topics as tp
 from uav_morl.nodes.node import status_dict
-from uav_morl.runtime.dds import DdsParticipant
+from uav_morl.runtime.dds import DdsParticipant, matched_readers
 from messages_support import example_transition
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
@@ -102,7 +102,7 @@ def _recorder(tmp_path, domain, chunk_size):
     assert wait_until(lambda: any("uav_morl/recorder_node" in status_dict(m) for m in heard), 30,
                       lambda: heard.extend(x for x in status.take(N=16) if isinstance(x, tp.TOPICS[tp.STATUS].type)))
     writer = dds.writer(tp.UAV_POSE)
-    assert wait_until(lambda: len(writer.get_matched_subscriptions()) > 0, 10)
+    assert wait_until(lambda: matched_readers(writer) > 0, 10)
     time.sleep(0.5)                  # matched on our side; give the recorder's side the time to match us too
     return proc, path, dds
 

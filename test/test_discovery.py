@@ -107,3 +107,19 @@ def test_fast_dds_gets_the_short_announcement_unless_the_user_has_a_profile(monk
 def test_a_graph_passes_its_range_on_to_rclpy_nodes():
     assert d.graph_environment({})["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
     assert d.graph_environment({"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"})["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"
+
+
+def test_a_reader_matched_while_the_readers_are_counted_is_counted_again():
+    from uav_morl.runtime.dds import matched_readers
+
+    class Writer:                    # cyclonedds-python, when a reader matches between its two calls
+        calls = 0
+
+        def get_matched_subscriptions(self):
+            self.calls += 1
+            if self.calls < 3:
+                raise IndexError("invalid index")
+            return [11, 12]
+
+    writer = Writer()
+    assert matched_readers(writer) == 2 and writer.calls == 3

@@ -19,7 +19,7 @@ from msg_adapters.std_msgs import Float32MultiArray, MultiArrayLayout
 from msg_adapters.transition import parse_transition
 from msg_adapters import topics as tp
 from uav_morl.nodes.node import Node, status_dict
-from uav_morl.runtime.dds import DdsParticipant
+from uav_morl.runtime.dds import DdsParticipant, matched_readers
 from uav_morl.runtime.launcher import Graph
 
 PEERS = ["device_node", "scheduler_node", "policy_node", "test_listener"]
@@ -234,7 +234,7 @@ def test_f_a_plain_cyclonedds_participant_hears_the_pose_and_is_heard_on_prefere
         assert wait_until(lambda: len(heard) >= 3, 60, lambda: heard.extend(poses.take(N=64))), g.output()
         assert all(isinstance(p, PoseStamped) and p.pose.position.z == 60.0 and p.header.frame_id == "map"
                    for p in heard)
-        assert wait_until(lambda: len(writer.get_matched_subscriptions()) > 0, 10)
+        assert wait_until(lambda: matched_readers(writer) > 0, 10)
         writer.write(Float32MultiArray(MultiArrayLayout([MultiArrayDimension("objective", 2, 2)]), [1.0, 0.0]))
         assert wait_until(lambda: any(tr["preference"] == [1.0, 0.0] for tr in g.transitions), 20, g.poll), \
             g.output()

@@ -271,6 +271,21 @@ def _cmd_across(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_gaps(args: argparse.Namespace) -> int:
+    from uav_morl.drivers.gaps import gaps, write
+    from uav_morl.scenario import Scenario
+
+    result = gaps(args.checkpoint, Scenario.load(args.params), args.placements, args.seed_base, slack=args.slack)
+    ends, missed = result["data_end"], result["naive_points_missed"]
+    print(f"data at w = (1, 0): {ends['policy']:.1%} (planner {ends['planner']:.1%})")
+    for w, h in result["way_home"].items():
+        print(f"w = ({w}): {h['emptied']} of {args.placements} missions empty every buffer; {h['detours']} spend more "
+              f"than {args.slack:g} battery beyond the shortest route home (at most {h['most_extra']:g})")
+    print(f"placements whose own front misses a Naive point: {missed['placements']} of {args.placements}")
+    print(f"wrote {write(args.out, result)}")
+    return 0
+
+
 def _cmd_planner(args: argparse.Namespace) -> int:
     import csv
 
@@ -496,6 +511,18 @@ def build_parser() -> argparse.ArgumentParser:
     across_.add_argument("--seed-base", type=int, default=3_000_000, help="first placement seed")
     across_.add_argument("--out", required=True)
     across_.set_defaults(func=_cmd_across)
+
+    gaps_ = sub.add_parser("gaps", help="where a policy falls short: its data end beside the planner's, detours "
+                                        "home once the buffers are empty, placements whose front misses Naive")
+    gaps_.add_argument("--checkpoint", required=True, help="policy checkpoint (.pt)")
+    gaps_.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")
+    gaps_.add_argument("--placements", type=int, default=50, choices=range(1, 1001), metavar="P",
+                       help="held-out placements (1..1000)")
+    gaps_.add_argument("--seed-base", type=int, default=4_000_000, help="first placement seed")
+    gaps_.add_argument("--slack", type=_number(0.0), default=5.0, help="battery units beyond the shortest route "
+                                                                      "home that count as a detour")
+    gaps_.add_argument("--out", required=True, help="the result as JSON")
+    gaps_.set_defaults(func=_cmd_gaps)
 
     select = sub.add_parser("select", help="choose one policy among runs' snapshots on validation placements "
                                            "(battery and Naive constraints, then the data end, then hypervolume)")

@@ -356,6 +356,11 @@ class DdsProbe:
         return self.readers[topic]
 
     def matched(self, topic: str) -> int:
+        for _ in range(8):          # cyclonedds-python indexes past its list when a reader matches meanwhile
+            try:
+                return len(self.writer(topic).get_matched_subscriptions())
+            except IndexError:
+                continue
         return len(self.writer(topic).get_matched_subscriptions())
 
     def send(self, topic: str, cdr: bytes) -> bool:

@@ -41,6 +41,20 @@ from uav_morl.runtime.discovery import configure_cyclone, domain_id
 from uav_morl.runtime.log_format import console_line
 from msg_adapters.quoting import quote
 
+#: Times a count of matched readers is asked again when a reader matched during the asking (``DdsRuntime.matched``).
+MATCH_RETRIES = 8
+
+
+def matched_readers(writer: DataWriter) -> int:
+    """The readers matched to ``writer``. cyclonedds-python sizes its list by one call and fills it by a second, and
+    a reader matched in between makes it index past the list's end: then it is asked again."""
+    for _ in range(MATCH_RETRIES):
+        try:
+            return len(writer.get_matched_subscriptions())
+        except IndexError:
+            continue
+    return len(writer.get_matched_subscriptions())
+
 
 def _qos(topic: str, depth: int | None, writer: bool) -> Qos:
     """Reliable with infinite blocking; transient local where latched; keep last ``depth`` (None: keep all)."""
@@ -135,7 +149,7 @@ class DdsParticipant:
 
     def matched(self, topic: str) -> int:
         """Readers matched to this participant's writer of ``topic``."""
-        return len(self.writer(topic).get_matched_subscriptions())
+        return matched_readers(self.writer(topic))
 
     def flush(self, seconds: float = 1.0) -> None:
         """Wait until every reliable reader acknowledged what was written (before leaving)."""

@@ -15,7 +15,7 @@ from cyclonedds.util import duration
 from msg_adapters.conversions import parse_preference, preference_message
 from msg_adapters.quoting import quote
 from msg_adapters.topics import PREFERENCE, TOPICS
-from uav_morl.runtime.dds import DdsParticipant, domain_id
+from uav_morl.runtime.dds import DdsParticipant, domain_id, matched_readers
 
 
 def publish_preference(weights: list[float], wait: float = 5.0, out=None) -> int:
@@ -30,9 +30,9 @@ def publish_preference(weights: list[float], wait: float = 5.0, out=None) -> int
     p = DdsParticipant()    # a bad ROS_DOMAIN_ID or discovery range: DiscoveryError, one line, status 2
     writer = p.writer(PREFERENCE)
     deadline = time.monotonic() + wait
-    while not writer.get_matched_subscriptions() and time.monotonic() < deadline:
+    while not matched_readers(writer) and time.monotonic() < deadline:
         time.sleep(0.02)
-    readers = len(writer.get_matched_subscriptions())
+    readers = matched_readers(writer)
     if not readers:
         print(f"no subscriber of {PREFERENCE} on domain {domain_id()} within {wait:g} s; is the graph running "
               f"(same ROS_DOMAIN_ID)?", file=sys.stderr)
