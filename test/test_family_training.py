@@ -10,7 +10,7 @@ from uav_morl.drivers.training import trainer_for
 from uav_morl.learn.checkpoint import CheckpointMismatch
 from uav_morl.learn.policy import MosacPolicy
 from uav_morl.sim.family import Family
-from uav_morl.sim.world import world_for
+from uav_morl.sim.env import HarvestEnv
 
 ROOT = Path(__file__).resolve().parent.parent
 pytestmark = pytest.mark.learning
@@ -27,7 +27,7 @@ def family_run(tmp_path, tiny_config, scenario, family, **overrides):
 
 
 def test_a_family_run_learns_from_mixed_missions_and_its_policy_serves_any_member(tmp_path, tiny_config, scenario,
-                                                                                 family):
+                                                                                 world, family):
     trainer = family_run(tmp_path, tiny_config, scenario, family, total_steps=400, eval_every=400)
     trainer.run(show_progress=False)
     stored = trainer.buffer.obs[:trainer.buffer.size].numpy()
@@ -37,13 +37,12 @@ def test_a_family_run_learns_from_mixed_missions_and_its_policy_serves_any_membe
     for k, battery in ((3, 80.0), (10, 120.0), (16, 150.0)):
         member = scenario.replace(num_devices=k, battery_capacity=battery)
         policy = MosacPolicy.load(tmp_path / "policy.pt", member)
-        env_world = world_for(member)
-        obs = np.zeros((2, 4 + 6 * k), np.float32)
-        obs[:, 2] = 0.1
-        obs[:, 4 + 2::6] = 0.2                                                   # k devices, all present
-        mask = np.ones((2, 5), np.uint8)
-        actions = policy.act_batch(obs, mask, np.array([[1, 0], [0, 1]], np.float32))
-        assert actions.shape == (2,) and env_world.scenario.num_devices == k
+        env = HarvestEnv(world=world.under(member))                              # the member's own missions
+        for seed in (1_000_000, 1_000_001):
+            obs, info = env.reset(seed=seed)
+            assert obs.shape == (4 + 6 * k,)
+            for w in ((1.0, 0.0), (0.0, 1.0)):
+                assert info["action_mask"][policy.act(obs, info["action_mask"], w)] == 1       # a valid action
     with pytest.raises(CheckpointMismatch) as err:
         MosacPolicy.load(tmp_path / "policy.pt", scenario.replace(num_devices=17))
     assert str(err.value).endswith("scenario parameter 'num_devices' = 17 lies outside the family's range [1, 16]")

@@ -54,12 +54,17 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return run_demo(args.out, args.policy, args.seed, args.switch_step, args.placements, make_console())
 
 
+def _beside_config(config_path: Path, name: str) -> Path:
+    """A file a training config names (its scenario, its family), relative to the config's folder."""
+    path = Path(name)
+    return path if path.is_absolute() else config_path.parent / path
+
+
 def _scenario_of_config(config_path: Path, cfg):
-    """The scenario a training config names, relative to the config's folder."""
+    """The scenario a training config names."""
     from uav_morl.scenario import Scenario
 
-    path = Path(cfg.scenario)
-    return Scenario.load(path if path.is_absolute() else config_path.parent / path)
+    return Scenario.load(_beside_config(config_path, cfg.scenario))
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
@@ -76,11 +81,11 @@ def _cmd_train(args: argparse.Namespace) -> int:
     scenario = _scenario_of_config(config_path, cfg)
     family = None
     if cfg.family:
-        from uav_morl.sim.family import Family
-        family = Family.load(Path(cfg.family) if Path(cfg.family).is_absolute() else config_path.parent / cfg.family)
         if args.from_bags:
             print(f"training parameter 'family' = {cfg.family!r}: a family trains online only", file=sys.stderr)
             return 2
+        from uav_morl.sim.family import Family
+        family = Family.load(_beside_config(config_path, cfg.family))
     if args.from_bags and (Path(args.out) / "metrics.csv").exists():
         print(f"{args.out} already holds a run; offline training does not resume (the replay is rebuilt from "
               f"the bags): use a new --out", file=sys.stderr)

@@ -66,8 +66,9 @@ def across(policies: dict[str, str | Path], sweep: list[tuple[str, float, Scenar
            seed_base: int = EVAL_SEED_BASE, log: Callable[[str], object] = print) -> tuple[list[Row], dict[str, str]]:
     """Rows for every scenario of ``sweep`` and every policy (and Naive); the reasons a policy was left out."""
     rows, skipped = [], {}
+    first = world_for(sweep[0][2])
     for axis, value, scenario in sweep:
-        world = world_for(scenario)
+        world = first.under(scenario)             # the same city's tables, not loaded again for another K or b0
         learners: dict[str, Callable] = {}
         for name, path in policies.items():
             try:

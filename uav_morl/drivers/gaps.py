@@ -22,6 +22,7 @@ from uav_morl.references.naive import evaluate_naive
 from uav_morl.references.planner import evaluate_planner
 from uav_morl.scenario import Scenario
 from uav_morl.sim.env import HarvestEnv
+from uav_morl.sim.uav import battery_to_destination
 from uav_morl.sim.world import world_for
 
 PREFERENCES = ((1.0, 0.0), (0.8, 0.2), (0.5, 0.5))
@@ -36,8 +37,8 @@ def way_home(env: HarvestEnv, act, seed: int) -> dict | None:
     done = False
     while not done:
         if emptied_at is None and not env.remaining_data().any():
-            (i, j), (fi, fj) = (round(c / s.step_length) for c in env.uav_xy), s.destination_index
-            emptied_at = (env.battery, s.move_cost * (abs(i - fi) + abs(j - fj)))
+            emptied_at = (env.battery, battery_to_destination(*s.lattice_index(env.uav_xy), *s.destination_index,
+                                                              s.move_cost))
         obs, _, terminated, truncated, info = env.step(int(act(obs, info["action_mask"])))
         done = terminated or truncated
     if emptied_at is None and not env.remaining_data().any():      # the last slot emptied it
@@ -55,10 +56,12 @@ def gaps(checkpoint: str | Path, scenario: Scenario, placements: int, seed_base:
     seeds = list(range(seed_base, seed_base + placements))
     env = HarvestEnv(world=world)
     out: dict = {"checkpoint": str(checkpoint), "placements": placements, "seed_base": seed_base, "slack": slack}
-    # the data end
-    mine = evaluate_preference_policy(world, policy.act_batch, "policy", placements=placements, seed_base=seed_base)
+    # the policy's front placement by placement: its data end (averaged, as one evaluation of them all would) and,
+    # below, Naive's points it misses
+    fronts = [evaluate_preference_policy(world, policy.act_batch, "policy", placements=1, seed_base=seed)
+              for seed in seeds]
     planner = evaluate_planner(world, placements=placements, seed_base=seed_base)
-    out["data_end"] = {"policy": mine.ends()[0], "planner": planner.ends()[0]}
+    out["data_end"] = {"policy": float(np.mean([r.ends()[0] for r in fronts])), "planner": planner.ends()[0]}
     # the way home
     homes = {}
     for w in preferences:
@@ -70,12 +73,8 @@ def gaps(checkpoint: str | Path, scenario: Scenario, placements: int, seed_base:
                                        "mean_extra": float(np.mean(extra)) if extra else 0.0}
     out["way_home"] = homes
     # Naive's points, placement by placement
-    missed = []
-    for seed in seeds:
-        front = evaluate_preference_policy(world, policy.act_batch, "policy", placements=1, seed_base=seed).front()
-        naive = evaluate_naive(world, placements=1, seed_base=seed).returns
-        if not covered(front, naive).all():
-            missed.append(seed)
+    missed = [seed for seed, report in zip(seeds, fronts)
+              if not covered(report.front(), evaluate_naive(world, placements=1, seed_base=seed).returns).all()]
     out["naive_points_missed"] = {"placements": len(missed), "seeds": missed}
     return out
 

@@ -20,6 +20,17 @@ ENCODERS = ("mlp", "set", "pooled")
 the set functions of :mod:`uav_morl.learn.set_encoder`, for any number of devices."""
 
 
+DISTANCE, DATA_LEFT = 2, 3
+"""Entries of a device block: its distance (≥ h / L > 0 for a device, 0 in the zero block of an absent one, a mission
+of fewer devices than its batch's widest) and the data left in its buffer."""
+
+
+def device_tokens(obs: torch.Tensor) -> torch.Tensor:
+    """The observation's device blocks, (…, K, 6)."""
+    k = (obs.shape[-1] - UAV_FEATURES) // DEVICE_FEATURES
+    return obs[..., UAV_FEATURES:].reshape(*obs.shape[:-1], k, DEVICE_FEATURES)
+
+
 def network_input(obs: torch.Tensor, device_order: str) -> torch.Tensor:
     """What the MLPs read: the observation, its devices nearest first with ``device_order: nearest``."""
     return nearest_first(obs) if device_order == "nearest" else obs
@@ -34,9 +45,8 @@ def nearest_first(obs: torch.Tensor) -> torch.Tensor:
     devices become one, instead of each having to be learnt from the placements seen in training. The observation
     itself (and every topic and bag) keeps the fixed order of DESIGN §2.
     """
-    k = (obs.shape[-1] - UAV_FEATURES) // DEVICE_FEATURES
-    devices = obs[..., UAV_FEATURES:].reshape(*obs.shape[:-1], k, DEVICE_FEATURES)
-    key = devices[..., 2] + 10.0 * (devices[..., 3] <= 0)       # distance; empty devices after all others
+    devices = device_tokens(obs)
+    key = devices[..., DISTANCE] + 10.0 * (devices[..., DATA_LEFT] <= 0)       # distance; empty devices after all
     order = key.argsort(dim=-1, stable=True).unsqueeze(-1).expand_as(devices)
     return torch.cat([obs[..., :UAV_FEATURES], devices.gather(-2, order).flatten(-2)], dim=-1)
 

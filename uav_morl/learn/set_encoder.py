@@ -20,12 +20,7 @@ import math
 import torch
 from torch import nn
 
-from uav_morl.learn.networks import DEVICE_FEATURES, UAV_FEATURES, linear
-
-
-DISTANCE = 2
-"""A device block's distance entry: ≥ h / L > 0 for a device, 0 in the zero block of an absent one (a mission of
-fewer devices than the batch's widest, :class:`uav_morl.sim.transition.Rows`)."""
+from uav_morl.learn.networks import DEVICE_FEATURES, DISTANCE, UAV_FEATURES, device_tokens, linear
 
 
 def present_devices(obs: torch.Tensor) -> torch.Tensor:
@@ -36,12 +31,6 @@ def present_devices(obs: torch.Tensor) -> torch.Tensor:
 def set_function(encoder: str) -> type:
     """The class of an ``encoder`` other than the fixed-layout ``mlp``."""
     return {"set": SetEncoder, "pooled": PooledDevices}[encoder]
-
-
-def device_tokens(obs: torch.Tensor) -> torch.Tensor:
-    """The observation's device blocks, (…, K, 6)."""
-    k = (obs.shape[-1] - UAV_FEATURES) // DEVICE_FEATURES
-    return obs[..., UAV_FEATURES:].reshape(*obs.shape[:-1], k, DEVICE_FEATURES)
 
 
 class AttentionBlock(nn.Module):

@@ -101,7 +101,8 @@ def fly_from(world: World, state: dict, plan_list: list[tuple[int, ...]], points
     batch.reset(seed=0)
     for name, value in state.items():
         getattr(batch.state, name)[...] = value
-    begin(np.arange(n, dtype=np.int64), *batch.state.arrays(), world.los, world.physics, batch.obs, batch.mask)
+    begin(np.arange(n, dtype=np.int64), *batch.state.arrays(), batch.los_tables, world.physics, *batch.rows,
+          batch.obs, batch.mask)
     follower = PlanFollower.for_plans(world.scenario, plan_list, points, left=state["remaining"])
     obs, mask = batch.obs.copy(), batch.mask.copy()
     result = np.zeros((n, 2))

@@ -30,7 +30,7 @@ from uav_morl.sim.env import resolve_scenario
 from uav_morl.sim.observation import observation_size
 from uav_morl.sim.devices import draw_placement
 from uav_morl.sim.family import Family, Mission
-from uav_morl.sim.transition import BatchState, Physics, Rows, advance_rows, begin_rows
+from uav_morl.sim.transition import BatchState, Rows, advance, begin
 from uav_morl.sim.uav import NUM_ACTIONS
 from uav_morl.sim.world import World, world_for
 
@@ -58,7 +58,7 @@ class HarvestBatch:
         n, k, s = int(num_envs), self.scenario.num_devices, self.scenario
         self.num_envs = n
         self.los_tables = _stacked([w.los for w in self.cities])
-        self.rows = Rows.alike(n, Physics.from_scenario(s), k)
+        self.rows = Rows.alike(n, self.world.physics, k)
         s_mission = Mission(k, s.battery_capacity, s.initial_data, s.start_index, s.destination_index, 0)
         self.missions: list[Mission] = [s_mission] * n      # each row's scenario (a family's draws)
         self.state = BatchState.empty(n, k, s.max_steps)
@@ -113,8 +113,8 @@ class HarvestBatch:
                 if self._rngs[e].random() < self.exploring_starts:
                     self._random_start(e)
         self._episode[which] = 0.0
-        begin_rows(which.astype(np.int64), *st.arrays(), self.los_tables, self.world.physics, *self.rows, self.obs,
-                   self.mask)
+        begin(which.astype(np.int64), *st.arrays(), self.los_tables, self.world.physics, *self.rows, self.obs,
+              self.mask)
 
     def _draw_mission(self, e: int) -> None:
         """Row ``e``'s next mission: a scenario of the family, then its placement and draws, as a single
@@ -129,11 +129,15 @@ class HarvestBatch:
         st.device_xy[e, :k] = world.free_xy[cells]
         st.shadowing[e] = 0.0
         st.shadowing[e, :, :k] = rng.standard_normal((self.scenario.max_steps + 1, k))
+        self._set_row(e, m)
+
+    def _set_row(self, e: int, m: Mission) -> None:
+        """Row ``e`` of :class:`Rows`, what the compiled core reads of the mission ``m``."""
         r = self.rows
         r.destination[e] = m.destination
-        r.battery_capacity[e], r.initial_data[e], r.total_data[e] = m.battery_capacity, m.initial_data, \
-            k * m.initial_data
-        r.devices[e], r.city[e] = k, m.city
+        r.battery_capacity[e], r.initial_data[e] = m.battery_capacity, m.initial_data
+        r.total_data[e] = m.num_devices * m.initial_data
+        r.devices[e], r.city[e] = m.num_devices, m.city
 
     def _random_start(self, e: int) -> None:
         st, s, m, rng = self.state, self.scenario, self.missions[e], self._rngs[e]
@@ -157,7 +161,6 @@ class HarvestBatch:
         return {"arrays": {name: getattr(self.state, name).copy() for name in self.STATE_FIELDS},
                 "rngs": [g.bit_generator.state for g in self._rngs], "episode": self._episode.copy(),
                 "obs": self.obs.copy(), "mask": self.mask.copy(), "exploring": self.exploring.copy(),
-                "rows": {name: getattr(self.rows, name).copy() for name in Rows._fields},
                 "missions": [[m.num_devices, m.battery_capacity, m.initial_data, *m.start, *m.destination, m.city]
                              for m in self.missions]}
 
@@ -172,20 +175,20 @@ class HarvestBatch:
         self.mask[...] = np.asarray(state["mask"])
         if "exploring" in state:
             self.exploring[...] = np.asarray(state["exploring"])
-        if "rows" in state:
-            for name in Rows._fields:
-                getattr(self.rows, name)[...] = np.asarray(state["rows"][name])
+        if "missions" in state:           # the rows the core reads follow from the missions
             self.missions = [Mission(int(k), float(b), float(d), (int(si), int(sj)), (int(fi), int(fj)), int(c))
                              for k, b, d, si, sj, fi, fj, c in state["missions"]]
+            for e, m in enumerate(self.missions):
+                self._set_row(e, m)
 
     def step(self, actions: np.ndarray):
         """Advance every scenario one slot. Returns ``obs, reward (N, 2) float32, terminated, truncated, info``."""
         actions = np.asarray(actions, dtype=np.int64)
         if actions.shape != (self.num_envs,):
             raise ValueError(f"actions must have shape ({self.num_envs},), got {actions.shape}")
-        advance_rows(actions, *self.state.arrays(), self.los_tables, self.world.physics, *self.rows, self.obs,
-                     self.mask, self._reward, self._terminated, self._truncated, self._collected, self._energy,
-                     self._granted, self._applied, self._refused)
+        advance(actions, *self.state.arrays(), self.los_tables, self.world.physics, *self.rows, self.obs, self.mask,
+                self._reward, self._terminated, self._truncated, self._collected, self._energy, self._granted,
+                self._applied, self._refused)
         self._episode[:, 0] += self._collected
         self._episode[:, 1] += self._energy
         self._episode[:, 2] += 1.0

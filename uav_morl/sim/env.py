@@ -10,7 +10,7 @@ from gymnasium import spaces
 from uav_morl.scenario import Scenario
 from uav_morl.sim.devices import placement_from_positions
 from uav_morl.sim.observation import observation_bounds, observation_size
-from uav_morl.sim.transition import BatchState, advance, begin
+from uav_morl.sim.transition import BatchState, Rows, advance, begin
 from uav_morl.sim.uav import NUM_ACTIONS
 from uav_morl.sim.city import CELL
 from uav_morl.sim.world import World, world_for
@@ -78,6 +78,8 @@ class HarvestEnv(gym.Env):
         self._action = np.zeros(1, np.int64)              # the action asked for
         self._ints = np.zeros((2, 1), np.int64)           # granted device, action applied (after refusal)
         self._all = np.zeros(1, np.int64)
+        self._tables = self.world.los[None]                # the compiled core's stacked LoS tables: this one
+        self._rows = Rows.alike(1, self.world.physics, k)
         self._path: list[tuple[int, int]] = []
         self._totals = np.zeros(3)                        # data, battery used, steps
         self._needs_reset = True
@@ -99,7 +101,7 @@ class HarvestEnv(gym.Env):
         st.device_cell[0] = cells
         st.device_xy[0] = self.world.free_xy[cells]
         st.shadowing[0] = shadowing
-        begin(self._all, *st.arrays(), self.world.los, self.world.physics, self._obs, self._mask)
+        begin(self._all, *st.arrays(), self._tables, self.world.physics, *self._rows, self._obs, self._mask)
         self._path = [tuple(st.position[0])]
         self._totals[:] = 0.0
         self._needs_reset = False
@@ -109,8 +111,8 @@ class HarvestEnv(gym.Env):
         if self._needs_reset:
             raise RuntimeError("step() called before reset() or after the episode ended")
         self._action[0] = int(action)
-        advance(self._action, *self._state.arrays(), self.world.los, self.world.physics, self._obs, self._mask,
-                self._reward, self._flags[0], self._flags[1], self._amounts[0], self._amounts[1],
+        advance(self._action, *self._state.arrays(), self._tables, self.world.physics, *self._rows, self._obs,
+                self._mask, self._reward, self._flags[0], self._flags[1], self._amounts[0], self._amounts[1],
                 self._ints[0], self._ints[1], self._flags[2])
         terminated, truncated = bool(self._flags[0, 0]), bool(self._flags[1, 0])
         collected, energy = float(self._amounts[0, 0]), float(self._amounts[1, 0])

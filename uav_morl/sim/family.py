@@ -24,6 +24,7 @@ which is what a checkpoint's family answers to a scenario it was not trained for
 """
 
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -32,7 +33,7 @@ import numpy as np
 
 from msg_adapters.quoting import quote
 from uav_morl.ros_params import node_parameters
-from uav_morl.scenario import DEFAULT_SCENARIO_FILE, Scenario, ScenarioError, city_digest
+from uav_morl.scenario import DEFAULT_SCENARIO_FILE, Scenario, ScenarioError, _is_number, city_digest
 from uav_morl.sim.city import CELL, City, CityFileError
 from uav_morl.sim.line_of_sight import _cache_dir
 
@@ -111,9 +112,7 @@ class Family:
             destination = self.destinations[int(rng.integers(len(self.destinations)))]
             if start != destination:
                 break
-        step = self.base.step_length
-        return Mission(k, battery, data, (round(start[0] / step), round(start[1] / step)),
-                       (round(destination[0] / step), round(destination[1] / step)),
+        return Mission(k, battery, data, self.base.lattice_index(start), self.base.lattice_index(destination),
                        int(rng.integers(len(self.city_files))))
 
     def scenario(self, mission: "Mission") -> Scenario:
@@ -170,16 +169,15 @@ class Family:
         destinations = _points_of("destinations", values.get("destinations", list(base.destination)))
         cities = _cities(values, base, base_dir)
         family = cls(base, ranges["num_devices"], ranges["battery_capacity"], ranges["initial_data"], starts,
-                     destinations, cities)
-        family._check(values)
+                     destinations, tuple(cities))
+        family._check(cities)
         return family
 
-    def _check(self, values: dict[str, Any]) -> None:
+    def _check(self, cities: dict[str, City]) -> None:
         if not any(s != d for s in self.starts for d in self.destinations):
             raise FamilyError(f"family parameters 'starts' = {_points(self.starts)} and 'destinations' = "
                               f"{_points(self.destinations)} leave no start apart from its destination")
-        for city_file in self.city_files:
-            city = City.load(city_file)
+        for city_file, city in cities.items():
             if city.extent != (self.base.area_x, self.base.area_y):
                 raise FamilyError(f"family city {quote(city_file)} covers {city.extent} m, not the scenario's "
                                   f"area ({self.base.area_x:g}, {self.base.area_y:g}) m")
@@ -234,7 +232,8 @@ def _points_of(key: str, value: Any) -> tuple[tuple[float, float], ...]:
     return tuple(dict.fromkeys((float(value[i]), float(value[i + 1])) for i in range(0, len(value), 2)))
 
 
-def _cities(values: dict[str, Any], base: Scenario, base_dir: Path) -> tuple[str, ...]:
+def _cities(values: dict[str, Any], base: Scenario, base_dir: Path) -> dict[str, City]:
+    """The family's cities by absolute path, each loaded once (a file that is not a city is refused here)."""
     files = values.get("city_files", [] if "city_seeds" in values else [str(base.city_path)])
     seeds = values.get("city_seeds", [])
     if not isinstance(files, (list, tuple)) or not all(isinstance(f, str) and f for f in files):
@@ -252,14 +251,15 @@ def _cities(values: dict[str, Any], base: Scenario, base_dir: Path) -> tuple[str
         path = _resolve(f, base_dir)
         if not path.exists():
             raise FamilyError(f"family parameter 'city_files': {quote(f)} not found (at {path})")
+        paths.append(path.resolve())
+    paths += [city_of_seed(int(seed), (base.area_x, base.area_y)) for seed in seeds]
+    cities = {}
+    for path in dict.fromkeys(paths):
         try:
-            City.load(path)
+            cities[str(path)] = City.load(path)
         except CityFileError as err:
             raise FamilyError(f"family parameter 'city_files': {err}") from None
-        paths.append(str(path.resolve()))
-    for seed in seeds:
-        paths.append(str(city_of_seed(int(seed), (base.area_x, base.area_y))))
-    return tuple(dict.fromkeys(paths))
+    return cities
 
 
 def city_key(path: Path) -> str:
@@ -272,7 +272,7 @@ def city_of_seed(seed: int, area: tuple[float, float]) -> Path:
     path = _cache_dir() / f"city-seed{seed}-{area[0]:g}x{area[1]:g}.npz"
     if not path.exists():
         path.parent.mkdir(parents=True, exist_ok=True)
-        partial = path.with_suffix(f".{np.random.default_rng().integers(1 << 30)}.partial.npz")
+        partial = path.with_suffix(f".{os.getpid()}.partial.npz")           # a parallel writer's is its own
         City.generate(seed, area).save(partial)
         partial.replace(path)
     return path
@@ -288,7 +288,3 @@ def _height_at(city: City, x: float, y: float) -> float:
 
 def _points(points) -> str:
     return "[" + ", ".join(f"({x:g}, {y:g})" for x, y in points) + "]"
-
-
-def _is_number(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)

@@ -134,18 +134,11 @@ def _observe(e, position, battery, remaining, device_xy, snr, obs_out, mask_out,
 
 
 @numba.njit(cache=True)
-def begin(which, position, battery, remaining, step, device_cell, device_xy, shadowing, snr, los, los_table,
-          ph, obs_out, mask_out):
-    """Draw the first slot's channel and write the observation and mask of the envs in ``which`` (one scenario)."""
-    n, k = position.shape[0], device_cell.shape[1]
-    begin_rows(which, position, battery, remaining, step, device_cell, device_xy, shadowing, snr, los,
-               los_table.reshape((1,) + los_table.shape), ph, *_alike(n, k, ph), obs_out, mask_out)
-
-
-@numba.njit(cache=True)
-def begin_rows(which, position, battery, remaining, step, device_cell, device_xy, shadowing, snr, los, los_tables,
-               ph, destination, battery_capacity, initial_data, total_data, devices, city, obs_out, mask_out):
-    """:func:`begin` where the rows' missions differ (:class:`Rows`; ``los_tables`` stacked, one per city)."""
+def begin(which, position, battery, remaining, step, device_cell, device_xy, shadowing, snr, los, los_tables, ph,
+          destination, battery_capacity, initial_data, total_data, devices, city, obs_out, mask_out):
+    """Draw the first slot's channel and write the observation and mask of the envs in ``which``: the scenario's
+    constants in ``ph``, what may differ between rows in :class:`Rows` (unpacked), the cities' LoS tables stacked
+    (one scenario: its table as ``table[None]``)."""
     for e in which:
         channel_into(e, position, step, device_cell, device_xy, shadowing, snr, los, los_tables[city[e]], ph,
                      devices[e])
@@ -163,23 +156,12 @@ def _alike(n, k, ph):
 
 
 @numba.njit(cache=True)
-def advance(actions, position, battery, remaining, step, device_cell, device_xy, shadowing, snr, los, los_table,
-            ph, obs_out, mask_out, reward_out, terminated_out, truncated_out, collected_out, energy_out,
-            granted_out, applied_out, refused_out):
-    """One slot for every env: collect, move, draw the next channel, observe. ``mask_out`` must hold the masks
-    of the current observations on entry; it holds those of the next ones on exit."""
-    n, k = position.shape[0], device_cell.shape[1]
-    advance_rows(actions, position, battery, remaining, step, device_cell, device_xy, shadowing, snr, los,
-                 los_table.reshape((1,) + los_table.shape), ph, *_alike(n, k, ph), obs_out, mask_out, reward_out,
-                 terminated_out, truncated_out, collected_out, energy_out, granted_out, applied_out, refused_out)
-
-
-@numba.njit(cache=True)
-def advance_rows(actions, position, battery, remaining, step, device_cell, device_xy, shadowing, snr, los,
-                 los_tables, ph, destination, battery_capacity, initial_data, total_data, devices, city, obs_out,
-                 mask_out, reward_out, terminated_out, truncated_out, collected_out, energy_out, granted_out,
-                 applied_out, refused_out):
-    """:func:`advance` where the rows' missions differ (:class:`Rows`; ``los_tables`` stacked, one per city)."""
+def advance(actions, position, battery, remaining, step, device_cell, device_xy, shadowing, snr, los, los_tables, ph,
+            destination, battery_capacity, initial_data, total_data, devices, city, obs_out, mask_out, reward_out,
+            terminated_out, truncated_out, collected_out, energy_out, granted_out, applied_out, refused_out):
+    """One slot for every env: collect, move, draw the next channel, observe (arguments as :func:`begin`'s).
+    ``mask_out`` must hold the masks of the current observations on entry; it holds those of the next ones on
+    exit."""
     for e in range(actions.shape[0]):
         i, j = position[e, 0], position[e, 1]
         fi, fj = destination[e, 0], destination[e, 1]
