@@ -22,6 +22,7 @@ is closed and its report logged, exit status 0.
 import array
 import importlib
 import os
+import signal
 import sys
 import time
 import traceback
@@ -39,6 +40,8 @@ from uav_morl.runtime.discovery import configure_fastdds
 from uav_morl.runtime.log_format import console_line
 
 DRAIN_SECONDS = 1.0                 # after the node is finished, what has arrived is still handled (a recorder's)
+QUIET_SECONDS, LOSSLESS_DRAIN_SECONDS = 0.5, 10.0   # a lossless node drains until nothing came for QUIET_SECONDS
+WAKE_SECONDS = 0.5                  # how soon the spin loop sees a stop asked by a signal
 
 
 def ros_message_class(idl_type: type):
@@ -49,9 +52,12 @@ def ros_message_class(idl_type: type):
 
 @contextmanager
 def ros_context(args: list[str]):
-    """``with rclpy.init(args=...)`` of later distributions (Jazzy's ``init`` returns nothing to enter)."""
+    """``with rclpy.init(args=...)`` of later distributions (Jazzy's ``init`` returns nothing to enter), without
+    rclpy's signal handlers: they shut the context down at once, and a recorder then loses the samples it has not
+    taken yet. The runtime answers Ctrl-C and SIGTERM itself (:meth:`RclpyRuntime.stop`)."""
     import rclpy
-    rclpy.init(args=args)
+    from rclpy.signals import SignalHandlerOptions
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     try:
         yield
     finally:
@@ -144,7 +150,9 @@ class RclpyRuntime:
         self.ros, self.node = ros, node
         self.logger = ros.get_logger()
         self.done = Future()
+        self.stopping = False
         self.last_message = 0.0
+        self.drain_from = 0.0            # a stop starts a drain's quiet period afresh
 
         def qos(topic, depth):              # the DDS runtime's rule (msg_adapters.topics), in rclpy's terms
             return QoSProfile(history=HistoryPolicy.KEEP_ALL if depth is None else HistoryPolicy.KEEP_LAST,
@@ -208,6 +216,11 @@ class RclpyRuntime:
             self._tick()
         return callback
 
+    def stop(self, *_signal) -> None:
+        """Ctrl-C or SIGTERM: the spin loop ends at its next wake-up, what has arrived is handled, then it leaves."""
+        self.stopping = True
+        self.drain_from = time.monotonic()
+
     def _on_timer(self):
         self._tick()
 
@@ -263,11 +276,14 @@ class RclpyRuntime:
         import rclpy
         self.node.start(self)
         self._tick()
-        while rclpy.ok() and not self.done.done():
-            # bounded: this rclpy's EventsExecutor spins without end (and at full CPU) when given no timeout
-            executor.spin_until_future_complete(self.done, timeout_sec=60.0)
-        end = time.monotonic() + DRAIN_SECONDS
-        while time.monotonic() < end and time.monotonic() - self.last_message < 0.1:
+        while rclpy.ok() and not self.done.done() and not self.stopping:
+            # bounded: this rclpy's EventsExecutor spins without end (and at full CPU) when given no timeout; and
+            # short, so that a stop asked by a signal is seen within WAKE_SECONDS
+            executor.spin_until_future_complete(self.done, timeout_sec=WAKE_SECONDS)
+        lossless = self.node.lossless
+        end = time.monotonic() + (LOSSLESS_DRAIN_SECONDS if lossless else DRAIN_SECONDS)
+        quiet = QUIET_SECONDS if lossless else 0.1
+        while time.monotonic() < end and time.monotonic() - max(self.last_message, self.drain_from) < quiet:
             executor.spin_once(timeout_sec=0.05)
         end = time.monotonic() + 1.0
         for p in self.publishers.values():          # one second for all: a reader that has left never acks
@@ -326,6 +342,8 @@ def run_with_rclpy(name: str, argv: list[str]) -> int:
         node_name = ros.get_name()
         executor = make_executor()
         executor.add_node(ros)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, runtime.stop)
         try:
             runtime.spin(executor)
         except (KeyboardInterrupt, ExternalShutdownException):
