@@ -78,3 +78,35 @@ def test_compare_trains_mosac_and_a_baseline_and_reports_a_failing_trial_by_name
     records = {r.spec.name: r for r in read_trials(tmp_path / "failing")}
     assert records["broken seed 0"].state == "failed" and "not valid YAML" in records["broken seed 0"].error
     assert records["tiny seed 0"].state == "finished" and [r["step"] for r in records["tiny seed 0"].rows] == [120]
+
+
+def test_a_finished_trial_run_again_stands_for_it_and_the_first_run_is_named(tmp_path, tiny_config, world):
+    from uav_morl import UserError
+
+    config = write_config(tmp_path / "tiny.yaml", tiny_config, total_steps=240)
+    args = dict(world=world, algorithms=[str(config)], steps=240, seeds=[0, 1], eval_every=120, placements=1,
+                out=tmp_path / "out", params_dir=ROOT / "params", planner=False, log=lambda *a: None,
+                show_progress=False)
+    first = compare(**args)
+    out = tmp_path / "out"
+    with pytest.raises(UserError, match="--rerun tiny:7: no such trial in .*; its trials are tiny:0, tiny:1"):
+        compare(**args, rerun=[("tiny", 7)])
+    with pytest.raises(UserError, match="--rerun runs trials and --report runs none"):
+        compare(**args, rerun=[("tiny", 1)], report_only=True)
+    assert not (out / "reruns").exists()                     # refused before anything ran
+
+    again = compare(**args, rerun=[("tiny", 1)])
+    assert again["replaced"] == ["tiny seed 1"] and first["replaced"] == []
+    rows = list(csv.DictReader(open(out / "reruns" / "1" / "runs" / "tiny" / "seed1" / "metrics.csv")))
+    earlier = list(csv.DictReader(open(out / "runs" / "tiny" / "seed1" / "metrics.csv")))   # stays on disk
+    assert [int(r["step"]) for r in rows] == [120, 240]        # the rerun's own run, from scratch: the same
+    assert [r["greedy_eum"] for r in rows] == [r["greedy_eum"] for r in earlier]   # evaluations as the first
+    curves = list(csv.DictReader(open(out / "curves.csv")))
+    assert sorted((r["seed"], r["step"]) for r in curves) == [("0", "120"), ("0", "240"), ("1", "120"), ("1", "240")]
+    table = (out / "table.md").read_text()
+    assert "Run again (the earlier run is not in the table): tiny seed 1, first run at step 240" in table
+    # a restore afterwards has nothing left to run, and the rerun still stands for the trial
+    restored = compare(**args, restore=True)
+    assert restored["replaced"] == ["tiny seed 1"] and (out / "table.md").read_text().split("\n")[1:] == \
+        table.split("\n")[1:]
+    assert not (out / "reruns" / "2").exists()

@@ -49,3 +49,10 @@ def test_the_command_line_refuses_a_seed_list_that_does_not_parse(seeds, message
     done = subprocess.run([sys.executable, "-m", "uav_morl.cli", "compare", "--seeds", seeds], capture_output=True,
                           text=True, timeout=60)
     assert done.returncode == 2 and message in done.stderr and "Traceback" not in done.stderr
+
+
+@pytest.mark.parametrize("trial", ["envelope", "envelope:x", ":1"])
+def test_the_command_line_refuses_a_rerun_that_names_no_trial(trial):
+    done = subprocess.run([sys.executable, "-m", "uav_morl.cli", "compare", "--rerun", trial], capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 2 and "a trial as LEARNER:SEED" in done.stderr and "Traceback" not in done.stderr

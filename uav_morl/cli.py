@@ -174,7 +174,7 @@ def _fill_comparison_options(args: argparse.Namespace) -> None:
 
     from uav_morl.drivers.compare import ALGORITHMS, DEFAULT_ALGORITHMS, SPEC_FILE
     saved_path = Path(args.out) / SPEC_FILE
-    if (args.restore or args.report) and saved_path.exists():
+    if (args.restore or args.report or args.rerun) and saved_path.exists():
         saved = json.loads(saved_path.read_text())
         seconds = lambda key: None if saved.get(key) is None else saved[key] / 60.0      # noqa: E731
         taken = {"algorithms": [key if key in ALGORITHMS else path for key, path in saved["learners"].items()],
@@ -204,7 +204,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
                       show_progress=not args.quiet, seconds=minutes(args.minutes),
                       eval_seconds=minutes(args.eval_minutes), threads=args.threads, address=args.address,
                       concurrency=args.concurrency, restore=args.restore, scenario_file=args.params,
-                      report_only=args.report)
+                      report_only=args.report, rerun=args.rerun)
     console.print((Path(args.out) / "table.md").read_text())
     console.print(f"{args.command}: {summary['wall_s'] / 60:.1f} min; wrote {args.out}/table.md, table.csv, curves.csv, "
                   f"fronts.csv, fig1_learning_curves.png, fig2_fronts.png")
@@ -444,6 +444,14 @@ def _seeds(text: str) -> list[int]:
         raise argparse.ArgumentTypeError(f"seeds as 3, 0,1,2 or 0-2 (integers in 0..999997), got {text[:40]!r}")
 
 
+def _trial(text: str) -> tuple[str, int]:
+    """``--rerun``: one trial as ``LEARNER:SEED`` (``envelope:1``)."""
+    learner, _, seed = text.rpartition(":")
+    if not learner or not seed.isdigit() or int(seed) > 999_997:
+        raise argparse.ArgumentTypeError(f"a trial as LEARNER:SEED (envelope:1), got {text[:60]!r}")
+    return learner, int(seed)
+
+
 def _number(low: float, high: float = math.inf, open_low: bool = False):
     def parse(text: str) -> float:
         try:
@@ -643,6 +651,9 @@ def build_parser() -> argparse.ArgumentParser:
         parser_.add_argument("--restore", action="store_true",
                              help="continue the interrupted comparison in --out where it stopped (the options not "
                                   "given are its own)")
+        parser_.add_argument("--rerun", type=_trial, nargs="+", default=None, metavar="LEARNER:SEED",
+                             help="run these finished trials of the comparison in --out again from scratch (a "
+                                  "trial whose wall-clock was shared): the reruns stand for them in the tables")
         parser_.add_argument("--report", action="store_true",
                              help="run nothing: the tables and figures of the comparison in --out as it stands")
         parser_.add_argument("--out", default=f"runs/{command}")

@@ -15,8 +15,11 @@ placements, greedy policies) every ``eval_every`` steps or every ``eval_seconds`
 
 The trials run on Ray Tune (:mod:`uav_morl.drivers.tuning`): on this machine by default, on a cluster with
 ``address``; ``restore`` continues an interrupted comparison in ``out`` (``comparison.json`` must match what is
-asked, or the restore is refused naming what differs). The output folder holds ``curves.csv`` (every evaluation of
-every trial), ``fig1_learning_curves.png`` (HV, EUM and Sparsity against steps and against training minutes, mean ±
+asked, or the restore is refused naming what differs). ``rerun`` runs finished trials again from scratch, each
+(learner, seed) given, in an experiment of its own under ``out/reruns/<n>/`` — for a trial whose wall-clock budget
+was spent on a machine that something else was loading: the rerun stands for the trial in the tables and figures,
+and the run it replaces stays on disk, named under the table. The output folder holds ``curves.csv`` (every
+evaluation of every trial), ``fig1_learning_curves.png`` (HV, EUM and Sparsity against steps and against training minutes, mean ±
 std over seeds, Naive and the Planner as lines), ``fig2_fronts.png`` (the final fronts averaged over seeds, beside
 the references), ``table.csv`` / ``table.md`` (Table I: throughput, final HV ± std over seeds and the training time
 to reach HV 0.3, 0.45 and 0.5), ``fronts.csv``, ``summary.json``, ``runs/`` (each trial's own metrics) and
@@ -24,6 +27,7 @@ to reach HV 0.3, 0.45 and 0.5), ``fronts.csv``, ``summary.json``, ``runs/`` (eac
 """
 
 import csv
+import dataclasses
 import json
 import time
 from pathlib import Path
@@ -114,11 +118,13 @@ def compare(world, algorithms: list[str], steps: int, seeds: list[int], eval_eve
             out: str | Path, params_dir: str | Path, planner: bool = True, log: Callable = print,
             show_progress: bool = True, seconds: float | None = None, eval_seconds: float | None = None,
             threads: int = 1, address: str | None = None, concurrency: int | None = None, restore: bool = False,
-            scenario_file: str | Path | None = None, report_only: bool = False) -> dict:
-    """Run the comparison (or continue it, with ``restore``) and write its tables and figures from its finished
-    trials; returns the summary (also ``summary.json``). ``report_only``: run nothing, write the tables and figures
-    of the comparison in ``out`` as it stands (its unfinished trials listed with their progress)."""
-    from uav_morl.drivers.tuning import read_trials, run_trials
+            scenario_file: str | Path | None = None, report_only: bool = False,
+            rerun: list[tuple[str, int]] | None = None) -> dict:
+    """Run the comparison (or continue it, with ``restore``; run some of its finished trials again, with
+    ``rerun``: (learner, seed) pairs) and write its tables and figures from its finished trials; returns the summary
+    (also ``summary.json``). ``report_only``: run nothing, write the tables and figures of the comparison in ``out``
+    as it stands (its unfinished trials listed with their progress)."""
+    from uav_morl.drivers.tuning import RERUNS, experiments, read_comparison, read_trials, run_trials
     from uav_morl.scenario import DEFAULT_SCENARIO_FILE
 
     _check_budget(steps, seeds, eval_every, placements, seconds, eval_seconds)
@@ -133,8 +139,13 @@ def compare(world, algorithms: list[str], steps: int, seeds: list[int], eval_eve
     if address is not None:
         from uav_morl.drivers.tuning import probe
         probe(address)                               # a cluster that does not answer: nothing is started or written
-    if restore or report_only:
+    reruns = list(dict.fromkeys(rerun or []))
+    if reruns and report_only:
+        raise UserError("--rerun runs trials and --report runs none: give one of them")
+    if restore or report_only or reruns:
         _check_restore(out, asked)
+        if reruns:
+            _check_reruns(reruns, read_comparison(out)[0], out)
     elif (out / "trials").exists():
         raise UserError(f"{out} already holds a comparison: continue it with --restore, or choose another --out")
     out.mkdir(parents=True, exist_ok=True)
@@ -145,10 +156,22 @@ def compare(world, algorithms: list[str], steps: int, seeds: list[int], eval_eve
                        eval_seconds=eval_seconds, threads=threads)
              for seed in seeds for key, path in files.items()]      # seed-major: every learner's first seed first
     started = time.perf_counter()
-    if not report_only:
-        run_trials(specs, out, address=address, concurrency=concurrency, restore=restore, log=log,
-                   verbose=1 if show_progress else 0)
-    records = read_trials(out)
+    verbose = 1 if show_progress else 0
+    if restore:                                      # every experiment of the comparison with trials left to run
+        for folder in experiments(out):
+            held = read_trials(folder)
+            if not held or any(r.state != "finished" for r in held):
+                run_trials(specs, folder, address=address, concurrency=concurrency, restore=True, log=log,
+                           verbose=verbose)
+    elif not report_only and not reruns:
+        run_trials(specs, out, address=address, concurrency=concurrency, log=log, verbose=verbose)
+    if reruns:
+        folder = out / RERUNS / str(len(experiments(out)))
+        again = [dataclasses.replace(spec, runs_dir=str(folder / "runs")) for spec in specs
+                 if (spec.learner, spec.seed) in reruns]
+        log(f"running again in {folder}: {', '.join(spec.name for spec in again)}")
+        run_trials(again, folder, address=address, concurrency=concurrency, log=log, verbose=verbose)
+    records, replaced = read_comparison(out)
     failures = {r.spec.name: r.error for r in records if r.state == "failed"}
     unfinished = {r.spec.name: r.rows[-1] if r.rows else None for r in records if r.state == "unfinished"}
     for name, error in failures.items():
@@ -168,7 +191,7 @@ def compare(world, algorithms: list[str], steps: int, seeds: list[int], eval_eve
     table = summary_table(curves, averaged, references)
     wall = time.perf_counter() - started
     budget = f"{steps:,} steps" + (f" or {seconds / 60:g} min of training" if seconds else "")
-    _write_table(out, table, budget, seeds, placements, wall, failures, unfinished)
+    _write_table(out, table, budget, seeds, placements, wall, failures, unfinished, replaced)
     _write_fronts(out / "fronts.csv", list(averaged.values()) + references)
     from uav_morl.evaluation.figures import comparison_curves_figure, comparison_fronts_figure
     if curves:
@@ -178,9 +201,22 @@ def compare(world, algorithms: list[str], steps: int, seeds: list[int], eval_eve
     comparison_fronts_figure(out / "fig2_fronts.png", list(averaged.values()), references,
                              title=f"final greedy fronts (mean over seeds), {placements} placements")
     summary = {**asked, "wall_s": round(wall, 1), "failures": failures, "unfinished": sorted(unfinished),
-               "table": table}
+               "replaced": [record.spec.name for record in replaced], "table": table}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
+
+
+def _check_reruns(reruns: list[tuple[str, int]], records, out: Path) -> None:
+    """Each trial to run again is one of the comparison's, and finished (an unfinished one is continued instead,
+    by ``restore``)."""
+    states = {(r.spec.learner, r.spec.seed): r.state for r in records}
+    for learner, seed in reruns:
+        if (learner, seed) not in states:
+            raise UserError(f"--rerun {learner[:60]}:{seed}: no such trial in {out}; its trials are "
+                            + ", ".join(f"{key}:{s}" for key, s in sorted(states))[:300])
+        if states[learner, seed] != "finished":
+            raise UserError(f"--rerun {learner}:{seed}: that trial is {states[learner, seed]}, not finished; "
+                            f"continue it with --restore first")
 
 
 def average_front(reports: list[FrontReport], name: str) -> FrontReport:
@@ -240,7 +276,7 @@ COLUMNS = ["algorithm", "seeds", "steps_mean", "train_s_mean", "train_s_std", "s
 
 
 def _write_table(out: Path, table: list[dict], budget: str, seeds: list[int], placements: int, wall: float,
-                 failures: dict[str, str], unfinished: dict[str, dict | None]) -> None:
+                 failures: dict[str, str], unfinished: dict[str, dict | None], replaced=()) -> None:
     with open(out / "table.csv", "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
         writer.writeheader()
@@ -270,6 +306,11 @@ def _write_table(out: Path, table: list[dict], budget: str, seeds: list[int], pl
         lines += ["", "Not finished (not in the table): " + "; ".join(
             f"{name} at step {row['step']:,}, {row['train_s']:.0f} s, HV {row['greedy_hypervolume']:.3f}"
             if row else f"{name} not evaluated yet" for name, row in unfinished.items())]
+    if replaced:
+        lines += ["", "Run again (the earlier run is not in the table): " + "; ".join(
+            f"{r.spec.name}, first run at step {r.rows[-1]['step']:,}, {r.rows[-1]['train_s']:.0f} s, "
+            f"HV {r.rows[-1]['greedy_hypervolume']:.3f}" if r.rows else f"{r.spec.name}, first run not evaluated"
+            for r in replaced)]
     (out / "table.md").write_text("\n".join(lines) + "\n")
 
 

@@ -25,6 +25,8 @@ from uav_morl import UserError
 from uav_morl.drivers.trials import TrialSpec, run_trial
 
 EXPERIMENT = "trials"
+RERUNS = "reruns"
+"""A comparison's reruns: ``out/reruns/<n>/`` each holds an experiment of its own (:func:`read_comparison`)."""
 PROBE_TIMEOUT_S = 10.0
 OBJECT_STORE_BYTES = 256 * 1024 ** 2
 
@@ -164,3 +166,25 @@ def read_trials(out: str | Path) -> list[TrialRecord]:
         else:
             records.append(TrialRecord(spec, rows, "unfinished"))
     return records
+
+
+def experiments(out: str | Path) -> list[Path]:
+    """The folders of a comparison's experiments, in the order they were started: ``out`` itself, then each
+    rerun under ``out/reruns/``."""
+    reruns = sorted((p for p in Path(out, RERUNS).glob("*") if p.name.isdigit() and (p / EXPERIMENT).is_dir()),
+                    key=lambda p: int(p.name))
+    return [Path(out), *reruns]
+
+
+def read_comparison(out: str | Path) -> tuple[list[TrialRecord], list[TrialRecord]]:
+    """The trials of a comparison and the ones a rerun replaced: a trial (learner, seed) run again in a later
+    experiment of ``out`` (:func:`experiments`) counts as that run, whatever its state, and the earlier run is
+    kept on disk and returned second."""
+    current: dict[str, TrialRecord] = {}
+    replaced: list[TrialRecord] = []
+    for folder in experiments(out):
+        for record in read_trials(folder):
+            if record.spec.name in current:
+                replaced.append(current[record.spec.name])
+            current[record.spec.name] = record
+    return list(current.values()), replaced
