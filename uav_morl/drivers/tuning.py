@@ -9,7 +9,9 @@
   Ray starts on this machine. Ray 2.61's own servers (GCS, raylet, workers) listen on every interface, whatever
   node address they are given (``ss -ltnp``), behind Ray's token authentication: docs/robustness.md says more.
   On a cluster ``out`` must be storage every node sees (NFS, or an ``s3://`` URI).
-* A trial asks for ``threads`` CPUs; at most ``cores // threads`` run at once unless ``concurrency`` says otherwise.
+* A trial asks for ``threads`` CPUs; at most ``cores // threads`` run at once unless ``concurrency`` says otherwise
+  (``cores``: those this process may use, so ``taskset -c 0`` runs one trial at a time); a local Ray is given only
+  the CPUs of that many trials, which holds for a restored experiment too.
 * A trial that raises is reported by name with the last line of its error; the others run to their end.
 """
 
@@ -23,6 +25,7 @@ from urllib.parse import urlparse
 
 from uav_morl import UserError
 from uav_morl.drivers.trials import TrialSpec, run_trial
+from uav_morl.learn.arithmetic import available_cores
 
 EXPERIMENT = "trials"
 RERUNS = "reruns"
@@ -74,7 +77,8 @@ def probe(address: str, timeout: float = PROBE_TIMEOUT_S) -> None:
                            f"{' '.join(str(err).split())[:80]}); nothing was started") from None
 
 
-def start_ray(address: str | None) -> None:
+def start_ray(address: str | None, cpus: int | None = None) -> None:
+    """Ray on this machine with ``cpus`` CPUs (default: the cores this process may use), or a cluster's."""
     import ray
 
     if ray.is_initialized():
@@ -86,7 +90,7 @@ def start_ray(address: str | None) -> None:
     if address is None:
         # trials exchange only their specs and rows through Ray (checkpoints go through the file system): a small
         # object store, which fits a container's small /dev/shm
-        ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False,
+        ray.init(num_cpus=cpus or available_cores(), include_dashboard=False, log_to_driver=False,
                  configure_logging=False, object_store_memory=OBJECT_STORE_BYTES)
     else:
         probe(address)
@@ -103,8 +107,10 @@ def run_trials(specs: list[TrialSpec], out: str | Path, address: str | None = No
     experiment = storage / EXPERIMENT
     threads = max(spec.threads for spec in specs)
     if concurrency is None:
-        concurrency = max(1, (os.cpu_count() or 1) // threads)
-    start_ray(address)
+        concurrency = max(1, available_cores() // threads)
+    # a local Ray gets the CPUs of `concurrency` trials and no more: a restored experiment keeps no concurrency
+    # limit of its own (a trial tried again beside the next one would share a core, and equal wall-clock with it)
+    start_ray(address, cpus=concurrency * threads)
     runnable = tune.with_resources(trainable, {"cpu": threads})
     if restore:
         if not tune.Tuner.can_restore(str(experiment)):
