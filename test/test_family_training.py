@@ -50,17 +50,25 @@ def test_a_family_run_learns_from_mixed_missions_and_its_policy_serves_any_membe
         MosacPolicy.load(tmp_path / "policy.pt", scenario.replace(altitude=70.0))
 
 
-def test_a_family_run_resumed_goes_on_as_the_uninterrupted_one(tmp_path, tiny_config, scenario, family):
-    whole = family_run(tmp_path / "whole", tiny_config, scenario, family, total_steps=400, checkpoint_every=200)
+@pytest.mark.parametrize("guided", [{}, {"guided_missions": 0.5, "guided_planned": 0.75}],
+                         ids=["own missions", "guided by the family's demonstrator"])
+def test_a_family_run_resumed_goes_on_as_the_uninterrupted_one(tmp_path, tiny_config, scenario, family, guided):
+    whole = family_run(tmp_path / "whole", tiny_config, scenario, family, total_steps=400, checkpoint_every=200,
+                       **guided)
     whole.run(show_progress=False)
-    half = family_run(tmp_path / "half", tiny_config, scenario, family, total_steps=200, checkpoint_every=200)
+    if guided:                                      # the demonstrator's planned tours flew some of the missions
+        assert whole.demonstrator is not None
+        assert any(saved.get("kind") == "tour" for saved in whole.demonstrator.state())
+    half = family_run(tmp_path / "half", tiny_config, scenario, family, total_steps=200, checkpoint_every=200,
+                      **guided)
     half.run(show_progress=False)
-    from uav_morl.learn.trainer import resume_or_start
     cfg = tiny_config(family=str(ROOT / "params" / "family.yaml"), encoder="pooled", num_envs=4, total_steps=400,
-                      checkpoint_every=200)
-    resumed = resume_or_start(cfg, scenario, tmp_path / "half", family=family)
+                      checkpoint_every=200, **guided)
+    resumed = trainer_for(cfg, scenario, tmp_path / "half", resume=True, family=family)
     assert resumed.progress.step == 200
     resumed.run(show_progress=False)
+    if guided:
+        assert resumed.demonstrator.state() == whole.demonstrator.state()
     assert np.array_equal(resumed.obs, whole.obs) and resumed.progress.updates == whole.progress.updates
     for a, b in zip(resumed.agent.actor.parameters(), whole.agent.actor.parameters()):
         assert np.array_equal(a.detach().numpy(), b.detach().numpy())
@@ -70,3 +78,18 @@ def test_a_family_config_with_the_fixed_layout_networks_is_refused(tiny_config):
     from uav_morl.learn.config import ConfigError
     with pytest.raises(ConfigError, match="'family' = .* needs a set function: encoder 'set' or 'pooled', not 'mlp'"):
         tiny_config(family="family.yaml", encoder="mlp")
+
+
+def test_the_generalist_config_is_the_shipped_config_over_the_family():
+    """params/train/mosac_tau_family.yaml differs from the shipped specialist's config in the keys its header names
+    (the family, the set function, no exploring starts, eager losses) and its name, nothing else."""
+    import dataclasses
+
+    from uav_morl.learn.config import TrainConfig
+    generalist = TrainConfig.load(ROOT / "params" / "train" / "mosac_tau_family.yaml")
+    specialist = TrainConfig.load(ROOT / "params" / "train" / "mosac_tau.yaml")
+    differ = {f.name for f in dataclasses.fields(TrainConfig)
+              if getattr(generalist, f.name) != getattr(specialist, f.name)}
+    assert differ == {"name", "family", "encoder", "exploring_starts", "compile_losses"}
+    assert (generalist.family, generalist.encoder) == ("../family.yaml", "pooled")
+    assert generalist.guided_missions == specialist.guided_missions > 0

@@ -13,7 +13,7 @@ import torch
 
 from uav_morl.learn.config import TrainConfig
 from uav_morl.learn.trainer import Trainer, resume_or_start
-from uav_morl.references.demonstrator import PlannedTours
+from uav_morl.references.demonstrator import FamilyTours, PlannedTours
 from uav_morl.scenario import Scenario
 from uav_morl.sim.family import Family
 from uav_morl.sim.world import World, world_for
@@ -28,10 +28,14 @@ def demonstrator_for(config: TrainConfig, world: World) -> PlannedTours:
 
 def trainer_for(config: TrainConfig, scenario: Scenario, out: str | Path, resume: bool = True,
                 snapshots: bool = False, world: World | None = None, family: Family | None = None) -> Trainer:
-    """A trainer for ``config`` writing to ``out``, with its demonstrator (none for a family's missions); with
+    """A trainer for ``config`` writing to ``out``, with its demonstrator (a family's: :class:`FamilyTours`); with
     ``resume``, continued from the ``trainer_state.pt`` in ``out`` if there is one."""
     world = world if world is not None else world_for(scenario)
-    demonstrator = demonstrator_for(config, world) if family is None else None
+    if family is None:
+        demonstrator = demonstrator_for(config, world)
+    else:                                            # a family's guided missions, each in its own scenario
+        demonstrator = FamilyTours(family, config.num_envs, planned=config.guided_planned,
+                                   planned_random=config.guided_planned_random) if config.guided_missions > 0 else None
     return resume_or_start(config, scenario, out, demonstrator, resume=resume, snapshots=snapshots, world=world,
                            family=family)
 

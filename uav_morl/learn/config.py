@@ -108,9 +108,9 @@ class TrainConfig(MosacHyperparameters):
         if self.family and self.encoder == "mlp":
             raise ConfigError(f"training parameter 'family' = {short(self.family)} needs a set function: encoder "
                               f"'set' or 'pooled', not 'mlp' (the fixed layout reads one K)")
-        if self.family and (self.guided_missions > 0 or self.exploring_starts > 0):
-            raise ConfigError(f"training parameter 'family' = {short(self.family)} trains on the family's missions "
-                              f"alone: guided_missions and exploring_starts must be 0")
+        if self.family and self.exploring_starts > 0:
+            raise ConfigError(f"training parameter 'family' = {short(self.family)} starts each mission at its "
+                              f"scenario's p_I: exploring_starts must be 0, got {short(self.exploring_starts)}")
         if self.seed + self.num_envs >= EVAL_SEED_BASE:
             raise ConfigError(f"training parameter 'seed' = {self.seed} would reach the evaluation seeds "
                               f"({EVAL_SEED_BASE:,})")

@@ -3,7 +3,8 @@
 With ``guided_missions`` > 0 a share of the training missions is flown by a demonstrator instead of π^τ: off-policy
 data of missions a heated-up policy seldom flies (the critics still evaluate π). The learner does not know how a
 demonstrator decides. The one that ships flies the full-knowledge planner's tours
-(:class:`uav_morl.references.demonstrator.PlannedTours`); the driver that starts a run builds it for the config
+(:class:`uav_morl.references.demonstrator.PlannedTours`, or :class:`~uav_morl.references.demonstrator.
+FamilyTours` for a scenario family's missions); the driver that starts a run builds it for the config
 (:func:`uav_morl.drivers.training.demonstrator_for`) and hands it to the trainer.
 """
 
@@ -11,15 +12,17 @@ from typing import Protocol
 
 import numpy as np
 
+from uav_morl.sim.family import Mission
 from uav_morl.sim.transition import BatchState
 
 
 class Demonstrator(Protocol):
     """A rule per mission, batched over the trainer's N parallel scenarios."""
 
-    def start(self, env: int, rng: np.random.Generator) -> None:
+    def start(self, env: int, rng: np.random.Generator, mission: Mission | None = None) -> None:
         """A mission starts in scenario ``env``: choose the rule that would fly it, drawing from ``rng`` (the trainer's
-        behaviour generator, whose state the trainer saves: a resumed run draws the same)."""
+        behaviour generator, whose state the trainer saves: a resumed run draws the same). ``mission``: its scenario,
+        when the batch draws each mission from a family (``None`` for one scenario)."""
 
     def act(self, rows: np.ndarray, obs: np.ndarray, mask: np.ndarray, state: BatchState,
             preference: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

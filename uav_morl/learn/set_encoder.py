@@ -108,12 +108,16 @@ class PooledDevices(nn.Module):
         present = present_devices(obs) if present is None else present
         context = torch.cat([obs[..., :UAV_FEATURES], preference], dim=-1)
         devices = device_tokens(obs)
-        x = torch.cat([devices, context.unsqueeze(-2).expand(*devices.shape[:-1], context.shape[-1])], dim=-1)
-        for layer in self.phi:
-            x = torch.relu(layer(x))
+        # φ's first layer on [device block, context] is W_device·block + (W_context·context + b): the context's
+        # share is computed once per observation and broadcast over its devices, not concatenated to each
+        first, second = self.phi
+        x = torch.relu(torch.matmul(devices, first.weight[:, :DEVICE_FEATURES].t())
+                       + nn.functional.linear(context, first.weight[:, DEVICE_FEATURES:], first.bias).unsqueeze(-2))
+        x = torch.relu(second(x))
         weight = present[..., None].to(x.dtype)
-        peak = x.masked_fill(~present[..., None], 0.0).amax(dim=-2)              # ReLU features are ≥ 0
-        mean = (x * weight).sum(-2) / weight.sum(-2).clamp(min=1.0)
+        x = x * weight                                          # absent devices' features 0 (ReLU features are ≥ 0)
+        peak = x.amax(dim=-2)
+        mean = x.sum(-2) / weight.sum(-2).clamp(min=1.0)
         y = torch.cat([peak, mean, context], dim=-1)
         for layer in self.head:
             y = torch.relu(layer(y))

@@ -8,6 +8,11 @@ and otherwise by the Naive rule for N devices, N drawn uniformly in 0..K (:class
 NaivePolicy`). The trainer replaces a tour's action by a uniformly random valid one with probability
 ``planned_random`` (the config's ``guided_planned_random``), a Naive action with probability :data:`NAIVE_RANDOM`.
 It implements :class:`uav_morl.learn.demonstrator.Demonstrator`.
+
+:class:`FamilyTours` does the same for a scenario family's missions (:mod:`uav_morl.sim.family`): each row is
+planned and flown in its mission's own scenario — its K, battery, start, destination, data and city — on the
+row's own devices of the padded batch; past K = 7 the tours are ranked by Held-Karp's programme over subsets
+(:func:`uav_morl.references.tour.rank_subsets`).
 """
 
 import numpy as np
@@ -15,8 +20,11 @@ import numpy as np
 from uav_morl.references.naive import NaivePolicy
 from uav_morl.references.plans import PlanFollower, serving_cells
 from uav_morl.references.tour import best_tour
+from uav_morl.scenario import Scenario
 from uav_morl.sim.batch import HarvestBatch
-from uav_morl.sim.world import World
+from uav_morl.sim.family import Family, Mission
+from uav_morl.sim.observation import observation_size
+from uav_morl.sim.world import World, world_for
 
 #: Probability of a uniformly random valid action in a guided mission flown by the Naive family.
 NAIVE_RANDOM = 0.2
@@ -34,7 +42,7 @@ class PlannedTours:
         self.pending = np.zeros(rows, np.bool_)                 # its tour is planned at its first guided slot
         self.naive: list[NaivePolicy | None] = [None] * rows
 
-    def start(self, env: int, rng: np.random.Generator) -> None:
+    def start(self, env: int, rng: np.random.Generator, mission=None) -> None:
         if self.planned > 0 and rng.random() < self.planned:
             self.toured[env] = self.pending[env] = True
             self.tours.assign(env, [], np.zeros((self.s.num_devices, 2), np.int64))
@@ -82,3 +90,115 @@ class PlannedTours:
                 self.pending[e] = False
                 self.naive[e] = NaivePolicy.for_scenario(self.s, 0)
                 self.naive[e].load_state(saved)
+
+
+class FamilyTours:
+    """The guided missions' demonstrator over a family: :class:`PlannedTours`' rule, each row in its mission's own
+    scenario. The trainer says which mission a row starts (``start(env, rng, mission)``); the row's observation,
+    mask and simulator state are read on its mission's K devices (the batch pads them to the family's widest)."""
+
+    def __init__(self, family: Family, rows: int, planned: float = 1.0, planned_random: float = 0.0,
+                 patience: int = 2):
+        if not 0 <= planned <= 1 or not 0 <= planned_random <= 1:
+            raise ValueError(f"planned and planned_random must lie in [0, 1], got {planned!r} and {planned_random!r}")
+        self.family, self.patience = family, patience
+        self.planned, self.planned_random = planned, planned_random
+        self.missions: list[Mission | None] = [None] * rows
+        self.tours: list[PlanFollower | None] = [None] * rows   # a planned mission's one-row follower
+        self.naive: list[NaivePolicy | None] = [None] * rows
+        self.pending = np.zeros(rows, np.bool_)                   # its tour is planned at its first guided slot
+        self._worlds: dict[Mission, World] = {}
+
+    def world(self, mission: Mission) -> World:
+        """The mission's world: its city's tables under its scenario (one a mission kind, kept)."""
+        if mission not in self._worlds:
+            if len(self._worlds) >= 256:
+                self._worlds.clear()
+            city = world_for(self.family.base.replace(city_file=self.family.city_files[mission.city]))
+            self._worlds[mission] = city.under(self.family.scenario(mission))
+        return self._worlds[mission]
+
+    def start(self, env: int, rng: np.random.Generator, mission: Mission | None = None) -> None:
+        if mission is None:
+            raise ValueError("a family's demonstrator is told each mission's scenario: start(env, rng, mission)")
+        self.missions[env] = mission = Mission(int(mission.num_devices), float(mission.battery_capacity),
+                                               float(mission.initial_data), tuple(int(v) for v in mission.start),
+                                               tuple(int(v) for v in mission.destination), int(mission.city))
+        s = self.world(mission).scenario
+        if self.planned > 0 and rng.random() < self.planned:
+            self.tours[env], self.naive[env], self.pending[env] = PlanFollower(s, 1, self.patience), None, True
+            self.tours[env].assign(0, [], np.zeros((s.num_devices, 2), np.int64))
+        else:
+            self.tours[env], self.pending[env] = None, False
+            self.naive[env] = NaivePolicy.for_scenario(s, int(rng.integers(s.num_devices + 1)))
+
+    def act(self, rows, obs, mask, state, preference):
+        actions = np.zeros(len(obs), np.int64)
+        toured = np.zeros(len(obs), np.bool_)
+        for e in np.flatnonzero(rows):
+            world = self.world(self.missions[e])
+            k = world.scenario.num_devices
+            own = obs[e:e + 1, :observation_size(k)]
+            if self.tours[e] is None:
+                actions[e] = self.naive[e].act(own[0], mask[e])
+                continue
+            if self.pending[e]:                                   # the planner's tour for this mission's w
+                row = _row_of(state, e, k)
+                points = serving_cells(world, row["device_cell"])
+                self.tours[e].assign(0, best_tour(world, row, preference[e], points), points)
+                self.pending[e] = False
+            actions[e] = self.tours[e].act(own, mask[e:e + 1], np.ones(1, np.bool_))[0]
+            toured[e] = True
+        chance = np.array([self.planned_random if t is not None else NAIVE_RANDOM for t in self.tours])
+        return actions, toured, chance
+
+    def state(self) -> list[dict]:
+        out = []
+        for e, mission in enumerate(self.missions):
+            if self.tours[e] is not None:
+                saved = {"kind": "tour", **self.tours[e].row_state(0)}
+                if self.pending[e]:
+                    saved.update(order=None, points=None)
+            elif self.naive[e] is not None:
+                saved = self.naive[e].state()
+            else:
+                saved = {"kind": "none"}
+            out.append({**saved, "mission": None if mission is None else _plain(mission)})
+        return out
+
+    def load_state(self, states: list[dict]) -> None:
+        for e, saved in enumerate(states):
+            mission = saved.get("mission")
+            self.missions[e] = None if mission is None else Mission(
+                int(mission[0]), float(mission[1]), float(mission[2]), tuple(mission[3]), tuple(mission[4]),
+                int(mission[5]))
+            self.tours[e] = self.naive[e] = None
+            self.pending[e] = False
+            if self.missions[e] is None or saved.get("kind") == "none":
+                continue
+            s: Scenario = self.world(self.missions[e]).scenario
+            if saved.get("kind") == "tour":
+                self.tours[e] = PlanFollower(s, 1, self.patience)
+                self.pending[e] = saved["order"] is None
+                if self.pending[e]:
+                    self.tours[e].assign(0, [], np.zeros((s.num_devices, 2), np.int64),
+                                         np.asarray(saved["last_left"], np.float64))
+                else:
+                    self.tours[e].load_row_state(0, saved)
+            else:
+                self.naive[e] = NaivePolicy.for_scenario(s, 0)
+                self.naive[e].load_state(saved)
+
+
+def _row_of(state, e: int, k: int) -> dict:
+    """Row ``e`` of the batch's state on its mission's first ``k`` devices (the rest are padding)."""
+    row = {name: getattr(state, name)[e] for name in HarvestBatch.STATE_FIELDS}
+    for name in ("remaining", "device_cell", "device_xy", "snr_db", "los"):
+        row[name] = row[name][:k]
+    row["shadowing"] = row["shadowing"][:, :k]
+    return row
+
+
+def _plain(mission: Mission) -> list:
+    return [int(mission.num_devices), float(mission.battery_capacity), float(mission.initial_data),
+            [int(v) for v in mission.start], [int(v) for v in mission.destination], int(mission.city)]

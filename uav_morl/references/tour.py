@@ -24,8 +24,15 @@ The model of a tour k_1 … k_m from lattice point p with battery b and step n:
 
 Data collected on the way (devices in range while flying) is not counted, so the model is conservative; the
 flown shortlist corrects it.
+
+Up to :data:`ENUMERATED_UP_TO` devices every ordered subset is scored (:func:`rank_tours`; 13 700 at K = 7).
+Beyond, there are too many (109 601 at K = 8, 5·10¹³ at K = 16), and :func:`rank_subsets` finds each subset's
+shortest order by Held-Karp's dynamic programme over subsets (2^K·K² steps: 17 M at K = 16). In the model a
+subset fixes the data and the hover slots, so its shortest order is its best tour, and the subsets ranked with
+their shortest orders give the same best score as every order scored (tested at K ≤ 6).
 """
 
+import numba
 import numpy as np
 
 from uav_morl.references.plans import PlanFollower, plan_table, plans, serving_cells
@@ -90,6 +97,89 @@ def rank_tours(world: World, position, battery: float, remaining: np.ndarray, de
     return candidates[ranked]
 
 
+#: The most devices whose ordered subsets are all scored; beyond, :func:`rank_subsets` ranks subsets.
+ENUMERATED_UP_TO = 7
+_UNREACHED = np.iinfo(np.int64).max // 4
+
+
+@numba.njit(cache=True)
+def _held_karp(dist: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Shortest routes through every subset of m stops: ``dist`` (m + 2, m + 2) lattice steps, stop 0 the UAV,
+    1..m the stops, m + 1 p_F. Returns, per subset S (a bit mask), the shortest route 0 → S → p_F, the stop it
+    visits last, and per (S, last stop) the stop before it (−1: the first)."""
+    m = dist.shape[0] - 2
+    full = 1 << m
+    best = np.full((full, m), _UNREACHED, np.int64)
+    parent = np.full((full, m), -1, np.int64)
+    for j in range(m):
+        best[1 << j, j] = dist[0, j + 1]
+    for subset in range(1, full):
+        for j in range(m):
+            if not (subset >> j) & 1 or best[subset, j] >= _UNREACHED:
+                continue
+            here = best[subset, j]
+            for n in range(m):
+                if (subset >> n) & 1:
+                    continue
+                grown = subset | (1 << n)
+                route = here + dist[j + 1, n + 1]
+                if route < best[grown, n]:
+                    best[grown, n] = route
+                    parent[grown, n] = j
+    shortest = np.full(full, _UNREACHED, np.int64)
+    last = np.full(full, -1, np.int64)
+    shortest[0] = dist[0, m + 1]
+    for subset in range(1, full):
+        for j in range(m):
+            if (subset >> j) & 1 and best[subset, j] < _UNREACHED:
+                route = best[subset, j] + dist[j + 1, m + 1]
+                if route < shortest[subset]:
+                    shortest[subset] = route
+                    last[subset] = j
+    return shortest, last, parent
+
+
+def _order(subset: int, last: np.ndarray, parent: np.ndarray) -> list[int]:
+    """The shortest order of ``subset``'s stops, from :func:`_held_karp`'s tables."""
+    order: list[int] = []
+    j = int(last[subset])
+    while subset:
+        order.append(j)
+        subset, j = subset & ~(1 << j), int(parent[subset, j])
+    return order[::-1]
+
+
+def rank_subsets(world: World, position, battery: float, remaining: np.ndarray, device_cell: np.ndarray,
+                 device_xy: np.ndarray, preference, points: np.ndarray, step: int = 0, slack: float = 0.0,
+                 count: int = 24) -> list[tuple[int, ...]]:
+    """The ``count`` best tours the model allows, as :func:`rank_tours` ranks them (equal scores: the cheaper,
+    then the shorter), one a subset: its shortest order (Held-Karp). The empty tour is always allowed. Any K up to
+    16; the subsets are those of the devices with data that can be reached."""
+    s = world.scenario
+    w = np.asarray(preference, np.float64)
+    if w.shape != (2,) or not np.all(np.isfinite(w)) or (w < 0).any():
+        raise ValueError(f"preference must be two non-negative weights (data, battery), got {preference!r}")
+    remaining = np.asarray(remaining, np.float64)
+    slots = upload_slots(world, device_cell, device_xy, remaining, points)
+    useful = np.flatnonzero((remaining > 0) & np.isfinite(slots))
+    m = len(useful)
+    stops = np.vstack([np.asarray(position, np.int64)[None], np.asarray(points, np.int64)[useful],
+                       np.asarray(s.destination_index, np.int64)[None]])
+    dist = np.abs(stops[:, None, :] - stops[None, :, :]).sum(axis=2).astype(np.int64)
+    shortest, last, parent = _held_karp(dist)
+    members = (np.arange(1 << m)[:, None] >> np.arange(m)[None, :]) & 1
+    hover = members @ slots[useful] if m else np.zeros(1)
+    data = members @ remaining[useful] if m else np.zeros(1)
+    spent = s.move_cost * shortest + s.hover_cost * hover
+    feasible = (spent <= battery + slack + 1e-9) & (shortest + hover <= s.max_steps - step + slack)
+    feasible[0] = True
+    score = w[0] * data / s.total_data - w[1] * spent / s.battery_capacity
+    candidates = np.flatnonzero(feasible)
+    ranked = candidates[np.lexsort((members[candidates].sum(axis=1), spent[candidates],
+                                    -np.round(score[candidates], 12)))]
+    return [tuple(int(useful[j]) for j in _order(int(subset), last, parent)) for subset in ranked[:int(count)]]
+
+
 def fly_from(world: World, state: dict, plan_list: list[tuple[int, ...]], points: np.ndarray) -> np.ndarray:
     """Fly each plan closed-loop from one mission's state (``state``: :class:`BatchState` field → that env's
     row); returns (P, 2): data collected, battery spent. The episode's own shadowing is used: full knowledge."""
@@ -129,11 +219,13 @@ def best_tour(world: World, state: dict, preference, points: np.ndarray | None =
     if int(shortlist) != shortlist or shortlist <= 0:
         raise ValueError(f"shortlist must be a positive integer, got {shortlist!r}")
     points = serving_cells(world, state["device_cell"]) if points is None else np.asarray(points, np.int64)
-    ranked = rank_tours(world, state["position"], float(state["battery"]), state["remaining"],
-                        state["device_cell"], state["device_xy"], preference, points, int(state["step"]),
-                        slack=s.hover_cost * s.max_steps / 4)
-    everything = plans(s.num_devices)
-    plan_list = [everything[t] for t in ranked[:int(shortlist)]]
+    model = (world, state["position"], float(state["battery"]), state["remaining"], state["device_cell"],
+             state["device_xy"], preference, points, int(state["step"]), s.hover_cost * s.max_steps / 4)
+    if s.num_devices <= ENUMERATED_UP_TO:
+        everything = plans(s.num_devices)
+        plan_list = [everything[t] for t in rank_tours(*model)[:int(shortlist)]]
+    else:
+        plan_list = rank_subsets(*model, count=int(shortlist))
     if () not in plan_list:
         plan_list.append(())
     flown = fly_from(world, state, plan_list, points)

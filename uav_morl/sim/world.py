@@ -57,8 +57,9 @@ class World:
         return cells, rng.standard_normal((s.max_steps + 1, s.num_devices))
 
 
-@lru_cache(maxsize=8)
+@lru_cache(maxsize=64)
 def world_for(scenario: Scenario) -> World:
-    """The process-wide world of a scenario (built on first use)."""
+    """The process-wide world of a scenario (built on first use; as many as a family has cities stay built, so the
+    batch and the demonstrator share them)."""
     return World.build(scenario)
 
