@@ -3,6 +3,7 @@ a budget or a seed out of range, a seed list that does not parse, a cluster that
 folder that holds no comparison or another one."""
 
 import json
+import os
 import subprocess
 import sys
 import time
@@ -56,3 +57,42 @@ def test_the_command_line_refuses_a_rerun_that_names_no_trial(trial):
     done = subprocess.run([sys.executable, "-m", "uav_morl.cli", "compare", "--rerun", trial], capture_output=True,
                           text=True, timeout=60)
     assert done.returncode == 2 and "a trial as LEARNER:SEED" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_a_local_ray_gets_the_cores_this_process_may_use_and_no_more():
+    """Ray on this machine counts the cores the process may run on (its affinity, as `taskset -c 0` sets it), so a
+    comparison restored there runs one trial a core: a trial retried after an error is not run beside the next."""
+    script = ("import os, ray\n"
+              "os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})\n"
+              "from uav_morl.drivers.tuning import start_ray\n"
+              "start_ray(None)\n"
+              "print('cpus', ray.cluster_resources()['CPU'])\n"
+              "ray.shutdown()\n"
+              "start_ray(None, cpus=3)\n"
+              "print('cpus', ray.cluster_resources()['CPU'])\n")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=180,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert [line for line in done.stdout.splitlines() if line.startswith("cpus")] == ["cpus 1.0", "cpus 3.0"]
+
+
+def test_an_experiment_that_ray_gives_up_is_one_line_naming_the_way_on(tmp_path, monkeypatch, capsys):
+    """Tune ends an experiment when Ray's memory monitor kills a trial's worker: the command says so in one line,
+    with the way on (--restore), and exits 1, without a traceback."""
+    from ray import tune
+
+    from uav_morl import cli
+
+    def killed(self):
+        raise RuntimeError("Caught unexpected exception: 1 worker(s) were killed due to the node running low on "
+                           "memory.\nMemory on the node was 22.44GB used / 23.54GB limit (0.953273)")
+    monkeypatch.setattr(tune.Tuner, "fit", killed)
+    try:
+        code = cli.main(["compare", "--algorithms", "envelope", "--steps", "100", "--placements", "1", "--quiet",
+                         "--out", str(tmp_path / "out")])
+    finally:
+        import ray
+        ray.shutdown()
+    err = capsys.readouterr().err.strip()
+    assert code == 1 and len(err.splitlines()) == 1 and "Traceback" not in err
+    assert "Ray stopped the experiment in" in err and "running low on memory" in err and "--restore" in err

@@ -191,6 +191,7 @@ def _fill_comparison_options(args: argparse.Namespace) -> None:
 def _cmd_compare(args: argparse.Namespace) -> int:
     from uav_morl.console import make_console
     from uav_morl.drivers.compare import compare
+    from uav_morl.drivers.tuning import ExperimentStopped
     from uav_morl.scenario import Scenario
     from uav_morl.sim.world import world_for
 
@@ -199,12 +200,16 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     scenario = Scenario.load(args.params)
     seeds = list(dict.fromkeys(seed for group in args.seeds for seed in group))
     minutes = lambda value: None if value is None else value * 60.0        # noqa: E731
-    summary = compare(world_for(scenario), args.algorithms, args.steps, seeds, args.eval_every, args.placements,
-                      args.out, Path(args.params).parent, planner=not args.no_planner, log=console.print,
-                      show_progress=not args.quiet, seconds=minutes(args.minutes),
-                      eval_seconds=minutes(args.eval_minutes), threads=args.threads, address=args.address,
-                      concurrency=args.concurrency, restore=args.restore, scenario_file=args.params,
-                      report_only=args.report, rerun=args.rerun)
+    try:
+        summary = compare(world_for(scenario), args.algorithms, args.steps, seeds, args.eval_every, args.placements,
+                          args.out, Path(args.params).parent, planner=not args.no_planner, log=console.print,
+                          show_progress=not args.quiet, seconds=minutes(args.minutes),
+                          eval_seconds=minutes(args.eval_minutes), threads=args.threads, address=args.address,
+                          concurrency=args.concurrency, restore=args.restore, scenario_file=args.params,
+                          report_only=args.report, rerun=args.rerun)
+    except ExperimentStopped as err:                 # neither the user's doing nor a bug here: one line, status 1
+        print(f"uav-morl {args.command}: {err}", file=sys.stderr)
+        return 1
     console.print((Path(args.out) / "table.md").read_text())
     console.print(f"{args.command}: {summary['wall_s'] / 60:.1f} min; wrote {args.out}/table.md, table.csv, curves.csv, "
                   f"fronts.csv, fig1_learning_curves.png, fig2_fronts.png")

@@ -38,6 +38,11 @@ class ClusterError(UserError, ConnectionError):
     """A Ray cluster address that cannot be reached."""
 
 
+class ExperimentStopped(RuntimeError):
+    """Tune gave the experiment up (a worker killed by Ray's memory monitor, a lost node): what the trials had
+    checkpointed stays, and ``restore`` continues from there."""
+
+
 def trainable(config: dict[str, Any]) -> None:
     """The function trainable: ``config["trial"]`` is a :class:`TrialSpec` as a dict."""
     import shutil
@@ -127,7 +132,12 @@ def run_trials(specs: list[TrialSpec], out: str | Path, address: str | None = No
                 failure_config=tune.FailureConfig(max_failures=0, fail_fast=False),
                 checkpoint_config=tune.CheckpointConfig(num_to_keep=2)))
         log(f"{len(specs)} trial(s), at most {concurrency} at once, {threads} CPU(s) each → {experiment}")
-    return tuner.fit()
+    try:
+        return tuner.fit()
+    except RuntimeError as err:                     # Tune's "Caught unexpected exception: ..." ends the experiment
+        reason = " ".join(str(err).split())
+        raise ExperimentStopped(f"Ray stopped the experiment in {experiment}: {reason[:300]}; what its trials "
+                                f"checkpointed stays: continue it with --restore") from err
 
 
 ROW_KEYS = ("step", "train_s", "updates", "front")
