@@ -32,3 +32,43 @@ def test_train_then_evaluate(tmp_path, scenario, tiny_config, capsys):
     for name in ("front.csv", "front.png", "trajectories.png"):
         assert (tmp_path / "eval" / name).stat().st_size > 500
     assert len((tmp_path / "eval" / "front.csv").read_text().splitlines()) == 1 + 101 * 2 + 7
+
+
+def test_a_training_stopped_by_ctrl_c_says_so_in_one_line_and_the_same_command_continues(tmp_path, scenario,
+                                                                                       tiny_config):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    config = tmp_path / "tiny.yaml"
+    body = tiny_config(scenario=str(scenario.base_dir) + "/scenario.yaml", total_steps=10**6, updates_per_step=0.25,
+                       eval_every=10**6, checkpoint_every=200).parameters()
+    config.write_text(yaml.safe_dump({"mosac_trainer": {"ros__parameters": body}}))
+    out = tmp_path / "run"
+    command = [sys.executable, "-m", "uav_morl.cli", "train", "--config", str(config), "--out", str(out), "--quiet"]
+    run = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                           env={**os.environ, "PYTHONPATH": str(root)})
+    deadline = time.monotonic() + 120
+    while not (out / "trainer_state.pt").exists():                  # its first checkpoint is written
+        assert run.poll() is None and time.monotonic() < deadline, run.stderr.read()[-2000:]
+        time.sleep(0.1)
+    time.sleep(0.5)
+    run.send_signal(signal.SIGINT)
+    _, err = run.communicate(timeout=60)
+    assert run.returncode == 130 and "Traceback" not in err, err[-2000:]
+    assert err.strip().splitlines()[-1] == ("uav-morl train: interrupted; the same command continues from its last "
+                                            "checkpoint")
+    import torch
+    reached = int(torch.load(out / "trainer_state.pt", weights_only=True)["progress"]["step"])
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    short = subprocess.run(command + ["--total-steps", str(reached)], capture_output=True, text=True, timeout=300,
+                           env=env)                        # a budget the run has already spent: one line, exit 2
+    assert short.returncode == 2 and "Traceback" not in short.stderr and len(short.stderr.strip().splitlines()) == 1
+    assert f"the run is already at step {reached:,}; pass a larger --total-steps" in short.stderr
+    again = subprocess.run(command + ["--total-steps", str(reached + 200)], capture_output=True, text=True,
+                           timeout=300, env=env)
+    assert again.returncode == 0 and "resuming" in again.stdout, again.stderr[-2000:]

@@ -59,6 +59,7 @@ def test_the_command_line_refuses_a_rerun_that_names_no_trial(trial):
     assert done.returncode == 2 and "a trial as LEARNER:SEED" in done.stderr and "Traceback" not in done.stderr
 
 
+@pytest.mark.learning                                # starts Ray: the comparison's tier
 def test_a_local_ray_gets_the_cores_this_process_may_use_and_no_more():
     """Ray on this machine counts the cores the process may run on (its affinity, as `taskset -c 0` sets it), so a
     comparison restored there runs one trial a core: a trial retried after an error is not run beside the next."""
@@ -76,6 +77,7 @@ def test_a_local_ray_gets_the_cores_this_process_may_use_and_no_more():
     assert [line for line in done.stdout.splitlines() if line.startswith("cpus")] == ["cpus 1.0", "cpus 3.0"]
 
 
+@pytest.mark.learning                                # starts Ray: the comparison's tier
 def test_an_experiment_that_ray_gives_up_is_one_line_naming_the_way_on(tmp_path, monkeypatch, capsys):
     """Tune ends an experiment when Ray's memory monitor kills a trial's worker: the command says so in one line,
     with the way on (--restore), and exits 1, without a traceback."""

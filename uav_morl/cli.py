@@ -716,6 +716,11 @@ def main(argv: list[str] | None = None) -> int:
         text = " ".join(str(err).split()) or type(err).__name__
         print(f"uav-morl {args.command}: {text}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:                   # Ctrl-C: what was written stays (a run resumes from its checkpoint)
+        way_on = {"train": "; the same command continues from its last checkpoint",
+                  "compare": "; --restore continues it", "sweep": "; --restore continues it"}
+        print(f"\nuav-morl {args.command}: interrupted{way_on.get(args.command, '')}", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

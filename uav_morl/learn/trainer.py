@@ -21,6 +21,7 @@ import torch
 import yaml
 from tqdm import tqdm
 
+from uav_morl import UserError
 from uav_morl.evaluation.figures import curves_figure
 from uav_morl.evaluation.fronts import evaluate_preference_policy
 from uav_morl.evaluation.pacing import Pacing
@@ -393,6 +394,10 @@ def _arrays(value):
     return value
 
 
+class ResumeRefused(UserError, ValueError):
+    """A run folder that cannot be continued as asked: started with another config, or already past the budget."""
+
+
 def resume_or_start(config: TrainConfig, scenario: Scenario, out: str | Path,
                     demonstrator: Demonstrator | None = None, resume: bool = True, snapshots: bool = False,
                     world: World | None = None, family: Family | None = None) -> Trainer:
@@ -410,10 +415,10 @@ def resume_or_start(config: TrainConfig, scenario: Scenario, out: str | Path,
         changed = [k for k, v in config.parameters().items()
                    if saved.get(k, defaults[k]) != v and k not in ("total_steps", "name")]
         if changed:
-            raise ValueError(f"{state_path}: the run was started with another config (differs in: "
+            raise ResumeRefused(f"{state_path}: the run was started with another config (differs in: "
                              f"{', '.join(changed)}); use a new --out or --no-resume")
         trainer.load_state_dict(state)
         if trainer.progress.step >= config.total_steps:
-            raise ValueError(f"{state_path}: the run is already at step {trainer.progress.step:,}; pass a larger "
+            raise ResumeRefused(f"{state_path}: the run is already at step {trainer.progress.step:,}; pass a larger "
                              f"--total-steps to extend it")
     return trainer
