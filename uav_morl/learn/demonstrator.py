@@ -21,8 +21,8 @@ class Demonstrator(Protocol):
 
     def start(self, env: int, rng: np.random.Generator, mission: Mission | None = None) -> None:
         """A mission starts in scenario ``env``: choose the rule that would fly it, drawing from ``rng`` (the trainer's
-        behaviour generator, whose state the trainer saves: a resumed run draws the same). ``mission``: its scenario,
-        when the batch draws each mission from a family (``None`` for one scenario)."""
+        behaviour generator, whose state the trainer saves: a resumed run draws the same). ``mission``: its scenario
+        as the batch drew it (a family's demonstrator needs it; one scenario's may ignore it)."""
 
     def act(self, rows: np.ndarray, obs: np.ndarray, mask: np.ndarray, state: BatchState,
             preference: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

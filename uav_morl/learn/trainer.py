@@ -120,7 +120,7 @@ class Trainer:
         """New missions in the scenarios ``envs``: the demonstrator draws the rule that would fly each."""
         if self.demonstrator is not None:
             for e in envs:
-                self.demonstrator.start(int(e), self.rng, self.batch.missions[e] if self.family is not None else None)
+                self.demonstrator.start(int(e), self.rng, self.batch.missions[e])
 
     def _behaviour(self) -> np.ndarray:
         """Alg. 1 step 8: a ~ π^τ(·|s, w); uniformly random valid actions during the warm-up, the demonstrator's in

@@ -24,7 +24,7 @@ from uav_morl.scenario import Scenario
 from uav_morl.sim.batch import HarvestBatch
 from uav_morl.sim.family import Family, Mission
 from uav_morl.sim.observation import observation_size
-from uav_morl.sim.world import World, world_for
+from uav_morl.sim.world import World
 
 #: Probability of a uniformly random valid action in a guided mission flown by the Naive family.
 NAIVE_RANDOM = 0.2
@@ -43,13 +43,10 @@ class PlannedTours:
         self.naive: list[NaivePolicy | None] = [None] * rows
 
     def start(self, env: int, rng: np.random.Generator, mission=None) -> None:
-        if self.planned > 0 and rng.random() < self.planned:
-            self.toured[env] = self.pending[env] = True
+        self.naive[env] = _drawn_rule(self.planned, rng, self.s)
+        self.toured[env] = self.pending[env] = self.naive[env] is None
+        if self.toured[env]:
             self.tours.assign(env, [], np.zeros((self.s.num_devices, 2), np.int64))
-            self.naive[env] = None
-        else:
-            self.toured[env] = self.pending[env] = False
-            self.naive[env] = NaivePolicy.for_scenario(self.s, int(rng.integers(self.s.num_devices + 1)))
 
     def act(self, rows, obs, mask, state, preference):
         for e in np.flatnonzero(rows & self.pending):          # the planner's tour for this mission's w
@@ -64,32 +61,14 @@ class PlannedTours:
         return actions, toured, np.where(self.toured, self.planned_random, NAIVE_RANDOM)
 
     def state(self) -> list[dict]:
-        out = []
-        for e in range(len(self.toured)):
-            if self.toured[e]:
-                saved = {"kind": "tour", **self.tours.row_state(e)}
-                if self.pending[e]:
-                    saved.update(order=None, points=None)
-                out.append(saved)
-            else:
-                out.append(self.naive[e].state())
-        return out
+        return [_saved_rule(self.tours if self.toured[e] else None, e, self.pending[e], self.naive[e])
+                for e in range(len(self.toured))]
 
     def load_state(self, states: list[dict]) -> None:
         for e, saved in enumerate(states):
             self.toured[e] = saved.get("kind") == "tour"
-            if self.toured[e]:
-                self.naive[e] = None
-                self.pending[e] = saved["order"] is None
-                if self.pending[e]:
-                    self.tours.assign(e, [], np.zeros((self.s.num_devices, 2), np.int64),
-                                      np.asarray(saved["last_left"], np.float64))
-                else:
-                    self.tours.load_row_state(e, saved)
-            else:
-                self.pending[e] = False
-                self.naive[e] = NaivePolicy.for_scenario(self.s, 0)
-                self.naive[e].load_state(saved)
+            self.pending[e] = self.toured[e] and _load_tour(self.tours, e, saved, self.s.num_devices)
+            self.naive[e] = None if self.toured[e] else _naive_from(self.s, saved)
 
 
 class FamilyTours:
@@ -110,12 +89,11 @@ class FamilyTours:
         self._worlds: dict[Mission, World] = {}
 
     def world(self, mission: Mission) -> World:
-        """The mission's world: its city's tables under its scenario (one a mission kind, kept)."""
+        """The mission's world (:meth:`uav_morl.sim.family.Family.world`), kept for the missions in flight."""
         if mission not in self._worlds:
             if len(self._worlds) >= 256:
                 self._worlds.clear()
-            city = world_for(self.family.base.replace(city_file=self.family.city_files[mission.city]))
-            self._worlds[mission] = city.under(self.family.scenario(mission))
+            self._worlds[mission] = self.family.world(mission)
         return self._worlds[mission]
 
     def start(self, env: int, rng: np.random.Generator, mission: Mission | None = None) -> None:
@@ -125,12 +103,11 @@ class FamilyTours:
                                                float(mission.initial_data), tuple(int(v) for v in mission.start),
                                                tuple(int(v) for v in mission.destination), int(mission.city))
         s = self.world(mission).scenario
-        if self.planned > 0 and rng.random() < self.planned:
-            self.tours[env], self.naive[env], self.pending[env] = PlanFollower(s, 1, self.patience), None, True
+        self.naive[env] = _drawn_rule(self.planned, rng, s)
+        self.pending[env] = self.naive[env] is None
+        self.tours[env] = PlanFollower(s, 1, self.patience) if self.pending[env] else None
+        if self.pending[env]:
             self.tours[env].assign(0, [], np.zeros((s.num_devices, 2), np.int64))
-        else:
-            self.tours[env], self.pending[env] = None, False
-            self.naive[env] = NaivePolicy.for_scenario(s, int(rng.integers(s.num_devices + 1)))
 
     def act(self, rows, obs, mask, state, preference):
         actions = np.zeros(len(obs), np.int64)
@@ -153,18 +130,9 @@ class FamilyTours:
         return actions, toured, chance
 
     def state(self) -> list[dict]:
-        out = []
-        for e, mission in enumerate(self.missions):
-            if self.tours[e] is not None:
-                saved = {"kind": "tour", **self.tours[e].row_state(0)}
-                if self.pending[e]:
-                    saved.update(order=None, points=None)
-            elif self.naive[e] is not None:
-                saved = self.naive[e].state()
-            else:
-                saved = {"kind": "none"}
-            out.append({**saved, "mission": None if mission is None else _plain(mission)})
-        return out
+        return [{**(_saved_rule(self.tours[e], 0, self.pending[e], self.naive[e]) if mission is not None
+                    else {"kind": "none"}), "mission": None if mission is None else _plain(mission)}
+                for e, mission in enumerate(self.missions)]
 
     def load_state(self, states: list[dict]) -> None:
         for e, saved in enumerate(states):
@@ -174,20 +142,48 @@ class FamilyTours:
                 int(mission[5]))
             self.tours[e] = self.naive[e] = None
             self.pending[e] = False
-            if self.missions[e] is None or saved.get("kind") == "none":
+            if self.missions[e] is None:
                 continue
             s: Scenario = self.world(self.missions[e]).scenario
             if saved.get("kind") == "tour":
                 self.tours[e] = PlanFollower(s, 1, self.patience)
-                self.pending[e] = saved["order"] is None
-                if self.pending[e]:
-                    self.tours[e].assign(0, [], np.zeros((s.num_devices, 2), np.int64),
-                                         np.asarray(saved["last_left"], np.float64))
-                else:
-                    self.tours[e].load_row_state(0, saved)
+                self.pending[e] = _load_tour(self.tours[e], 0, saved, s.num_devices)
             else:
-                self.naive[e] = NaivePolicy.for_scenario(s, 0)
-                self.naive[e].load_state(saved)
+                self.naive[e] = _naive_from(s, saved)
+
+
+def _drawn_rule(planned: float, rng: np.random.Generator, scenario: Scenario) -> NaivePolicy | None:
+    """A new mission's rule: ``None`` for the planner's tour (with probability ``planned``), else the Naive rule
+    for N devices, N drawn uniformly in 0..K."""
+    if planned > 0 and rng.random() < planned:
+        return None
+    return NaivePolicy.for_scenario(scenario, int(rng.integers(scenario.num_devices + 1)))
+
+
+def _saved_rule(tours: PlanFollower | None, row: int, pending: bool, naive: NaivePolicy | None) -> dict:
+    """A row's rule as plain data: its tour on row ``row`` of ``tours`` (the order ``None`` until it is planned),
+    or its Naive rule's memory."""
+    if tours is None:
+        return naive.state()
+    saved = {"kind": "tour", **tours.row_state(row)}
+    if pending:
+        saved.update(order=None, points=None)
+    return saved
+
+
+def _load_tour(tours: PlanFollower, row: int, saved: dict, num_devices: int) -> bool:
+    """Row ``row`` of ``tours`` as :func:`_saved_rule` saved it; True when its tour is still to be planned."""
+    if saved["order"] is None:
+        tours.assign(row, [], np.zeros((num_devices, 2), np.int64), np.asarray(saved["last_left"], np.float64))
+        return True
+    tours.load_row_state(row, saved)
+    return False
+
+
+def _naive_from(scenario: Scenario, saved: dict) -> NaivePolicy:
+    rule = NaivePolicy.for_scenario(scenario, 0)
+    rule.load_state(saved)
+    return rule
 
 
 def _row_of(state, e: int, k: int) -> dict:

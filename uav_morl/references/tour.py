@@ -70,31 +70,51 @@ def rank_tours(world: World, position, battery: float, remaining: np.ndarray, de
     straight to p_F — is always allowed.
     """
     s = world.scenario
-    w = np.asarray(preference, np.float64)
-    if w.shape != (2,) or not np.all(np.isfinite(w)) or (w < 0).any():
-        raise ValueError(f"preference must be two non-negative weights (data, battery), got {preference!r}")
+    w = _weights(preference)
     remaining = np.asarray(remaining, np.float64)
     k = len(remaining)
     order, member = plan_table(k)
     slots = upload_slots(world, device_cell, device_xy, remaining, points)
     useful = (remaining > 0) & np.isfinite(slots)
     allowed = ~(member & ~useful).any(axis=1)                     # tours of devices with data that can be reached
-    stops = np.vstack([np.asarray(position, np.int64)[None], np.asarray(points, np.int64),
-                       np.asarray(s.destination_index, np.int64)[None]])
-    dist = np.abs(stops[:, None, :] - stops[None, :, :]).sum(axis=2)    # (K + 2, K + 2) lattice steps
+    dist = _distances(s, position, points)                              # (K + 2, K + 2) lattice steps
     seq = np.full((len(order), k + 2), k + 1, np.int64)                 # padded with p_F (0 steps p_F → p_F)
     seq[:, 0] = 0
     seq[:, 1:k + 1] = np.where(order >= 0, order + 1, k + 1)
     steps = dist[seq[:, :-1], seq[:, 1:]].sum(axis=1)
     hover = np.where(member, np.where(useful, slots, 0.0), 0.0).sum(axis=1)
-    spent = s.move_cost * steps + s.hover_cost * hover
-    feasible = allowed & (spent <= battery + slack + 1e-9) & (steps + hover <= s.max_steps - step + slack)
-    feasible[0] = True
     data = member.astype(np.float64) @ np.where(useful, remaining, 0.0)
+    return _best_first(s, w, steps, hover, data, member.sum(axis=1), battery, step, slack, allowed)
+
+
+def _weights(preference) -> np.ndarray:
+    w = np.asarray(preference, np.float64)
+    if w.shape != (2,) or not np.all(np.isfinite(w)) or (w < 0).any():
+        raise ValueError(f"preference must be two non-negative weights (data, battery), got {preference!r}")
+    return w
+
+
+def _distances(s, position, points: np.ndarray) -> np.ndarray:
+    """Lattice steps between the stops of a tour: 0 the UAV, 1..m ``points``, m + 1 p_F (the UAV flies over the
+    buildings, so every lattice route is open)."""
+    stops = np.vstack([np.asarray(position, np.int64)[None], np.asarray(points, np.int64).reshape(-1, 2),
+                       np.asarray(s.destination_index, np.int64)[None]])
+    return np.abs(stops[:, None, :] - stops[None, :, :]).sum(axis=2).astype(np.int64)
+
+
+def _best_first(s, w: np.ndarray, steps: np.ndarray, hover: np.ndarray, data: np.ndarray, sizes: np.ndarray,
+                battery: float, step: int, slack: float, allowed: np.ndarray | None = None) -> np.ndarray:
+    """Indices of the tours (given by their lattice steps, hover slots, data and device counts) that fit the
+    battery and the slots left (+ ``slack``), best score w · (data / ΣD0, −spent / b0) first; equal scores: the
+    cheaper, then the shorter. Tour 0, the empty one, always fits."""
+    spent = s.move_cost * steps + s.hover_cost * hover
+    feasible = (spent <= battery + slack + 1e-9) & (steps + hover <= s.max_steps - step + slack)
+    if allowed is not None:
+        feasible &= allowed
+    feasible[0] = True
     score = w[0] * data / s.total_data - w[1] * spent / s.battery_capacity
     candidates = np.flatnonzero(feasible)
-    ranked = np.lexsort((member[candidates].sum(axis=1), spent[candidates], -np.round(score[candidates], 12)))
-    return candidates[ranked]
+    return candidates[np.lexsort((sizes[candidates], spent[candidates], -np.round(score[candidates], 12)))]
 
 
 #: The most devices whose ordered subsets are all scored; beyond, :func:`rank_subsets` ranks subsets.
@@ -156,27 +176,15 @@ def rank_subsets(world: World, position, battery: float, remaining: np.ndarray, 
     then the shorter), one a subset: its shortest order (Held-Karp). The empty tour is always allowed. Any K up to
     16; the subsets are those of the devices with data that can be reached."""
     s = world.scenario
-    w = np.asarray(preference, np.float64)
-    if w.shape != (2,) or not np.all(np.isfinite(w)) or (w < 0).any():
-        raise ValueError(f"preference must be two non-negative weights (data, battery), got {preference!r}")
+    w = _weights(preference)
     remaining = np.asarray(remaining, np.float64)
     slots = upload_slots(world, device_cell, device_xy, remaining, points)
     useful = np.flatnonzero((remaining > 0) & np.isfinite(slots))
     m = len(useful)
-    stops = np.vstack([np.asarray(position, np.int64)[None], np.asarray(points, np.int64)[useful],
-                       np.asarray(s.destination_index, np.int64)[None]])
-    dist = np.abs(stops[:, None, :] - stops[None, :, :]).sum(axis=2).astype(np.int64)
-    shortest, last, parent = _held_karp(dist)
+    shortest, last, parent = _held_karp(_distances(s, position, np.asarray(points, np.int64)[useful]))
     members = (np.arange(1 << m)[:, None] >> np.arange(m)[None, :]) & 1
-    hover = members @ slots[useful] if m else np.zeros(1)
-    data = members @ remaining[useful] if m else np.zeros(1)
-    spent = s.move_cost * shortest + s.hover_cost * hover
-    feasible = (spent <= battery + slack + 1e-9) & (shortest + hover <= s.max_steps - step + slack)
-    feasible[0] = True
-    score = w[0] * data / s.total_data - w[1] * spent / s.battery_capacity
-    candidates = np.flatnonzero(feasible)
-    ranked = candidates[np.lexsort((members[candidates].sum(axis=1), spent[candidates],
-                                    -np.round(score[candidates], 12)))]
+    ranked = _best_first(s, w, shortest, members @ slots[useful], members @ remaining[useful], members.sum(axis=1),
+                         battery, step, slack)
     return [tuple(int(useful[j]) for j in _order(int(subset), last, parent)) for subset in ranked[:int(count)]]
 
 

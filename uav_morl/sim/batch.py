@@ -49,7 +49,7 @@ class HarvestBatch:
         self.family = family
         if family is not None:
             self.scenario = family.base.replace(num_devices=family.num_devices[1])
-            self.cities = [world_for(family.base.replace(city_file=c)) for c in family.city_files]
+            self.cities = family.city_worlds()
             self.world = self.cities[0]
         else:
             self.scenario = resolve_scenario(scenario) if world is None else world.scenario

@@ -36,6 +36,7 @@ from uav_morl.ros_params import node_parameters
 from uav_morl.scenario import DEFAULT_SCENARIO_FILE, Scenario, ScenarioError, _is_number, city_digest
 from uav_morl.sim.city import CELL, City, CityFileError
 from uav_morl.sim.line_of_sight import _cache_dir
+from uav_morl.sim.world import World, world_for
 
 FAMILY_NODE = "scenario_family"
 MAX_DEVICES = 16
@@ -123,6 +124,15 @@ class Family:
                                  start=(mission.start[0] * step, mission.start[1] * step),
                                  destination=(mission.destination[0] * step, mission.destination[1] * step),
                                  city_file=self.city_files[mission.city])
+
+    def city_worlds(self) -> list[World]:
+        """The world of each city, in the family's order (process-wide: :func:`uav_morl.sim.world.world_for`)."""
+        return [world_for(self.base.replace(city_file=path)) for path in self.city_files]
+
+    def world(self, mission: "Mission") -> World:
+        """The world of a mission: its city's tables under its scenario (:meth:`uav_morl.sim.world.World.under`)."""
+        city = world_for(self.base.replace(city_file=self.city_files[mission.city]))
+        return city.under(self.scenario(mission))
 
     def sample(self, rng: np.random.Generator) -> Scenario:
         """One scenario of the family (:meth:`draw`, as a :class:`~uav_morl.scenario.Scenario`)."""
