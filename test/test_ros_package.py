@@ -62,6 +62,10 @@ def test_each_entry_point_refuses_a_parameter_of_the_wrong_type_on_one_line(node
         assert getattr(main, node)() == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and f"[{node}]: cannot start:" in err and "scenario" in err, err
+    # the policy node's entry leaves numba on in a process that has it loaded (this one): turned off here, the next
+    # kernel this process compiles would fail
+    import os
+    assert os.environ.get("NUMBA_DISABLE_JIT") != "1"
 
 
 @pytest.mark.parametrize("linter", ["flake8", "pep257"])

@@ -64,8 +64,11 @@ def _run_node(name: str, argv: list[str]) -> int:
         # read when (and if) the torch backend loads it: an ONNX policy node never imports torch
         os.environ.setdefault("OMP_NUM_THREADS", "1")
         # and one observation at a time: the observation and mask kernels run as plain Python (26 µs a decision
-        # here, against 2.6 µs compiled), which spares the node numba's compiler and cache loads (0.5 s of start-up)
-        os.environ.setdefault("NUMBA_DISABLE_JIT", "1")
+        # here, against 2.6 µs compiled), which spares the node numba's compiler and cache loads (0.5 s of start-up).
+        # Only where numba is not loaded yet (the node's own process): numba reads it again when it compiles, and a
+        # process that has compiled kernels (a test calling this entry) would then fail to compile the next one
+        if "numba" not in sys.modules:
+            os.environ.setdefault("NUMBA_DISABLE_JIT", "1")
     try:
         params_class(name)
         domain_id(), discovery_range()               # refused here, before any middleware reads them
