@@ -314,9 +314,12 @@ def test_a_run_paced_by_seconds_is_evaluated_by_its_training_seconds_and_ends_at
     rows = []
     trainer.run(show_progress=False, pacing=Pacing(10**7, eval_seconds=1.0, seconds=3.0), on_evaluation=rows.append)
     train_s = [r["train_s"] for r in rows]
-    # an evaluation each second of training, the last at the budget (a loaded machine may take a second's steps
-    # in one: two evaluations then, 2.6 s apart, as measured beside two trainings on one core)
-    assert 2 <= len(rows) <= 4 and train_s[-1] >= 3.0 and all(b - a >= 0.99 for a, b in zip(train_s, train_s[1:]))
+    # an evaluation each second of training, and one more where the budget ends, however soon after the one
+    # before (a loaded machine may take a second's steps in one: two evaluations then, 2.6 s apart, as measured
+    # beside two trainings on one core)
+    before_end = train_s[:-1]
+    assert 2 <= len(rows) <= 4 and train_s[-1] >= 3.0 > before_end[-1]
+    assert all(b - a >= 0.99 for a, b in zip(before_end, before_end[1:])) and before_end[0] >= 0.99
     assert rows[-1]["step"] == trainer.progress.step < 10**7          # ended by its seconds, its end evaluated
     assert [json.loads(line)["step"] for line in (tmp_path / "metrics.jsonl").read_text().splitlines()] == \
         [r["step"] for r in rows]
