@@ -38,6 +38,9 @@ class Listener(Node):
     name = "bench_listener"
 
 
+POLL_SECONDS = 0.05
+"""How often the benchmark's listener takes what arrived."""
+
 EXPORTED: dict[str, str] = {}
 """benchmarked policy → the ONNX file it was exported to."""
 
@@ -58,14 +61,28 @@ def export(folder: str) -> None:
 
 
 def over_the_wire(policy: str, runtime: str, missions: int, domain: int) -> dict:
+    """One graph's run. The benchmark's own listener looks every ``POLL_SECONDS`` (it shares the cores with the
+    graph: polling every millisecond took a thousand wake-ups a second from it) and times each slot by its
+    ``/mission/transition``'s source timestamp, the simulator's clock when it published the slot, which it
+    reads losslessly (keep-all) however many slots came since it last looked."""
     os.environ["ROS_DOMAIN_ID"] = str(domain)
+    from cyclonedds._clayer import ddspy_take
+    from cyclonedds.core import InstanceState, SampleState, ViewState
     from uav_morl.runtime.dds import DdsParticipant
     dds = DdsParticipant()
-    transitions, status = dds.reader(tp.TRANSITION), dds.reader(tp.STATUS)
+    transitions, status = dds.reader(tp.TRANSITION, lossless=True), dds.reader(tp.STATUS)
     listener = Listener()
     listener.start(dds)
     listener.publish_status("listening")
-    times, slots, latency = [], 0, {}
+    stamps, latency = [], {}
+    every = SampleState.Any | ViewState.Any | InstanceState.Any
+
+    def take_transitions():
+        while True:
+            got = ddspy_take(transitions._ref, every, 4096)
+            if isinstance(got, int) or not got:
+                return
+            stamps.extend(info.source_timestamp for _, info in got if info.valid_data)
 
     def take_status():
         nonlocal latency
@@ -82,15 +99,14 @@ def over_the_wire(policy: str, runtime: str, missions: int, domain: int) -> dict
     with open(os.devnull, "w") as quiet, Graph(overrides=overrides, domain=domain, stderr=quiet, runtime=others,
                                                default_runtime=default) as g:
         while g.procs["sim_node"].poll() is None:
-            for m in transitions.take(N=512):
-                if isinstance(m, tp.TOPICS[tp.TRANSITION].type):
-                    times.append(time.perf_counter())
-                    slots += 1
+            take_transitions()
             take_status()
-            time.sleep(0.001)
+            time.sleep(POLL_SECONDS)
         time.sleep(0.3)
+        take_transitions()
         take_status()
-    span = times[-1] - times[0] if len(times) > 1 else float("nan")
+    slots = len(stamps)
+    span = (max(stamps) - min(stamps)) / 1e9 if slots > 1 else float("nan")
     return {"slots": slots, "slots_per_s": (slots - 1) / span, "p50_ms": float(latency.get("latency_p50_ms", "nan")),
             "p99_ms": float(latency.get("latency_p99_ms", "nan"))}
 

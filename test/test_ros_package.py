@@ -115,3 +115,50 @@ def test_rclpy_reads_and_writes_the_bytes_of_every_topic_as_the_runtimes_do():
         assert type(msg).deserialize(serialize_message(theirs)) == msg, topic
     pose = deserialize_message(samples[UAV_POSE].serialize(), ros_message_class(TOPICS[UAV_POSE].type))
     assert (pose.pose.position.x, pose.header.stamp.sec, pose.header.frame_id) == (120.0, 17, "map")
+
+
+class _Timer:
+    """rclpy's timer as the runtime uses it: a period, reset (re-armed from now), cancel."""
+
+    def __init__(self):
+        self.timer_period_ns, self.resets, self.cancelled = None, [], False
+
+    def reset(self):
+        self.resets.append(self.timer_period_ns)
+
+    def cancel(self):
+        self.cancelled = True
+
+
+def test_the_rclpy_runtime_re_arms_its_tick_timer_only_for_a_sooner_tick(monkeypatch):
+    """Each message ends in a tick; re-arming the timer then costs the executor a wake-up of its timer thread. The
+    timer is re-armed when the node asks for a tick sooner than the one armed, and after it fired; a later tick
+    asked for leaves it armed (it fires early, the node is ticked and asks again)."""
+    from rclpy.task import Future
+
+    from uav_morl.nodes.node import Node
+    from uav_morl.runtime import ros as runtime_ros
+
+    class Asks(Node):
+        def __init__(self):
+            self.delays = []
+
+        def tick(self, now):
+            return self.delays.pop(0)
+
+    clock = [100.0]
+    monkeypatch.setattr(runtime_ros.time, "monotonic", lambda: clock[0])
+    rt = runtime_ros.RclpyRuntime.__new__(runtime_ros.RclpyRuntime)
+    rt.node, rt.timer, rt.done, rt.armed_for = Asks(), _Timer(), Future(), None
+    rt.node.delays = [1.0, 1.0, 0.2, 0.5, 0.3]
+    rt._tick()                                  # armed for 101.0
+    clock[0] = 100.1
+    rt._tick()                                  # 101.1: later, the timer stands
+    clock[0] = 100.2
+    rt._tick()                                  # 100.4: sooner, re-armed
+    clock[0] = 100.3
+    rt._tick()                                  # 100.8: later, stands
+    clock[0] = 100.4
+    rt._on_timer()                              # fired: re-armed for 100.7
+    assert rt.timer.resets == [1_000_000_000, 200_000_000, 300_000_000]
+    assert rt.armed_for == pytest.approx(100.7)

@@ -11,7 +11,9 @@ is closed and its report logged, exit status 0.
   tests; the two differ only in padding bytes, which CDR leaves unspecified) — so no field-by-field conversion
   exists to drift.
 * Ticks: the node is ticked after every message it handles and at the time ``tick`` asked for, by one rclpy timer
-  re-armed to that delay — the executor sleeps until data or that deadline, as the Cyclone runtime's WaitSet does.
+  — the executor sleeps until data or that deadline, as the Cyclone runtime's WaitSet does. The timer is re-armed
+  only for a sooner tick or after it fired: re-arming wakes the executor's timer thread, and a lockstep slot ends
+  a dozen handlers (a later tick asked for leaves the timer to fire early; the node is ticked and asks again).
 * Parameters are declared from the node's parameter dataclass with ``ParameterDescriptor``s (type, range,
   read-only, description: :func:`uav_morl.nodes.params.param`), so ``--ros-args --params-file params/mission.yaml``,
   ``-p key:=value`` and ``ros2 param describe/get/set`` work as usual; relative paths resolve against the folder
@@ -41,6 +43,7 @@ from uav_morl.runtime.log_format import console_line
 
 DRAIN_SECONDS = 1.0                 # after the node is finished, what has arrived is still handled (a recorder's)
 QUIET_SECONDS, LOSSLESS_DRAIN_SECONDS = 0.5, 10.0   # a lossless node drains until nothing came for QUIET_SECONDS
+REARM_SLACK_SECONDS = 1e-4          # a tick asked for this much sooner than the timer's: the timer stands
 WAKE_SECONDS = 0.5                  # how soon the spin loop sees a stop asked by a signal
 
 
@@ -153,6 +156,7 @@ class RclpyRuntime:
         self.stopping = False
         self.last_message = 0.0
         self.drain_from = 0.0            # a stop starts a drain's quiet period afresh
+        self.armed_for: float | None = None  # when the tick timer fires next (monotonic), None: not armed
 
         def qos(topic, depth):              # the DDS runtime's rule (msg_adapters.topics), in rclpy's terms
             return QoSProfile(history=HistoryPolicy.KEEP_ALL if depth is None else HistoryPolicy.KEEP_LAST,
@@ -222,6 +226,7 @@ class RclpyRuntime:
         self.drain_from = time.monotonic()
 
     def _on_timer(self):
+        self.armed_for = None
         self._tick()
 
     def _tick(self):
@@ -234,8 +239,11 @@ class RclpyRuntime:
             self.timer.cancel()
             self.done.set_result(True)
             return
-        self.timer.timer_period_ns = int(delay * 1e9)
-        self.timer.reset()                   # the next tick: ``delay`` from now, unless a message comes first
+        due = now + delay
+        if self.armed_for is None or due < self.armed_for - REARM_SLACK_SECONDS:
+            self.timer.timer_period_ns = int(delay * 1e9)
+            self.timer.reset()               # the next tick: ``delay`` from now, unless a message comes first
+            self.armed_for = due
 
     # --- parameters set while running ---------------------------------------------------------------------
     def _before_set(self, parameters):
