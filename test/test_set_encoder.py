@@ -104,6 +104,33 @@ def test_the_pooled_device_set_function_is_invariant_and_ignores_absent_devices(
     assert torch.allclose(net(padded, w, present), net(obs, w), atol=1e-5)
 
 
+def test_the_pooled_set_function_over_present_devices_only_equals_the_padded_one_with_its_gradients():
+    """Training pools φ over the present devices only (gathered); an export traces φ over every slot. Same values
+    and the same gradients, with rows of every K from 0 to 16 (0: the pools are 0)."""
+    from uav_morl.learn.set_encoder import PooledDevices
+
+    net = PooledDevices(2, 5, [32], width=16, generator=torch.Generator().manual_seed(3))
+    obs, w = observations(40, 16, seed=5)
+    present = torch.arange(16)[None, :] < torch.arange(40)[:, None] % 17       # K = 0, 1, …, 16, 0, 1, …
+    obs[:, 4:].view(40, 16, 6)[~present] = 0.0
+    out = {}
+    for path in ("_pools_of_present", "_pools_padded"):
+        net.zero_grad()
+        first = net.phi[0]
+        shared = torch.nn.functional.linear(torch.cat([obs[:, :4], w], -1), first.weight[:, 6:], first.bias)
+        peak, mean = getattr(net, path)(obs[:, 4:].view(40, 16, 6), shared, present)
+        (peak.square().sum() + mean.sum()).backward()
+        out[path] = (peak.detach(), mean.detach(), [p.grad.clone() for p in net.phi.parameters()])
+    (pk, mk, gk), (pp, mp, gp) = out.values()
+    assert torch.allclose(pk, pp, atol=1e-6) and torch.allclose(mk, mp, atol=1e-6)
+    assert all(torch.allclose(a, b, atol=1e-5) for a, b in zip(gk, gp))
+    assert pk[present.sum(-1) == 0].abs().max() == 0 and pk.abs().max() > 0
+    y = net(obs, w)                                                     # the forward pass uses the gathered path
+    with torch.no_grad():
+        traced = torch.jit.trace(net, (obs, w), check_trace=False)       # tracing takes the padded one
+    assert torch.allclose(traced(obs, w), y, atol=1e-5)
+
+
 def test_the_family_batchs_zero_blocks_are_read_as_absent_devices_by_both_set_functions():
     from pathlib import Path
 

@@ -108,17 +108,39 @@ class PooledDevices(nn.Module):
         present = present_devices(obs) if present is None else present
         context = torch.cat([obs[..., :UAV_FEATURES], preference], dim=-1)
         devices = device_tokens(obs)
+        first, second = self.phi
         # φ's first layer on [device block, context] is W_device·block + (W_context·context + b): the context's
         # share is computed once per observation and broadcast over its devices, not concatenated to each
-        first, second = self.phi
-        x = torch.relu(torch.matmul(devices, first.weight[:, :DEVICE_FEATURES].t())
-                       + nn.functional.linear(context, first.weight[:, DEVICE_FEATURES:], first.bias).unsqueeze(-2))
-        x = torch.relu(second(x))
-        weight = present[..., None].to(x.dtype)
-        x = x * weight                                          # absent devices' features 0 (ReLU features are ≥ 0)
-        peak = x.amax(dim=-2)
-        mean = x.sum(-2) / weight.sum(-2).clamp(min=1.0)
+        shared = nn.functional.linear(context, first.weight[:, DEVICE_FEATURES:], first.bias)
+        if obs.dim() == 2 and not (torch.jit.is_tracing() or torch.onnx.is_in_onnx_export()
+                                   or torch.compiler.is_compiling()):     # no data-dependent shapes there
+            peak, mean = self._pools_of_present(devices, shared, present)
+        else:
+            peak, mean = self._pools_padded(devices, shared, present)
         y = torch.cat([peak, mean, context], dim=-1)
         for layer in self.head:
             y = torch.relu(layer(y))
         return self.out(y)
+
+    def _pools_padded(self, devices, shared, present):
+        """φ over every device slot, absent ones included, their features then zeroed (what an export traces)."""
+        first, second = self.phi
+        x = torch.relu(torch.matmul(devices, first.weight[:, :DEVICE_FEATURES].t()) + shared.unsqueeze(-2))
+        x = torch.relu(second(x))
+        weight = present[..., None].to(x.dtype)
+        x = x * weight                                          # absent devices' features 0 (ReLU features are ≥ 0)
+        return x.amax(dim=-2), x.sum(-2) / weight.sum(-2).clamp(min=1.0)
+
+    def _pools_of_present(self, devices, shared, present):
+        """φ over the present devices only, gathered into one list: the same pools as :meth:`_pools_padded` (an
+        observation without devices pools to 0, as its zeroed slots do), at the cost of the devices there are —
+        a family's batch pads K = 1..16 to 16, so about half its slots are absent."""
+        first, second = self.phi
+        row, slot = present.nonzero(as_tuple=True)
+        x = torch.relu(devices[row, slot] @ first.weight[:, :DEVICE_FEATURES].t() + shared[row])
+        x = torch.relu(second(x))
+        pooled = x.new_zeros(len(present), x.shape[-1])
+        peak = pooled.scatter_reduce(0, row[:, None].expand_as(x), x, "amax", include_self=True)
+        total = pooled.index_add(0, row, x)
+        count = present.sum(-1, keepdim=True).clamp(min=1).to(x.dtype)
+        return peak, total / count
