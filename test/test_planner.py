@@ -123,6 +123,25 @@ def test_the_planner_front_dominates_naive_on_held_out_placements(world):
     assert planner.metrics["seconds_per_placement"] < 20
 
 
+def test_the_planner_answers_every_preference_at_least_as_well_as_every_naive_rule(scenario):
+    """Per placement and w, the planner's answer scores at least what each of Naive's N rules scores for w. On
+    this placement at K = 3 Naive's N = 3 empties all three devices with 61 battery units, the best plan of the
+    family with 74: the reference takes the rule where it scores more."""
+    from uav_morl.evaluation.metrics import preference_grid
+    from uav_morl.references.naive import naive_results
+
+    world, seed = world_with(scenario, 3), 3_000_000
+    s, weights = world.scenario, preference_grid()
+    plans_only = placement_front(world, seed)
+    naive = naive_results(world, [seed])[:, 0]                                 # (K + 1, 4)
+    assert naive[3, 1] < plans_only["battery"][plans_only["data"] >= s.total_data - 1e-6].min() - 5
+    planner = evaluate_planner(world, placements=1, seed_base=seed, weights=weights)
+    naive_returns = np.stack([naive[:, 0] / s.total_data, -naive[:, 1] / s.battery_capacity], axis=1)
+    scores = (planner.returns * weights).sum(axis=1)
+    assert (scores >= (naive_returns @ weights.T).max(axis=0) - 1e-12).all()
+    assert (scores >= (plans_only["returns"] @ weights.T).max(axis=0) - 1e-12).all()
+
+
 def test_the_planner_scales_to_sixteen_devices(scenario):
     world = world_with(scenario, 16)
     r = placement_front(world, 1_000_003)

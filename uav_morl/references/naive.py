@@ -108,15 +108,19 @@ class NaivePolicy:
         return int(np.flatnonzero(mask)[0])
 
 
-def evaluate_naive(world: World, placements: int = 10, seed_base: int = EVAL_SEED_BASE) -> FrontReport:
-    """The Naive rule for N = 0..K on the same placements: K + 1 points."""
+def naive_results(world: World, seeds: list[int]) -> np.ndarray:
+    """The Naive rule for N = 0..K on the placements of ``seeds``: (K + 1, placements, 4) data, battery, length,
+    arrived."""
     s = world.scenario
-    seeds = evaluation_seeds(placements, seed_base)
     rules = [NaivePolicy.for_scenario(s, n) for n in range(s.num_devices + 1) for _ in seeds]
-    env_seeds = seeds * (s.num_devices + 1)
+    env_seeds = list(seeds) * (s.num_devices + 1)
 
     def act(obs, mask, running):
         return np.array([rule.act(obs[e], mask[e]) if running[e] else 0 for e, rule in enumerate(rules)])
 
-    result = run_first_episodes(world, env_seeds, act)
-    return front_report(world, "Naive", None, result.reshape(s.num_devices + 1, placements, 4))
+    return run_first_episodes(world, env_seeds, act).reshape(s.num_devices + 1, len(seeds), 4)
+
+
+def evaluate_naive(world: World, placements: int = 10, seed_base: int = EVAL_SEED_BASE) -> FrontReport:
+    """The Naive rule for N = 0..K on the same placements: K + 1 points."""
+    return front_report(world, "Naive", None, naive_results(world, evaluation_seeds(placements, seed_base)))

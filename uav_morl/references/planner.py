@@ -39,7 +39,8 @@ front of all plans on every placement compared: 340 at K = 3..7 (benchmarks/benc
 test_planner.py checks placements where a smaller slack, or the best modelled order per subset, missed).
 
 For the evaluation protocol (W_test × placements) the planner answers each preference w on each placement with
-its best front plan for w — knowing the placement — and the returns are averaged over placements as for a policy.
+its best front plan for w — knowing the placement — or with one of Naive's rules where that scores more for w
+(:func:`evaluate_planner`), and the returns are averaged over placements as for a policy.
 """
 
 import time
@@ -52,6 +53,7 @@ from gymnasium.utils import seeding
 from uav_morl.evaluation.fronts import FrontReport, evaluation_seeds, indicators, run_first_episodes, EVAL_SEED_BASE
 from uav_morl.evaluation.metrics import non_dominated, preference_grid
 from uav_morl.references.legs import ENDED, Episode, Legs, fly_legs
+from uav_morl.references.naive import naive_results
 from uav_morl.references.plans import PlanFollower, plans, serving_cells
 from uav_morl.sim.world import World
 
@@ -314,18 +316,28 @@ def _plan(parent: np.ndarray, via: np.ndarray, label: int, target: int) -> tuple
 
 def evaluate_planner(world: World, placements: int = 10, seed_base: int = EVAL_SEED_BASE,
                      weights: np.ndarray | None = None) -> FrontReport:
-    """The planner under the evaluation protocol: per w and placement its best front plan for w, averaged."""
+    """The planner under the evaluation protocol: per w and placement the best for w of its front plans and of
+    Naive's K + 1 rules flown on the same episode, averaged over the placements.
+
+    Naive's rules lie outside the plan family: Naive hovers above its target, not at the target's serving cell,
+    and gives a device up on other terms. On 8 of 10 placements at K = 6 (seeds 3 000 000+) one of them scored more than every
+    plan for some w (fly to the device, upload on the way, hover less), so the reference takes them too: it is
+    the best known answer, never below Naive's for any w on any placement."""
     s = world.scenario
     weights = preference_grid() if weights is None else np.asarray(weights, np.float64)
     seeds = evaluation_seeds(placements, seed_base)
+    naive = naive_results(world, seeds)                                  # (K + 1, placements, 4)
     chosen = np.zeros((len(weights), placements, 4))
     seconds = []
     for p, seed in enumerate(seeds):
         r = placement_front(world, seed)
         seconds.append(r["seconds"])
-        best = np.argmax(r["returns"] @ weights.T, axis=0)             # (W,) the best plan for each w
-        chosen[:, p, 0], chosen[:, p, 1] = r["data"][best], r["battery"][best]
-        chosen[:, p, 3] = r["arrived"][best]
+        data = np.concatenate([r["data"], naive[:, p, 0]])
+        battery = np.concatenate([r["battery"], naive[:, p, 1]])
+        arrived = np.concatenate([r["arrived"], naive[:, p, 3]])
+        returns = np.stack([data / s.total_data, -battery / s.battery_capacity], axis=1)
+        best = np.argmax(returns @ weights.T, axis=0)                   # (W,) the best answer for each w
+        chosen[:, p, 0], chosen[:, p, 1], chosen[:, p, 3] = data[best], battery[best], arrived[best]
     data, battery = chosen[..., 0].mean(axis=1), chosen[..., 1].mean(axis=1)
     returns = np.stack([data / s.total_data, -battery / s.battery_capacity], axis=1)
     report = FrontReport("Planner", weights, returns, data, battery, chosen[..., 3].mean(axis=1),
