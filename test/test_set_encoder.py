@@ -104,7 +104,7 @@ def test_the_pooled_device_set_function_is_invariant_and_ignores_absent_devices(
     assert torch.allclose(net(padded, w, present), net(obs, w), atol=1e-5)
 
 
-def test_the_pooled_set_function_over_present_devices_only_equals_the_padded_one_with_its_gradients():
+def test_the_pooled_set_function_over_present_devices_only_equals_the_padded_one_with_its_gradients(monkeypatch):
     """Training pools φ over the present devices only (gathered); an export traces φ over every slot. Same values
     and the same gradients, with rows of every K from 0 to 16 (0: the pools are 0)."""
     from uav_morl.learn.set_encoder import PooledDevices
@@ -125,10 +125,14 @@ def test_the_pooled_set_function_over_present_devices_only_equals_the_padded_one
     assert torch.allclose(pk, pp, atol=1e-6) and torch.allclose(mk, mp, atol=1e-6)
     assert all(torch.allclose(a, b, atol=1e-5) for a, b in zip(gk, gp))
     assert pk[present.sum(-1) == 0].abs().max() == 0 and pk.abs().max() > 0
-    y = net(obs, w)                                                     # the forward pass uses the gathered path
-    with torch.no_grad():
-        traced = torch.jit.trace(net, (obs, w), check_trace=False)       # tracing takes the padded one
-    assert torch.allclose(traced(obs, w), y, atol=1e-5)
+    calls = []
+    for path in ("_pools_of_present", "_pools_padded"):
+        monkeypatch.setattr(PooledDevices, path, lambda self, *a, _f=getattr(PooledDevices, path), _p=path:
+                            calls.append(_p) or _f(self, *a))
+    y = net(obs, w)                                                     # training's forward: the gathered path
+    monkeypatch.setattr(torch.onnx, "is_in_onnx_export", lambda: True)
+    exported = net(obs, w)                                              # an export's: every slot
+    assert calls == ["_pools_of_present", "_pools_padded"] and torch.allclose(exported, y, atol=1e-5)
 
 
 def test_the_family_batchs_zero_blocks_are_read_as_absent_devices_by_both_set_functions():
