@@ -123,7 +123,7 @@ def _figure(path: Path, rows: list[Row], title: str) -> Path:
     import matplotlib.pyplot as plt
 
     axes_names = list(dict.fromkeys(r.axis for r in rows))
-    fig, axes = plt.subplots(1, len(axes_names), figsize=(4.2 * len(axes_names), 3.6), squeeze=False)
+    fig, axes = plt.subplots(1, len(axes_names), figsize=(4.2 * len(axes_names), 3.6), squeeze=False, sharey=True)
     for ax, axis in zip(axes[0], axes_names):
         for learner in dict.fromkeys(r.learner for r in rows):
             mine = [r for r in rows if r.axis == axis and r.learner == learner]
@@ -140,9 +140,9 @@ def _figure(path: Path, rows: list[Row], title: str) -> Path:
         ax.axhline(1.0, color="black", linewidth=0.8)
         ax.axhline(0.95, color="black", linewidth=0.6, linestyle=":")
         ax.set_xlabel(axis)
-        ax.set_ylabel("hypervolume / planner's (same placement)")
         ax.set_ylim(0.0, max([1.1] + [r.hv_ratio + r.hv_ratio_std + 0.05 for r in rows]))
         ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("hypervolume / planner's (same placement)")
     axes[0][0].legend(fontsize=8)
     if title:
         fig.suptitle(title)
