@@ -10,7 +10,8 @@ measured from the first to the last ``/mission/transition`` (startup excluded) a
 (time from its last needed input to its published command) p50/p99 as it reports them on ``/mission/status``.
 For reference, the same missions in one process through the in-process bus (every message still serialised to
 CDR and back). ``onnx`` is the shipped MOSAC-τ exported by ``uav-morl export --onnx`` (into a temporary folder) and
-served by onnxruntime, ``mosac`` the same policy served by torch. Goals on 2 cores: ≥ 200 lockstep slots/s, p99 ≤ 5 ms; rclpy at least as fast as Cyclone DDS.
+served by onnxruntime, ``mosac`` the same policy served by torch. Goals on 2 cores: rclpy at least as fast as
+Cyclone DDS; with the ONNX policy ≥ 300 lockstep slots/s and decision p99 ≤ 2 ms.
 With ``--repeat N`` the runtimes take turns N times and each row is the run of median slots/s: on a shared machine
 the load changes within a minute, and interleaving gives each runtime the same share of it.
 """
