@@ -152,7 +152,7 @@ def main() -> None:
                 domain = 150 + (domain - 149) % 50          # stay in 150..199
         for runtime, results in runs.items():
             r = sorted(results, key=lambda x: x["slots_per_s"])[len(results) // 2]
-            speeds = ", ".join(f"{x['slots_per_s']:.0f}" for x in results)
+            speeds = ", ".join(f"{x['slots_per_s']:.0f} (p99 {x['p99_ms']:.2f})" for x in results)
             spread = f"  (runs: {speeds})" if len(results) > 1 else ""
             print(f"{policy:8s} {runtime + ', 4 proc':16s} {r['slots']:6d} {r['slots_per_s']:9.0f} "
                   f"{r['p50_ms']:8.2f} {r['p99_ms']:8.2f}{spread}", flush=True)
