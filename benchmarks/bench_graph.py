@@ -81,7 +81,9 @@ def over_the_wire(policy: str, runtime: str, missions: int, domain: int) -> dict
     def take_transitions():
         while True:
             got = ddspy_take(transitions._ref, every, 4096)
-            if isinstance(got, int) or not got:
+            if isinstance(got, int):
+                raise RuntimeError(f"taking {tp.TRANSITION} failed (DDS code {got})")
+            if not got:
                 return
             stamps.extend(info.source_timestamp for _, info in got if info.valid_data)
 

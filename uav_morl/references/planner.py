@@ -320,9 +320,11 @@ def evaluate_planner(world: World, placements: int = 10, seed_base: int = EVAL_S
     Naive's K + 1 rules flown on the same episode, averaged over the placements.
 
     Naive's rules lie outside the plan family: Naive hovers above its target, not at the target's serving cell,
-    and gives a device up on other terms. On 8 of 10 placements at K = 6 (seeds 3 000 000+) one of them scored more than every
-    plan for some w (fly to the device, upload on the way, hover less), so the reference takes them too: it is
-    the best known answer, never below Naive's for any w on any placement."""
+    and gives a device up on other terms. On 8 of 10 placements at K = 6 (seeds 3 000 000+) one of them scored
+    more than every plan for some w (fly to the device, upload on the way, hover less), so the reference takes
+    them too: it is the best known answer, never below Naive's for any w on any placement.
+    ``seconds_per_placement`` is the plan search's and flight's (Naive's flights, all placements at once, left
+    out)."""
     s = world.scenario
     weights = preference_grid() if weights is None else np.asarray(weights, np.float64)
     seeds = evaluation_seeds(placements, seed_base)

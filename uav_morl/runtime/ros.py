@@ -243,7 +243,7 @@ class RclpyRuntime:
         if self.armed_for is None or due < self.armed_for - REARM_SLACK_SECONDS:
             self.timer.timer_period_ns = int(delay * 1e9)
             self.timer.reset()               # the next tick: ``delay`` from now, unless a message comes first
-            self.armed_for = due
+            self.armed_for = time.monotonic() + delay
 
     # --- parameters set while running ---------------------------------------------------------------------
     def _before_set(self, parameters):
