@@ -95,9 +95,16 @@ def evaluate_preference_policy(world: World, act: BatchPolicy, name: str, placem
     return front_report(world, name, weights, result.reshape(len(weights), placements, 4))
 
 
+def scaled_returns(s, data: np.ndarray, battery: np.ndarray) -> np.ndarray:
+    """(…, 2) vector returns of missions that collected ``data`` and spent ``battery`` in scenario ``s``: data over
+    ΣD0, minus battery over b0 (DESIGN §3)."""
+    return np.stack([np.asarray(data) / s.total_data, -np.asarray(battery) / s.battery_capacity], axis=-1)
+
+
 def front_report(world: World, name: str, weights, result: np.ndarray) -> FrontReport:
+    """A front from (W, placements, 4) results (data, battery, length, arrived): each w's mean over placements."""
     s = world.scenario
     data, battery = result[..., 0].mean(axis=1), result[..., 1].mean(axis=1)
-    returns = np.stack([data / s.total_data, -battery / s.battery_capacity], axis=1)
+    returns = scaled_returns(s, data, battery)
     return FrontReport(name, weights, returns, data, battery, result[..., 3].mean(axis=1),
                        indicators(returns, weights))

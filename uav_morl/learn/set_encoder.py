@@ -108,7 +108,7 @@ class PooledDevices(nn.Module):
         present = present_devices(obs) if present is None else present
         context = torch.cat([obs[..., :UAV_FEATURES], preference], dim=-1)
         devices = device_tokens(obs)
-        first, second = self.phi
+        first = self.phi[0]
         # φ's first layer on [device block, context] is W_device·block + (W_context·context + b): the context's
         # share is computed once per observation and broadcast over its devices, not concatenated to each
         shared = nn.functional.linear(context, first.weight[:, DEVICE_FEATURES:], first.bias)

@@ -50,7 +50,8 @@ import numba
 import numpy as np
 from gymnasium.utils import seeding
 
-from uav_morl.evaluation.fronts import FrontReport, evaluation_seeds, indicators, run_first_episodes, EVAL_SEED_BASE
+from uav_morl.evaluation.fronts import (EVAL_SEED_BASE, FrontReport, evaluation_seeds, front_report,
+                                       run_first_episodes, scaled_returns)
 from uav_morl.evaluation.metrics import non_dominated, preference_grid
 from uav_morl.references.legs import ENDED, Episode, Legs, fly_legs
 from uav_morl.references.naive import naive_results
@@ -115,7 +116,7 @@ def fly_plans(world: World, seed: int, plan_list: list[tuple[int, ...]], points:
 
 
 def _front_dict(s, result: np.ndarray, plan_list, seconds: float) -> dict:
-    returns = np.stack([result[:, 0] / s.total_data, -result[:, 1] / s.battery_capacity], axis=1)
+    returns = scaled_returns(s, result[:, 0], result[:, 1])
     return {"returns": returns, "data": result[:, 0], "battery": result[:, 1], "arrived": result[:, 3],
             "plans": plan_list, "front": non_dominated(returns), "seconds": seconds}
 
@@ -334,15 +335,10 @@ def evaluate_planner(world: World, placements: int = 10, seed_base: int = EVAL_S
     for p, seed in enumerate(seeds):
         r = placement_front(world, seed)
         seconds.append(r["seconds"])
-        data = np.concatenate([r["data"], naive[:, p, 0]])
-        battery = np.concatenate([r["battery"], naive[:, p, 1]])
-        arrived = np.concatenate([r["arrived"], naive[:, p, 3]])
-        returns = np.stack([data / s.total_data, -battery / s.battery_capacity], axis=1)
-        best = np.argmax(returns @ weights.T, axis=0)                   # (W,) the best answer for each w
-        chosen[:, p, 0], chosen[:, p, 1], chosen[:, p, 3] = data[best], battery[best], arrived[best]
-    data, battery = chosen[..., 0].mean(axis=1), chosen[..., 1].mean(axis=1)
-    returns = np.stack([data / s.total_data, -battery / s.battery_capacity], axis=1)
-    report = FrontReport("Planner", weights, returns, data, battery, chosen[..., 3].mean(axis=1),
-                         indicators(returns, weights))
+        plans_flown = np.stack([r["data"], r["battery"], np.zeros_like(r["data"]), r["arrived"]], axis=1)
+        answers = np.concatenate([plans_flown, naive[:, p]])            # (plans + K + 1, 4)
+        best = np.argmax(scaled_returns(s, answers[:, 0], answers[:, 1]) @ weights.T, axis=0)   # (W,) for each w
+        chosen[:, p] = answers[best]
+    report = front_report(world, "Planner", weights, chosen)
     report.metrics["seconds_per_placement"] = float(np.mean(seconds))
     return report
