@@ -137,7 +137,9 @@ class PooledDevices(nn.Module):
         a family's batch pads K = 1..16 to 16, so about half its slots are absent."""
         first, second = self.phi
         row, slot = present.nonzero(as_tuple=True)
-        x = torch.relu(devices[row, slot] @ first.weight[:, :DEVICE_FEATURES].t() + shared[row])
+        # index_select, not shared[row]: indexing's backward accumulates with atomics across threads, so its sums
+        # (and a resumed run) would differ in the last bit; index_select's backward adds in order
+        x = torch.relu(devices[row, slot] @ first.weight[:, :DEVICE_FEATURES].t() + shared.index_select(0, row))
         x = torch.relu(second(x))
         pooled = x.new_zeros(len(present), x.shape[-1])
         peak = pooled.scatter_reduce(0, row[:, None].expand_as(x), x, "amax", include_self=True)
