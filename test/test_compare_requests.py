@@ -6,7 +6,6 @@ import json
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -30,11 +29,10 @@ ROOT = Path(__file__).resolve().parent.parent
 def test_compare_refuses_bad_requests_before_starting_anything(tmp_path, world, kwargs, match):
     args = dict(algorithms=["mosac-tau"], steps=100, seeds=[0], eval_every=50, placements=1)
     out = tmp_path / "out"
-    began = time.monotonic()
     with pytest.raises(UserError, match=match):
         compare(world, **{**args, **kwargs}, out=out, params_dir=ROOT / "params", log=lambda *a: None)
-    assert time.monotonic() - began < 30
-    assert not out.exists()                          # nothing written, nothing started
+    assert not out.exists()                          # nothing written
+    assert "ray" not in sys.modules or not sys.modules["ray"].is_initialized()     # nothing started
 
 
 def test_a_restore_of_another_comparison_is_refused_naming_what_differs(tmp_path, world):

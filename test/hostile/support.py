@@ -1,15 +1,30 @@
 """The graphs the hostile tests attack: the four nodes on the in-process bus, or as processes over Cyclone DDS with
 the probe on the same domain. Assertions read the nodes' counters (in process) or what the probe decodes itself."""
 
+import contextlib
 import os
 import tempfile
 import time
+import tracemalloc
 
 from hostile import probe as p
 
 SEED = 1_000_003
 REFUSALS = ("undecodable", "malformed", "implausible_slots", "preferences_refused")
 """A node's counters of refused input: each hostile sample moves exactly one of them once."""
+
+
+@contextlib.contextmanager
+def allocations():
+    """``with allocations() as peak: ...``: ``peak()`` is the most memory Python held at once inside the block
+    (tracemalloc): what a refusal costs, in bytes rather than in seconds of a shared machine."""
+    tracemalloc.start()
+    held = {}
+    try:
+        yield lambda: held["peak"]
+    finally:
+        held["peak"] = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
 
 
 def local_graph(seed: int = SEED, sim: dict | None = None, policy: dict | None = None, log=None):

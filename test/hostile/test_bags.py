@@ -13,6 +13,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from hostile import probe as p
+from hostile.support import allocations
 from uav_morl.bags.reader import BagDamage, read_bag
 from uav_morl.bags.writer import BagWriter
 
@@ -139,16 +140,17 @@ def zstd_chunk_bag(path, inflated: int, declared: int) -> int:
 
 
 def test_a_chunk_is_not_inflated_past_its_declared_size_or_the_limit(tmp_path):
-    """Today an 8 KB bag whose zstd chunk inflates to 256 MiB costs 68 s before it is reported."""
+    """An 8 KB bag whose zstd chunk inflates to 256 MiB is reported without being inflated: the reader's peak
+    allocation stays far below the chunk (inflating it whole took 68 s and 256 MiB)."""
     size = zstd_chunk_bag(tmp_path / "bomb.mcap", 256 << 20, 256 << 20)
     assert size < 20_000
-    started = time.perf_counter()
-    with pytest.raises(BagDamage, match=r"declares 268,435,456 uncompressed bytes, more than the limit"):
-        list(read_bag(tmp_path / "bomb.mcap"))
     zstd_chunk_bag(tmp_path / "liar.mcap", 256 << 20, 4096)            # says 4 KiB, holds 256 MiB
-    with pytest.raises(BagDamage, match=r"declares 4,096 uncompressed bytes and inflates to more"):
-        list(read_bag(tmp_path / "liar.mcap"))
-    assert time.perf_counter() - started < 5.0
+    with allocations() as peak:
+        with pytest.raises(BagDamage, match=r"declares 268,435,456 uncompressed bytes, more than the limit"):
+            list(read_bag(tmp_path / "bomb.mcap"))
+        with pytest.raises(BagDamage, match=r"declares 4,096 uncompressed bytes and inflates to more"):
+            list(read_bag(tmp_path / "liar.mcap"))
+    assert peak() < 4 << 20, f"{peak():,} bytes allocated"
 
 
 def killed_recorder_bag(path):

@@ -2,11 +2,11 @@
 was replaced; a city named by another path."""
 
 import re
-import time
 
 import numpy as np
 import pytest
 
+from hostile.support import allocations
 from uav_morl.nodes.params import NodeParameterError, load_node_params
 from uav_morl.ros_params import ParameterFileError, node_parameters
 from uav_morl.scenario import PARAMS_DIR, Scenario, ScenarioError
@@ -21,29 +21,29 @@ def scenario_file(tmp_path, body: str, name="scenario.yaml"):
 
 
 def test_a_huge_parameter_file_is_refused_unread(tmp_path):
-    """Today a 35 MB file takes 208 s to reject."""
+    """A 35 MB file is refused by its size, unread (reading it took 208 s): the refusal allocates a fraction of it."""
     path = tmp_path / "huge.yaml"
     with open(path, "w") as fh:
         fh.write("/**:\n  ros__parameters:\n    start: [")
         fh.write("1.0, " * 7_000_000)
         fh.write("1.0]\n")
     assert path.stat().st_size > 35e6
-    started = time.perf_counter()
-    with pytest.raises(ParameterFileError, match=r"over 65,536 bytes"):
+    with allocations() as peak, pytest.raises(ParameterFileError, match=r"over 65,536 bytes"):
         Scenario.load(path)
-    assert time.perf_counter() - started < 1.0
+    assert peak() < 1 << 20, f"{peak():,} bytes allocated"
 
 
 def test_a_yaml_alias_bomb_is_refused_without_expanding_it(tmp_path):
-    """Today 1.3 KB exhaust memory: the unknown-key error formats the expanded value with !r."""
+    """1.3 KB that expand to 10^10 strings are refused unexpanded (the unknown-key error once formatted the expanded
+    value with !r and exhausted memory)."""
     lines = ['    a0: &a0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]']
     lines += [f"    a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 10) + "]" for i in range(1, 10)]
     path = scenario_file(tmp_path, "\n".join(lines) + "\n")
     assert path.stat().st_size < 1400
-    started = time.perf_counter()
-    with pytest.raises(ParameterFileError, match=r"YAML aliases \(\*name\) are not accepted .*\(line \d+"):
+    with allocations() as peak, pytest.raises(ParameterFileError,
+                                              match=r"YAML aliases \(\*name\) are not accepted .*\(line \d+"):
         Scenario.load(path)
-    assert time.perf_counter() - started < 1.0
+    assert peak() < 1 << 20, f"{peak():,} bytes allocated"
 
 
 def test_a_key_given_twice_is_refused_not_last_wins(tmp_path):
@@ -74,11 +74,10 @@ def test_a_key_given_twice_is_refused_not_last_wins(tmp_path):
 ])
 def test_every_scenario_value_is_type_and_range_checked_naming_the_key(tmp_path, key, value, fragment):
     path = scenario_file(tmp_path, f"    {key}: {value}\n")
-    started = time.perf_counter()
-    with pytest.raises(ScenarioError) as err:
+    with allocations() as peak, pytest.raises(ScenarioError) as err:
         Scenario.load(path)
     assert fragment in str(err.value)
-    assert time.perf_counter() - started < 0.5                 # nothing is allocated for a refused value
+    assert peak() < 8 << 20, f"{peak():,} bytes allocated"    # nothing is built for a refused value
 
 
 @pytest.mark.parametrize("node, key, value, fragment", [
