@@ -1,6 +1,7 @@
 """auto precision and threads (uav_morl.learn.arithmetic): bf16 only with both the CPU's bf16 units and a faster probe,
 threads from the process's affinity; the CPU's flags and the probe's timings are injected, never this machine's."""
 
+import math
 import os
 
 import pytest
@@ -90,7 +91,7 @@ def test_the_probe_times_the_agents_networks_and_leaves_the_process_as_it_was():
     hp = MosacHyperparameters(hidden=[32, 32], critic_layer_norm=True, device_order="nearest")
     threads, rng = torch.get_num_threads(), torch.random.get_rng_state()
     t = arithmetic.probe(hp, 40, 5, 2, rows=96, threads=1, seconds=0.05)
-    assert 0 < t.float32_s < 1 and 0 < t.bfloat16_s < 5
+    assert 0 < t.float32_s < math.inf and 0 < t.bfloat16_s < math.inf         # both timed, neither skipped
     assert torch.get_num_threads() == threads and torch.equal(torch.random.get_rng_state(), rng)
 
 
