@@ -58,12 +58,13 @@ def test_a_training_stopped_by_ctrl_c_says_so_in_one_line_and_the_same_command_c
         time.sleep(0.1)
     time.sleep(0.5)
     run.send_signal(signal.SIGINT)
-    _, err = run.communicate(timeout=60)
+    printed, err = run.communicate(timeout=60)
     assert run.returncode == 130 and "Traceback" not in err, err[-2000:]
     assert err.strip().splitlines()[-1] == ("uav-morl train: interrupted; the same command continues from its last "
                                             "checkpoint")
     import torch
     reached = int(torch.load(out / "trainer_state.pt", weights_only=True)["progress"]["step"])
+    assert reached >= 200 and f"stopped at step {reached:,}; its state is saved" in printed
     env = {**os.environ, "PYTHONPATH": str(root)}
     short = subprocess.run(command + ["--total-steps", str(reached)], capture_output=True, text=True, timeout=300,
                            env=env)                        # a budget the run has already spent: one line, exit 2

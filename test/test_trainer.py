@@ -72,6 +72,44 @@ def test_interrupted_run_resumes_exactly(tmp_path, scenario, world, tiny_config,
         assert np.abs(online.returns - averaged.returns).max() > 0
 
 
+def test_a_run_stopped_between_checkpoints_saves_there_and_resumes_exactly(tmp_path, scenario, world, tiny_config):
+    """A stop (Ctrl-C or SIGTERM in ``uav-morl train``) is taken after the step in progress: the state is saved at
+    that step, not at the last checkpoint, and the resumed run ends as the uninterrupted one."""
+    cfg = tiny_config(warmup_steps=20, self_imitation=1.0, guided_missions=1.0, guided_planned=0.5)
+    straight = trainer_for(cfg, scenario, tmp_path / "straight", world=world)
+    straight.run(show_progress=False)
+    first = trainer_for(cfg, scenario, tmp_path / "split", world=world)
+    first.run(show_progress=False, stop=lambda: first.progress.step >= 120)
+    assert first.progress.step % cfg.checkpoint_every and first.progress.step < cfg.total_steps
+    second = trainer_for(cfg, scenario, tmp_path / "split", world=world)
+    assert second.progress.step == first.progress.step and second.progress.updates == first.progress.updates
+    second.run(show_progress=False)
+    for a, b in zip(straight.agent.state_dict().values(), second.agent.state_dict().values()):
+        assert torch.equal(a, b)
+    assert torch.equal(straight.buffer.obs, second.buffer.obs) and np.array_equal(straight.obs, second.obs)
+    untimed = [[{k: v for k, v in row.items() if not k.endswith("_s")} for row in rows_of(tmp_path / run)]
+               for run in ("straight", "split")]
+    assert untimed[0] == untimed[1] and len(untimed[0]) >= 1
+
+
+def test_the_first_signal_asks_the_run_to_stop_and_a_second_acts_as_before():
+    import signal
+
+    from uav_morl.drivers.training import stop_on_signals
+    seen = []
+    before = signal.signal(signal.SIGTERM, lambda *a: seen.append("as before"))
+    try:
+        with stop_on_signals() as asked:
+            assert not asked()
+            signal.raise_signal(signal.SIGTERM)
+            assert asked() and seen == []
+            signal.raise_signal(signal.SIGTERM)
+            assert seen == ["as before"]
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGTERM, before)
+
+
 def rows_of(run):
     return [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
 

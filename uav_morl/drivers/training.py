@@ -6,6 +6,9 @@ planner-tour demonstrator of a config, :func:`trainer_for` a trainer with it (re
 holds a run), and :func:`train` runs one, online or from bags, on the config's number of torch threads.
 """
 
+import contextlib
+import signal
+import threading
 from pathlib import Path
 from typing import Callable
 
@@ -59,5 +62,34 @@ def train(config: TrainConfig, scenario: Scenario, out: str | Path, resume: bool
     for choice in trainer.choices:
         log(choice.note())
     torch.set_num_threads(trainer.cfg.threads)
-    trainer.run(show_progress=show_progress)
+    with stop_on_signals() as asked:
+        trainer.run(show_progress=show_progress, stop=asked)
+    if asked():
+        log(f"stopped at step {trainer.progress.step:,}; its state is saved in {out}")
+        raise KeyboardInterrupt
     return trainer
+
+
+@contextlib.contextmanager
+def stop_on_signals():
+    """While a run trains: the first Ctrl-C (SIGINT) or SIGTERM asks it to stop after the step it is in, where it
+    saves its state (nothing since the last checkpoint is lost); a second one acts at once, as without this. Yields
+    the question the run asks after every step. Off the main thread (where no handler can be set) it never asks."""
+    asked = threading.Event()
+    if threading.current_thread() is not threading.main_thread():
+        yield asked.is_set
+        return
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def ask(signum, frame):
+        asked.set()
+        for s, handler in before.items():
+            signal.signal(s, handler)
+
+    for s in before:
+        signal.signal(s, ask)
+    try:
+        yield asked.is_set
+    finally:
+        for s, handler in before.items():
+            signal.signal(s, handler)

@@ -279,12 +279,15 @@ class Trainer:
 
     # --- the loop -----------------------------------------------------------------------------------------
     def run(self, show_progress: bool = True, stop_after: int | None = None, pacing: Pacing | None = None,
-            on_evaluation: Callable[[dict[str, Any]], None] | None = None) -> Path:
+            on_evaluation: Callable[[dict[str, Any]], None] | None = None,
+            stop: Callable[[], bool] | None = None) -> Path:
         """Train to ``total_steps`` (or to ``stop_after`` steps, for tests of resume); returns the run folder.
 
         ``pacing`` (default: ``total_steps``, every ``eval_every`` steps) may end the run earlier, by steps or by
         seconds of training, and evaluate it by seconds of training instead; the run's end is always evaluated.
-        ``on_evaluation`` receives each evaluation's row, after it is logged (a driver checkpoints there)."""
+        ``on_evaluation`` receives each evaluation's row, after it is logged (a driver checkpoints there).
+        ``stop``, asked after every step, ends the run there when it says so (a signal, in :func:`train`): its
+        state is saved at that step, and a resumed run goes on from it as the uninterrupted one would."""
         cfg, p = self.cfg, self.progress
         pacing = pacing if pacing is not None else Pacing(cfg.total_steps, eval_every=cfg.eval_every)
         self.out.mkdir(parents=True, exist_ok=True)
@@ -314,7 +317,7 @@ class Trainer:
             if p.step >= next_ckpt or p.step >= end:
                 next_ckpt += cfg.checkpoint_every
                 self.save()
-            if over:
+            if over or (stop is not None and stop()):
                 break
         bar.close()
         self.save()
