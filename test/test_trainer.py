@@ -106,8 +106,14 @@ def test_the_first_signal_asks_the_run_to_stop_and_a_second_acts_as_before():
             signal.raise_signal(signal.SIGTERM)
             assert seen == ["as before"]
         assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        signal.signal(signal.SIGINT, signal.SIG_IGN)     # as for a job started with & : Ctrl-C stays ignored
+        with stop_on_signals() as asked:
+            assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+            signal.raise_signal(signal.SIGINT)
+            assert not asked()
     finally:
         signal.signal(signal.SIGTERM, before)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def rows_of(run):

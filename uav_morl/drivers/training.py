@@ -74,12 +74,14 @@ def train(config: TrainConfig, scenario: Scenario, out: str | Path, resume: bool
 def stop_on_signals():
     """While a run trains: the first Ctrl-C (SIGINT) or SIGTERM asks it to stop after the step it is in, where it
     saves its state (nothing since the last checkpoint is lost); a second one acts at once, as without this. Yields
-    the question the run asks after every step. Off the main thread (where no handler can be set) it never asks."""
+    the question the run asks after every step. A signal the process ignores (SIGINT of a job started with ``&``)
+    stays ignored; off the main thread (where no handler can be set) it never asks."""
     asked = threading.Event()
     if threading.current_thread() is not threading.main_thread():
         yield asked.is_set
         return
     before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    before = {s: handler for s, handler in before.items() if handler is not signal.SIG_IGN}   # ignored: stays so
 
     def ask(signum, frame):
         asked.set()
