@@ -64,7 +64,7 @@ def train(config: TrainConfig, scenario: Scenario, out: str | Path, resume: bool
     torch.set_num_threads(trainer.cfg.threads)
     with stop_on_signals() as asked:
         trainer.run(show_progress=show_progress, stop=asked)
-    if asked():
+    if asked() and trainer.progress.step < trainer.cfg.total_steps:      # stopped before its end
         log(f"stopped at step {trainer.progress.step:,}; its state is saved in {out}")
         raise KeyboardInterrupt
     return trainer

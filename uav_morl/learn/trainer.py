@@ -286,7 +286,7 @@ class Trainer:
         ``pacing`` (default: ``total_steps``, every ``eval_every`` steps) may end the run earlier, by steps or by
         seconds of training, and evaluate it by seconds of training instead; the run's end is always evaluated.
         ``on_evaluation`` receives each evaluation's row, after it is logged (a driver checkpoints there).
-        ``stop``, asked after every step, ends the run there when it says so (a signal, in :func:`train`): its
+        ``stop``, asked after every step, ends the run there when it says so (``uav-morl train`` on a signal): its
         state is saved at that step, and a resumed run goes on from it as the uninterrupted one would."""
         cfg, p = self.cfg, self.progress
         pacing = pacing if pacing is not None else Pacing(cfg.total_steps, eval_every=cfg.eval_every)
