@@ -314,11 +314,11 @@ class Trainer:
                                 upd_s=f"{row['updates_per_s']:.0f}", refresh=False)
                 if on_evaluation is not None:
                     on_evaluation(row)
-            if p.step >= next_ckpt or p.step >= end:
+            if over or p.step >= end or (stop is not None and stop()):
+                break                                   # saved once, below
+            if p.step >= next_ckpt:
                 next_ckpt += cfg.checkpoint_every
                 self.save()
-            if over or (stop is not None and stop()):
-                break
         bar.close()
         self.save()
         return self.out

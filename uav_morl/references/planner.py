@@ -118,7 +118,7 @@ def fly_plans(world: World, seed: int, plan_list: list[tuple[int, ...]], points:
 def _front_dict(s, result: np.ndarray, plan_list, seconds: float) -> dict:
     returns = scaled_returns(s, result[:, 0], result[:, 1])
     return {"returns": returns, "data": result[:, 0], "battery": result[:, 1], "arrived": result[:, 3],
-            "plans": plan_list, "front": non_dominated(returns), "seconds": seconds}
+            "flown": result, "plans": plan_list, "front": non_dominated(returns), "seconds": seconds}
 
 
 @dataclass
@@ -335,8 +335,7 @@ def evaluate_planner(world: World, placements: int = 10, seed_base: int = EVAL_S
     for p, seed in enumerate(seeds):
         r = placement_front(world, seed)
         seconds.append(r["seconds"])
-        plans_flown = np.stack([r["data"], r["battery"], np.zeros_like(r["data"]), r["arrived"]], axis=1)
-        answers = np.concatenate([plans_flown, naive[:, p]])            # (plans + K + 1, 4)
+        answers = np.concatenate([r["flown"], naive[:, p]])             # (plans + K + 1, 4)
         best = np.argmax(scaled_returns(s, answers[:, 0], answers[:, 1]) @ weights.T, axis=0)   # (W,) for each w
         chosen[:, p] = answers[best]
     report = front_report(world, "Planner", weights, chosen)
