@@ -26,6 +26,17 @@ def test_a_specialist_is_measured_on_its_own_scenario_and_left_out_elsewhere(sce
     assert ("K", 4.0, "specialist") not in by and ("K", 4.0, "Naive") in by
     assert ("battery", 120.0, "specialist") not in by
     assert "K = 6 in the checkpoint, 4 in the scenario" in skipped["specialist at K 4"]
+    # the protocol's figure: the front of the returns averaged over both placements, against the planner's so
+    # averaged; it is not the mean of the per-placement ratios
+    assert 0.8 < own.mean_front_hv_ratio < 1.2 and own.mean_front_hv_ratio != pytest.approx(own.hv_ratio, abs=1e-9)
+    assert own.data_ratio == pytest.approx(own.data_end / own.planner_data_end)
+
+
+def test_on_one_placement_the_mean_front_is_that_placement_s_front(scenario):
+    rows, _ = across({"specialist": SHIPPED}, scenarios(scenario, ks=(6,), city_seeds=(), batteries=()),
+                     placements=1, seed_base=2_000_007, log=lambda *a: None)
+    for r in rows:
+        assert r.mean_front_hv_ratio == pytest.approx(r.hv_ratio, rel=1e-12) and r.hv_ratio_std == 0.0
 
 
 def test_the_command_writes_the_table_and_the_figure(tmp_path):
@@ -35,6 +46,7 @@ def test_the_command_writes_the_table_and_the_figure(tmp_path):
     rows = list(csv.DictReader(open(out / "across.csv")))
     assert [(r["axis"], r["learner"]) for r in rows] == [("K", "specialist"), ("K", "Naive")]
     assert (out / "across.png").stat().st_size > 10_000 and "| K | 6 | specialist |" in (out / "across.md").read_text()
+    assert float(rows[0]["data_ratio"]) == pytest.approx(float(rows[0]["data_end"]) / float(rows[0]["planner_data_end"]))
 
 
 def test_a_policy_not_named_name_equals_path_is_refused_in_one_line(tmp_path, capsys):

@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from uav_morl import UserError
-from uav_morl.scenario import DEFAULT_SCENARIO_FILE
+from uav_morl.scenario import DEFAULT_SCENARIO_FILE, PARAMS_DIR
 
 
 def _cmd_city(args: argparse.Namespace) -> int:
@@ -45,13 +45,15 @@ def _cmd_city(args: argparse.Namespace) -> int:
 
 
 SHIPPED_POLICY = Path(__file__).resolve().parent.parent / "params" / "policies" / "mosac_tau" / "policy.pt"
+SHIPPED_GENERALIST = SHIPPED_POLICY.parent.parent / "mosac_tau_generalist" / "policy.pt"
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
     from uav_morl.console import make_console
     from uav_morl.drivers.demo import run_demo
 
-    return run_demo(args.out, args.policy, args.seed, args.switch_step, args.placements, make_console())
+    return run_demo(args.out, args.policy, args.seed, args.switch_step, args.placements, make_console(),
+                    params=args.params, generalist=args.generalist or None, other_params=args.other_params or None)
 
 
 def _beside_config(config_path: Path, name: str) -> Path:
@@ -323,7 +325,8 @@ def _cmd_planner(args: argparse.Namespace) -> int:
     for r in (planner, naive):
         console.print(f"  {r.name}: hypervolume {r.metrics['hypervolume']:.4f}, EU max-over-front "
                       f"{r.metrics['eu_max']:.4f}, {int(r.metrics['front_size'])} front points")
-    console.print(f"  planner time: {planner.metrics['seconds_per_placement']:.1f} s per placement (1 957 plans)")
+    console.print(f"  planner time: {planner.metrics['seconds_per_placement']:.1f} s per placement at "
+                  f"K = {world.scenario.num_devices}")
     console.print(f"wrote {out / 'planner_front.csv'}, {png}")
     return 0
 
@@ -578,7 +581,11 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--params", default=str(DEFAULT_SCENARIO_FILE), help="scenario parameter file")
     demo.add_argument("--seed", type=int, default=1_000_000, help="placement seed (held out from training)")
     demo.add_argument("--out", default="runs/demo", help="output folder")
-    demo.add_argument("--policy", default=str(SHIPPED_POLICY), help="MOSAC checkpoint (Naive only if absent)")
+    demo.add_argument("--policy", default=str(SHIPPED_POLICY), help="the MOSAC checkpoint of the four missions")
+    demo.add_argument("--generalist", default=str(SHIPPED_GENERALIST),
+                      help="the policy of the mission in --other-params ('' leaves that mission out)")
+    demo.add_argument("--other-params", default=str(PARAMS_DIR / "scenario_k10.yaml"),
+                      help="another scenario of the generalist's family, flown once at w = (1, 0)")
     demo.add_argument("--switch-step", type=int, default=12, help="slot at which the preference switches")
     demo.add_argument("--placements", type=int, default=5, help="held-out placements of the front figure")
     demo.set_defaults(func=_cmd_demo)

@@ -4,7 +4,11 @@ Naive and the full-knowledge planner.
 For every scenario and every placement (held-out seeds from ``seed_base``) the policy's greedy front over W_test,
 Naive's and the planner's are computed on that placement alone; a row gives, over the placements, the mean and
 the standard deviation of the policy's hypervolume as a fraction of the planner's on the same placement, and of
-its data share at w = (1, 0) beside the planner's. A policy that does not answer for a scenario (a specialist away
+its data share at w = (1, 0) beside the planner's. It also gives the evaluation protocol's figure over the same
+placements (DESIGN §4, what ``uav-morl evaluate`` reports): the hypervolume of the front of each w's returns
+averaged over the placements, as a fraction of the planner's averaged the same way. The two differ: one
+placement's front is a few tours, and Naive's K + 1 rules come close to it there (100 % ± 0 at K = 2), while
+averaged over placements Naive's fixed rules fall behind answers that adapt to each placement (75 % at K = 6). A policy that does not answer for a scenario (a specialist away
 from its own, a generalist outside its family) is left out of that scenario's rows, with the reason.
 
 The scenarios: the base scenario with K in ``ks``, with each city of ``city_seeds`` (``uav-morl city --seed``),
@@ -20,7 +24,7 @@ from typing import Callable
 
 import numpy as np
 
-from uav_morl.evaluation.fronts import EVAL_SEED_BASE, FrontReport, evaluate_preference_policy
+from uav_morl.evaluation.fronts import EVAL_SEED_BASE, FrontReport, evaluate_preference_policy, indicators
 from uav_morl.learn.checkpoint import CheckpointMismatch
 from uav_morl.learn.policy import MosacPolicy
 from uav_morl.references.naive import evaluate_naive
@@ -33,6 +37,7 @@ KS = (3, 5, 6, 9, 10, 12, 16)
 CITY_SEEDS = (101, 102, 103)
 BATTERIES = (70.0, 90.0, 110.0, 130.0, 150.0)
 NAIVE = "Naive"
+PLANNER = "planner"
 
 
 @dataclass
@@ -46,6 +51,12 @@ class Row:
     data_end_std: float
     planner_data_end: float
     placements: int
+    mean_front_hv_ratio: float   # HV of the front of returns averaged over the placements / the planner's so averaged
+
+    @property
+    def data_ratio(self) -> float:
+        """The data share at w = (1, 0) as a fraction of the planner's."""
+        return self.data_end / self.planner_data_end if self.planner_data_end > 0 else float("nan")
 
 
 def scenarios(base: Scenario, ks=KS, city_seeds=CITY_SEEDS, batteries=BATTERIES) -> list[tuple[str, float, Scenario]]:
@@ -78,21 +89,25 @@ def across(policies: dict[str, str | Path], sweep: list[tuple[str, float, Scenar
         ratios: dict[str, list[float]] = {n: [] for n in [*learners, NAIVE]}
         ends: dict[str, list[float]] = {n: [] for n in ratios}
         planner_ends = []
+        returns: dict[str, list[np.ndarray]] = {n: [] for n in [*ratios, PLANNER]}
         for p in range(placements):
             seed = seed_base + p
             planner = evaluate_planner(world, placements=1, seed_base=seed)
             hv = planner.metrics["hypervolume"]
             planner_ends.append(data_end(planner))
+            returns[PLANNER].append(planner.returns)
             reports = {n: evaluate_preference_policy(world, act, n, placements=1, seed_base=seed)
                        for n, act in learners.items()}
             reports[NAIVE] = evaluate_naive(world, placements=1, seed_base=seed)
             for n, r in reports.items():
                 ratios[n].append(r.metrics["hypervolume"] / hv if hv > 0 else float("nan"))
                 ends[n].append(data_end(r))
+                returns[n].append(r.returns)
+        mean_hv = {n: indicators(np.mean(rs, axis=0), None)["hypervolume"] for n, rs in returns.items()}
         for n in ratios:
             rows.append(Row(axis, value, n, float(np.mean(ratios[n])), float(np.std(ratios[n])),
                             float(np.mean(ends[n])), float(np.std(ends[n])), float(np.mean(planner_ends)),
-                            placements))
+                            placements, mean_hv[n] / mean_hv[PLANNER] if mean_hv[PLANNER] > 0 else float("nan")))
         log(f"{axis} {value:g}: " + ", ".join(f"{r.learner} {r.hv_ratio:.1%} ± {r.hv_ratio_std:.1%}"
                                                for r in rows if (r.axis, r.value) == (axis, value)))
     return rows, skipped
@@ -102,14 +117,19 @@ def write(out: str | Path, rows: list[Row], skipped: dict[str, str], title: str 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "across.csv", "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(asdict(rows[0])))
+        writer = csv.DictWriter(fh, fieldnames=[*asdict(rows[0]), "data_ratio"])
         writer.writeheader()
-        writer.writerows(asdict(r) for r in rows)
+        writer.writerows({**asdict(r), "data_ratio": r.data_ratio} for r in rows)
     lines = [f"# {title}" if title else "# Across scenarios", "",
-             "| axis | value | learner | HV / planner's | data at w = (1, 0) | planner's data | placements |",
-             "|---|---|---|---|---|---|---|"]
+             "HV / planner's: each placement's front against the planner's there, mean ± std over the placements; "
+             "mean front: the protocol's, each w's returns averaged over the placements first; data: the share "
+             "collected at w = (1, 0) (Naive: N = K), mean ± std, beside the planner's.", "",
+             "| axis | value | learner | HV / planner's | HV of the mean front / planner's | data at w = (1, 0) | "
+             "planner's data | data / planner's | placements |",
+             "|---|---|---|---|---|---|---|---|---|"]
     lines += [f"| {r.axis} | {r.value:g} | {r.learner} | {r.hv_ratio:.1%} ± {r.hv_ratio_std:.1%} | "
-              f"{r.data_end:.1%} ± {r.data_end_std:.1%} | {r.planner_data_end:.1%} | {r.placements} |" for r in rows]
+              f"{r.mean_front_hv_ratio:.1%} | {r.data_end:.1%} ± {r.data_end_std:.1%} | {r.planner_data_end:.1%} | "
+              f"{r.data_ratio:.1%} | {r.placements} |" for r in rows]
     if skipped:
         lines += ["", "Left out:", ""] + [f"- {k}: {v}" for k, v in skipped.items()]
     (out / "across.md").write_text("\n".join(lines) + "\n")
@@ -118,31 +138,49 @@ def write(out: str | Path, rows: list[Row], skipped: dict[str, str], title: str 
 
 
 def _figure(path: Path, rows: list[Row], title: str) -> Path:
+    """Top: the hypervolume ratio (per placement, mean ± std shaded; the protocol's mean-front ratio as open
+    marks); bottom: the data share at w = (1, 0) over the planner's. One column an axis of the sweep."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     axes_names = list(dict.fromkeys(r.axis for r in rows))
-    fig, axes = plt.subplots(1, len(axes_names), figsize=(4.2 * len(axes_names), 3.6), squeeze=False, sharey=True)
-    for ax, axis in zip(axes[0], axes_names):
+    fig, axes = plt.subplots(2, len(axes_names), figsize=(4.2 * len(axes_names), 6.6), squeeze=False,
+                             sharey="row")
+    colours = {}
+    for col, axis in enumerate(axes_names):
+        top, bottom = axes[0][col], axes[1][col]
         for learner in dict.fromkeys(r.learner for r in rows):
             mine = [r for r in rows if r.axis == axis and r.learner == learner]
             if not mine:
                 continue
             x = np.array([r.value for r in mine])
-            y, s = np.array([r.hv_ratio for r in mine]), np.array([r.hv_ratio_std for r in mine])
-            style = dict(linestyle="--", color="grey") if learner == NAIVE else {}
             if axis == "city seed":
                 x = np.arange(len(mine))
-                ax.set_xticks(x, [f"{r.value:g}" for r in mine])
-            ax.plot(x, y, marker="o", label=learner, **style)
-            ax.fill_between(x, y - s, y + s, alpha=0.15, **({"color": "grey"} if learner == NAIVE else {}))
-        ax.axhline(1.0, color="black", linewidth=0.8)
-        ax.axhline(0.95, color="black", linewidth=0.6, linestyle=":")
-        ax.set_xlabel(axis)
-        ax.set_ylim(0.0, max([1.1] + [r.hv_ratio + r.hv_ratio_std + 0.05 for r in rows]))
-        ax.grid(alpha=0.3)
-    axes[0][0].set_ylabel("hypervolume / planner's (same placement)")
+                for ax in (top, bottom):
+                    ax.set_xticks(x, [f"{r.value:g}" for r in mine])
+            y, s = np.array([r.hv_ratio for r in mine]), np.array([r.hv_ratio_std for r in mine])
+            style = dict(linestyle="--", color="grey") if learner == NAIVE else \
+                ({"color": colours[learner]} if learner in colours else {})
+            (line,) = top.plot(x, y, marker="o", label=learner, **style)
+            colours.setdefault(learner, line.get_color())
+            top.fill_between(x, y - s, y + s, alpha=0.15, color=line.get_color())
+            top.plot(x, [r.mean_front_hv_ratio for r in mine], linestyle="none", marker="o", mfc="none",
+                     color=line.get_color())
+            bottom.plot(x, [r.data_ratio for r in mine], marker="s", color=line.get_color(),
+                        linestyle=line.get_linestyle(), label=learner)
+        for ax in (top, bottom):
+            ax.axhline(1.0, color="black", linewidth=0.8)
+            ax.axhline(0.95, color="black", linewidth=0.6, linestyle=":")
+            ax.grid(alpha=0.3)
+        bottom.set_xlabel(axis)
+        finite = [r for r in rows if np.isfinite(r.data_ratio)]
+        top.set_ylim(min([0.5] + [min(r.hv_ratio - r.hv_ratio_std, r.mean_front_hv_ratio) - 0.05 for r in rows]),
+                     max([1.1] + [r.hv_ratio + r.hv_ratio_std + 0.05 for r in rows]))
+        bottom.set_ylim(min([0.5] + [r.data_ratio - 0.05 for r in finite]),
+                        max([1.1] + [r.data_ratio + 0.05 for r in finite]))
+    axes[0][0].set_ylabel("hypervolume / planner's\n(filled: per placement; open: mean front)")
+    axes[1][0].set_ylabel("data at w = (1, 0) / planner's")
     axes[0][0].legend(fontsize=8)
     if title:
         fig.suptitle(title)

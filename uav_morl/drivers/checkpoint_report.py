@@ -44,7 +44,7 @@ def evaluate_checkpoint(checkpoint: str | Path, out: str | Path | None = None,
     reports.append(evaluate_naive(world, placements=placements, seed_base=seed_base))
     if planner:
         from uav_morl.references.planner import evaluate_planner
-        console.print(f"planning the {placements} placements (1 957 plans each) ...")
+        console.print(f"planning the {placements} placements at K = {world.scenario.num_devices} ...")
         reports.append(evaluate_planner(world, placements=placements, seed_base=seed_base))
     console.print(metric_table(reports, f"{checkpoint} on {placements} held-out placements (seeds {seed_base}+) × "
                                        f"101 preferences"))

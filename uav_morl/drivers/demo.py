@@ -31,8 +31,9 @@ class _Watcher(Node):
     name = "demo"
 
 
-def fly_missions(out: Path, policy: str, seed: int, switch_slot: int, domain: int, console, pace_hz: float = 60.0):
-    """Run the graph; returns the bag path and the transitions of each mission."""
+def start_watching(domain: int):
+    """This process's DDS participant: the transitions' reader, the ``/preference`` writer and the watcher's
+    status, which the simulator waits for; one for every graph the demo launches."""
     os.environ.setdefault("ROS_DOMAIN_ID", str(domain))
     from uav_morl.runtime.dds import DdsParticipant
     dds = DdsParticipant()
@@ -43,18 +44,32 @@ def fly_missions(out: Path, policy: str, seed: int, switch_slot: int, domain: in
     watcher.start(dds)
     watcher.bus.log = lambda level, text: None
     watcher.publish_status("watching")
-    bag = out / "bags" / "demo.mcap"
+    return dds, transitions
+
+
+def fly_missions(out: Path, policy: str, seed: int, switch_slot: int | None, watching, console,
+                 missions=MISSIONS, scenario_file: str | None = None, bag_name: str = "demo.mcap",
+                 pace_hz: float = 60.0):
+    """Run the graph over ``missions`` (the last switched to :data:`SWITCH_TO` at ``switch_slot``, unless None)
+    in the scenario of ``scenario_file`` (the mission file's when None); returns the bag path and the
+    transitions of each mission."""
+    dds, transitions = watching
+    bag = out / "bags" / bag_name
     peers = ["device_node", "scheduler_node", "policy_node", "recorder_node", "demo"]
-    overrides = {"sim_node": {"seed": seed, "missions": len(MISSIONS), "repeat_seed": True, "mission_pause": 0.4,
+    overrides = {"sim_node": {"seed": seed, "missions": len(missions), "repeat_seed": True, "mission_pause": 0.4,
                               "pace_hz": pace_hz, "wait_for": peers},
-                 "policy_node": {"policy": policy, "preference": list(MISSIONS[0][1])},
+                 "policy_node": {"policy": policy, "preference": list(missions[0][1])},
                  "recorder_node": {"path": str(bag)}}
-    log = open(out / "graph.log", "w")
-    per_mission: list[list[dict]] = [[] for _ in MISSIONS]
+    nodes = ("recorder_node",) + NODES
+    if scenario_file is not None:
+        for node in nodes:
+            overrides.setdefault(node, {})["scenario"] = str(Path(scenario_file).resolve())
+    log = open(out / "graph.log", "a")
+    per_mission: list[list[dict]] = [[] for _ in missions]
     switched_at = None
     from rich.progress import Progress
     with Progress(console=console, transient=True) as progress, \
-            Graph(overrides=overrides, stderr=log, nodes=("recorder_node",) + NODES) as graph:
+            Graph(overrides=overrides, stderr=log, nodes=nodes) as graph:
         task = progress.add_task("starting the node graph (4 processes + recorder over DDS) ...", total=None)
         while graph.procs["sim_node"].poll() is None:
             for msg in transitions.take(N=256):
@@ -62,21 +77,24 @@ def fly_missions(out: Path, policy: str, seed: int, switch_slot: int, domain: in
                     continue
                 tr = parse_transition(msg)
                 m = tr["mission"]
+                if m >= len(missions):
+                    continue
                 per_mission[m].append(tr)
-                name, w = MISSIONS[m]
-                progress.update(task, description=f"mission {m + 1}/{len(MISSIONS)} ({name}, w = {w}): slot "
+                name, w = missions[m]
+                progress.update(task, description=f"mission {m + 1}/{len(missions)} ({name}, w = {w}): slot "
                                                   f"{tr['step'] + 1}, battery {tr['battery'] - tr['energy']:g}")
-                if m == len(MISSIONS) - 1 and switched_at is None and tr["step"] + 1 >= switch_slot:
+                if switch_slot is not None and m == len(missions) - 1 and switched_at is None \
+                        and tr["step"] + 1 >= switch_slot:
                     dds.publish(tp.PREFERENCE, cv.preference_message(SWITCH_TO))
                     switched_at = tr["step"] + 1
-                if (tr["terminated"] or tr["truncated"]) and m + 1 < len(MISSIONS):
-                    dds.publish(tp.PREFERENCE, cv.preference_message(MISSIONS[m + 1][1]))   # during the pause
+                if (tr["terminated"] or tr["truncated"]) and m + 1 < len(missions):
+                    dds.publish(tp.PREFERENCE, cv.preference_message(missions[m + 1][1]))   # during the pause
             time.sleep(0.002)
         time.sleep(0.2)
         for msg in transitions.take(N=256):               # what arrived after the simulator's last poll
             if isinstance(msg, tp.TOPICS[tp.TRANSITION].type):
                 tr = parse_transition(msg)
-                if tr not in per_mission[tr["mission"]]:
+                if tr["mission"] < len(missions) and tr not in per_mission[tr["mission"]]:
                     per_mission[tr["mission"]].append(tr)
     log.close()
     return bag, per_mission
@@ -106,7 +124,65 @@ def split_bag(bag: Path, out_dir: Path) -> list[Path]:
     return paths
 
 
-def run_demo(out: str | Path, policy: str, seed: int, switch_slot: int, placements: int, console) -> int:
+def _rows(scenario, missions, flown):
+    """Per mission: name, preference shown, data, share, battery, slots, arrived, and its path for the map."""
+    rows = []
+    for (name, w), trs in zip(missions, flown):
+        data = sum(t["collected"] for t in trs)
+        battery = sum(t["energy"] for t in trs)
+        arrived = bool(trs) and trs[-1]["terminated"]
+        pref = f"{w}" if name != "switched mid-flight" else \
+            f"{w} → {SWITCH_TO} at slot {next((t['step'] for t in trs if t['preference'] != list(w)), '—')}"
+        path = np.array([t["position"] for t in trs] + [trs[-1]["next_position"]]) if trs else None
+        rows.append((name, pref, data, data / scenario.total_data, battery, len(trs), arrived, path))
+    return rows
+
+
+def fly_other_scenario(out: Path, generalist: str, scenario_file: str, seed: int, watching, console) -> list[Path]:
+    """The generalist over the node graph in another scenario (another K), at w = (1, 0), beside Naive's rule
+    for every device and the planner's answer on the same placement (the fast simulator)."""
+    from rich.table import Table
+
+    from uav_morl.learn.policy import MosacPolicy
+    from uav_morl.references.naive import naive_results
+    from uav_morl.references.planner import evaluate_planner
+    from uav_morl.scenario import Scenario
+    from uav_morl.sim.render import save_map
+    from uav_morl.sim.world import world_for
+
+    scenario = Scenario.load(scenario_file)
+    policy = MosacPolicy.load(generalist, scenario)          # refuses a scenario outside its family, naming it
+    world = world_for(scenario)
+    name = f"data first, K = {scenario.num_devices}"
+    console.print(f"\n[bold]another scenario[/bold]: {scenario_file} (K = {scenario.num_devices}, battery "
+                  f"{scenario.battery_capacity:g}), the generalist {generalist} (trained {policy.meta['step']:,} "
+                  f"steps over its family), one mission at w = (1, 0) over the node graph ...")
+    bag, flown = fly_missions(out, str(Path(generalist).resolve()), seed, None, watching, console,
+                              missions=[(name, (1.0, 0.0))], scenario_file=scenario_file,
+                              bag_name=f"k{scenario.num_devices}.mcap")
+    (row,) = _rows(scenario, [(name, (1.0, 0.0))], flown)
+    naive = naive_results(world, [seed])[scenario.num_devices, 0]             # N = K: every device
+    planner = evaluate_planner(world, placements=1, seed_base=seed, weights=np.array([[1.0, 0.0]]))
+    planned = (float(planner.data[0]), float(planner.battery[0]))
+    table = Table(title=f"K = {scenario.num_devices}, placement seed {seed}, w = (1, 0)")
+    for column in ("who", "data collected", "of total", "battery used"):
+        table.add_column(column, justify="right")
+    table.add_row("generalist (node graph)", f"{row[2]:,.0f}", f"{row[3]:.1%}", f"{row[4]:g}")
+    table.add_row(f"Naive, N = {scenario.num_devices}", f"{naive[0]:,.0f}", f"{naive[0] / scenario.total_data:.1%}",
+                  f"{naive[1]:g}")
+    table.add_row("planner", f"{planned[0]:,.0f}", f"{planned[0] / scenario.total_data:.1%}", f"{planned[1]:g}")
+    console.print(table)
+    device_xy = next(m.msg for m in read_bag(bag, topics={tp.DEVICE_POSITIONS}))
+    picture = save_map(out / f"trajectory_k{scenario.num_devices}.png", world, cv.parse_device_poses(device_xy),
+                       [row[7]] if row[7] is not None else [],
+                       [f"generalist, w = (1, 0): {row[3]:.0%} data, {row[4]:g} battery"],
+                       title=f"The generalist at K = {scenario.num_devices} over the node graph, placement seed {seed}")
+    return [bag, picture]
+
+
+def run_demo(out: str | Path, policy: str, seed: int, switch_slot: int, placements: int, console,
+             params: str | Path | None = None, generalist: str | None = None,
+             other_params: str | Path | None = None) -> int:
     from rich.table import Table
 
     from uav_morl.evaluation.fronts import evaluate_preference_policy
@@ -114,37 +190,35 @@ def run_demo(out: str | Path, policy: str, seed: int, switch_slot: int, placemen
     from uav_morl.evaluation.figures import front_figure
     from uav_morl.learn.policy import MosacPolicy
     from uav_morl.rerun.recording import replay
-    from uav_morl.scenario import Scenario
+    from uav_morl.scenario import DEFAULT_SCENARIO_FILE, Scenario
     from uav_morl.sim.render import save_map
     from uav_morl.sim.world import world_for
 
     started = time.perf_counter()
     out = Path(out)
     (out / "bags").mkdir(parents=True, exist_ok=True)
-    scenario = Scenario.load()
+    (out / "graph.log").write_text("")
+    params = str(params or DEFAULT_SCENARIO_FILE)
+    scenario = Scenario.load(params)
     world = world_for(scenario)
     mosac = MosacPolicy.load(policy, scenario)
     console.print(f"[bold]uav_morl demo[/bold]: {mosac.meta['algorithm']} ({policy}, trained "
                   f"{mosac.meta['step']:,} steps) on held-out placement seed {seed}; K = {scenario.num_devices} "
                   f"devices × {scenario.initial_data:g} data units, battery {scenario.battery_capacity:g}")
-    bag, missions = fly_missions(out, str(Path(policy).resolve()), seed, switch_slot, 200 + os.getpid() % 30,
-                                 console)
+    watching = start_watching(200 + os.getpid() % 30)
+    bag, missions = fly_missions(out, str(Path(policy).resolve()), seed, switch_slot, watching, console,
+                                 scenario_file=params)
     bags = split_bag(bag, out / "bags")
     table = Table(title=f"Four missions over the node graph (placement seed {seed}, lockstep over DDS)")
     for column in ("mission", "preference", "data collected", "of total", "battery used", "slots", "arrived"):
         table.add_column(column, justify="right")
     paths, labels = [], []
-    for (name, w), trs in zip(MISSIONS, missions):
-        data = sum(t["collected"] for t in trs)
-        battery = sum(t["energy"] for t in trs)
-        arrived = bool(trs) and trs[-1]["terminated"]
-        pref = f"{w}" if name != "switched mid-flight" else \
-            f"{w} → {SWITCH_TO} at slot {next((t['step'] for t in trs if t['preference'] != list(w)), '—')}"
-        table.add_row(name, pref, f"{data:,.0f}", f"{data / scenario.total_data:.1%}", f"{battery:g}",
-                      str(len(trs)), "yes" if arrived else "NO")
-        if trs:
-            paths.append(np.array([t["position"] for t in trs] + [trs[-1]["next_position"]]))
-            labels.append(f"{name} {pref}: {data / scenario.total_data:.0%} data, {battery:g} battery")
+    for name, pref, data, share, battery, slots, arrived, path in _rows(scenario, MISSIONS, missions):
+        table.add_row(name, pref, f"{data:,.0f}", f"{share:.1%}", f"{battery:g}", str(slots),
+                      "yes" if arrived else "NO")
+        if path is not None:
+            paths.append(path)
+            labels.append(f"{name} {pref}: {share:.0%} data, {battery:g} battery")
     console.print(table)
     device_xy = next(m.msg for m in read_bag(bags[0], topics={tp.DEVICE_POSITIONS}))
     written = [save_map(out / "trajectories.png", world, cv.parse_device_poses(device_xy), paths, labels,
@@ -161,9 +235,16 @@ def run_demo(out: str | Path, policy: str, seed: int, switch_slot: int, placemen
                                 "MOSAC-τ beside Naive and the full-knowledge planner, held-out placements"))
     for r in reports:
         console.print(f"  {r.name}: hypervolume {r.metrics['hypervolume']:.4f}")
+    other = []
+    if generalist and other_params:
+        if Path(generalist).exists():
+            other = fly_other_scenario(out, generalist, str(other_params), seed, watching, console)
+        else:
+            console.print(f"(no generalist policy at {generalist}: the mission in {other_params} is left out)")
     console.print(f"\nwrote {len(bags)} mission bags in {out / 'bags'} (and the whole run, {bag.name}), "
                   f"{rrd} ({counts['slots']} slots), {out / 'trajectories.png'}, {out / 'front.png'}, "
-                  f"node logs in {out / 'graph.log'}  ({time.perf_counter() - started:.0f} s)")
+                  + "".join(f"{p}, " for p in other)
+                  + f"node logs in {out / 'graph.log'}  ({time.perf_counter() - started:.0f} s)")
     console.print("[bold]open the results:[/bold]\n"
                   f"  rerun {rrd}                       # the 3-D replay with its time series (pip's rerun-sdk)\n"
                   f"  xdg-open {out / 'trajectories.png'}; xdg-open {out / 'front.png'}\n"
