@@ -2,6 +2,7 @@
 placements; ratios to the planner with their spread; a specialist is left out away from its scenario, naming why."""
 
 import csv
+import json
 from pathlib import Path
 
 import pytest
@@ -54,3 +55,23 @@ def test_a_policy_not_named_name_equals_path_is_refused_in_one_line(tmp_path, ca
     err = capsys.readouterr().err
     assert "argument --policy: a policy as NAME=PATH, got" in err and err.count("\n") == 1
     assert not (tmp_path / "x").exists()
+
+
+def test_choose_takes_the_best_scoring_policy_that_answers_everywhere_and_refuses_when_none_does(tmp_path, capsys):
+    from uav_morl.drivers.across_scenarios import Row, choose, score
+    def row(learner, value, hv, data):
+        return Row("K", value, learner, hv, 0.0, data, 0.0, 0.9, 3, hv)
+    rows = [row("a", 3, 0.9, 0.9), row("a", 6, 1.0, 0.8), row("b", 3, 0.95, 0.9), row("b", 6, 0.95, 0.9),
+            row("c", 6, 1.2, 0.9), row("Naive", 3, 0.9, 0.9), row("Naive", 6, 0.9, 0.9)]
+    assert score(rows, "b") == pytest.approx(((0.95 + 1.0) / 2 + (0.95 + 1.0) / 2) / 2)
+    policies = {"a": SHIPPED, "b": SHIPPED, "c": SHIPPED}
+    assert choose(tmp_path, rows, policies) == "b"              # c scores more, but answers only at K = 6
+    choice = json.loads((tmp_path / "choice.json").read_text())
+    assert choice["left_out"] == ["c"] and choice["chosen"] == "b" and set(choice["scores"]) == {"a", "b"}
+    assert (tmp_path / "policy.pt").read_bytes() == SHIPPED.read_bytes()
+    out = tmp_path / "none"
+    assert main(["across", "--policy", f"specialist={SHIPPED}", "--ks", "6", "4", "--city-seeds", "--batteries",
+                 "--placements", "1", "--out", str(out), "--choose"]) == 2
+    err = capsys.readouterr().err
+    assert "--choose: no policy of specialist answers in every scenario" in err and err.count("\n") == 1
+    assert not (out / "policy.pt").exists()

@@ -270,7 +270,7 @@ def _named_policy(text: str) -> tuple[str, str]:
 
 
 def _cmd_across(args: argparse.Namespace) -> int:
-    from uav_morl.drivers.across_scenarios import across, scenarios, write
+    from uav_morl.drivers.across_scenarios import across, choose, scenarios, score, write
     from uav_morl.scenario import Scenario
 
     sweep = scenarios(Scenario.load(args.params), args.ks, args.city_seeds, args.batteries)
@@ -279,6 +279,13 @@ def _cmd_across(args: argparse.Namespace) -> int:
         print(f"left out {what}: {why}")
     paths = write(args.out, rows, skipped, f"{', '.join(n for n, _ in args.policy)}: {args.placements} placements "
                                            f"(seeds {args.seed_base}+) a scenario")
+    if args.choose:
+        chosen = choose(args.out, rows, dict(args.policy))
+        ranking = sorted({r.learner for r in rows} - {"Naive"}, key=lambda n: -score(rows, n))
+        print("scores (mean of the mean-front HV ratio and the data ratio): "
+              + ", ".join(f"{n} {score(rows, n):.4f}" for n in ranking))
+        paths += [Path(args.out) / "choice.json", Path(args.out) / "policy.pt"]
+        print(f"chose {chosen}: copied to {Path(args.out) / 'policy.pt'}")
     print("wrote " + ", ".join(map(str, paths)))
     return 0
 
@@ -531,6 +538,9 @@ def build_parser() -> argparse.ArgumentParser:
                          help="held-out placements a scenario (1..1000)")
     across_.add_argument("--seed-base", type=int, default=3_000_000, help="first placement seed")
     across_.add_argument("--out", required=True)
+    across_.add_argument("--choose", action="store_true",
+                         help="also choose one policy by the rule of drivers/across_scenarios.py (on placements kept "
+                              "for choosing) and copy it to OUT/policy.pt")
     across_.set_defaults(func=_cmd_across)
 
     gaps_ = sub.add_parser("gaps", help="where a policy falls short: its data end beside the planner's, detours "

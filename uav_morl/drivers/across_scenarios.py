@@ -14,16 +14,23 @@ from its own, a generalist outside its family) is left out of that scenario's ro
 The scenarios: the base scenario with K in ``ks``, with each city of ``city_seeds`` (``uav-morl city --seed``),
 and with each battery of ``batteries``. Writes ``across.csv``, ``across.md`` and ``across.png`` (the ratio against
 each axis, a line a policy, the spread shaded).
+
+With ``choose`` (``uav-morl across --choose``) it also picks one of the policies, on placements kept for choosing:
+among those that answer in every scenario of the sweep, the highest :func:`score`, the mean over the scenarios of
+the protocol's hypervolume ratio and of the data ratio at w = (1, 0), each a fraction of the planner's; it writes
+``choice.json`` (the rule, every policy's score) and copies the chosen checkpoint to ``policy.pt``.
 """
 
 import csv
 import json
+import shutil
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
+from uav_morl import UserError
 from uav_morl.evaluation.fronts import EVAL_SEED_BASE, FrontReport, evaluate_preference_policy, indicators
 from uav_morl.learn.checkpoint import CheckpointMismatch
 from uav_morl.learn.policy import MosacPolicy
@@ -135,6 +142,36 @@ def write(out: str | Path, rows: list[Row], skipped: dict[str, str], title: str 
     (out / "across.md").write_text("\n".join(lines) + "\n")
     (out / "skipped.json").write_text(json.dumps(skipped, indent=1))
     return [out / "across.csv", out / "across.md", _figure(out / "across.png", rows, title)]
+
+
+def score(rows: list[Row], learner: str) -> float:
+    """The choosing rule's figure: over the scenarios, the mean of (mean-front HV ratio + data ratio) / 2."""
+    mine = [r for r in rows if r.learner == learner]
+    if not mine:
+        raise ValueError(f"no rows for policy {learner!r}")
+    return float(np.mean([(r.mean_front_hv_ratio + r.data_ratio) / 2 for r in mine]))
+
+
+def choose(out: str | Path, rows: list[Row], policies: dict[str, str | Path]) -> str:
+    """The policy of the highest :func:`score` among those answering in every scenario of ``rows``; writes
+    ``choice.json`` and ``policy.pt`` (a copy of its checkpoint) in ``out``; returns its name."""
+    out = Path(out)
+    cells = {(r.axis, r.value) for r in rows}
+    answering = [n for n in policies if {(r.axis, r.value) for r in rows if r.learner == n} == cells]
+    if not answering:
+        raise UserError(f"--choose: no policy of {', '.join(policies)} answers in every scenario of the sweep "
+                        f"(one trained for one scenario answers only there): none to choose")
+    scores = {n: score(rows, n) for n in answering}
+    chosen = max(answering, key=lambda n: (scores[n], -answering.index(n)))   # a tie: the first named
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "choice.json").write_text(json.dumps({
+        "rule": "among the policies answering in every scenario, the highest mean over the scenarios of "
+                "(HV of the mean front / planner's + data at w = (1, 0) / planner's) / 2; a tie: the first named",
+        "scenarios": len(cells), "placements": rows[0].placements, "scores": scores,
+        "left_out": sorted(set(policies) - set(answering)), "chosen": chosen, "checkpoint": str(policies[chosen]),
+    }, indent=1))
+    shutil.copyfile(policies[chosen], out / "policy.pt")
+    return chosen
 
 
 def _figure(path: Path, rows: list[Row], title: str) -> Path:
