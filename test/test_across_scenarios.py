@@ -47,6 +47,8 @@ def test_the_command_writes_the_table_and_the_figure(tmp_path):
     rows = list(csv.DictReader(open(out / "across.csv")))
     assert [(r["axis"], r["learner"]) for r in rows] == [("K", "specialist"), ("K", "Naive")]
     assert (out / "across.png").stat().st_size > 10_000 and "| K | 6 | specialist |" in (out / "across.md").read_text()
+    ran = json.loads((out / "across.json").read_text())
+    assert ran["placements"] == 1 and ran["ks"] == [6] and ran["policies"] == {"specialist": str(SHIPPED)}
     assert float(rows[0]["data_ratio"]) == pytest.approx(float(rows[0]["data_end"]) / float(rows[0]["planner_data_end"]))
 
 

@@ -120,9 +120,13 @@ def across(policies: dict[str, str | Path], sweep: list[tuple[str, float, Scenar
     return rows, skipped
 
 
-def write(out: str | Path, rows: list[Row], skipped: dict[str, str], title: str = "") -> list[Path]:
+def write(out: str | Path, rows: list[Row], skipped: dict[str, str], title: str = "",
+          run: dict | None = None) -> list[Path]:
+    """``across.csv``, ``across.md``, ``across.png``, ``skipped.json``; and ``across.json``: what ran (``run``: the
+    policies, placements and seeds), so that the table can be re-run."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    (out / "across.json").write_text(json.dumps({**(run or {}), "title": title}, indent=1))
     with open(out / "across.csv", "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=[*asdict(rows[0]), "data_ratio"])
         writer.writeheader()
@@ -141,7 +145,7 @@ def write(out: str | Path, rows: list[Row], skipped: dict[str, str], title: str 
         lines += ["", "Left out:", ""] + [f"- {k}: {v}" for k, v in skipped.items()]
     (out / "across.md").write_text("\n".join(lines) + "\n")
     (out / "skipped.json").write_text(json.dumps(skipped, indent=1))
-    return [out / "across.csv", out / "across.md", _figure(out / "across.png", rows, title)]
+    return [out / "across.csv", out / "across.md", out / "across.json", _figure(out / "across.png", rows, title)]
 
 
 def score(rows: list[Row], learner: str) -> float:
