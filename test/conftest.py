@@ -63,6 +63,7 @@ TIER_OF_PATH = {
     "test_averaging.py": "learning",
     "test_cli_learn.py": "learning",
     "test_shipped_policy.py": "artifact",
+    "test_shipped_generalist.py": "artifact",
 }
 
 

@@ -5,6 +5,7 @@ import os
 import numpy as np
 
 from uav_morl.cli import main
+from uav_morl.scenario import PARAMS_DIR
 from uav_morl.sim.city import City
 
 
@@ -39,3 +40,16 @@ def test_demo_flies_four_missions_over_the_graph_and_writes_bags_rerun_and_pictu
     for name in ("trajectories.png", "front.png"):
         assert (tmp_path / name).stat().st_size > 10_000
     assert (tmp_path / "demo.rrd").stat().st_size > 50_000
+    # the fifth mission: the generalist at K = 10 over the same graph, its own scenario given to every node
+    assert "K = 10" in text and (tmp_path / "trajectory_k10.png").stat().st_size > 10_000
+    k10 = [parse_transition(m.msg) for m in read_bag(tmp_path / "bags" / "k10.mcap", topics={"/mission/transition"})]
+    assert len(k10) > 20 and k10[-1]["terminated"] and all(t["preference"] == [1.0, 0.0] for t in k10)
+    assert len(k10[0]["collected_by_device"]) == 10 and sum(t["collected"] for t in k10) > 0
+
+
+def test_the_demo_flies_the_scenario_it_is_given_and_refuses_one_its_policy_was_not_trained_for(tmp_path, capsys):
+    code = main(["demo", "--out", str(tmp_path), "--params", str(PARAMS_DIR / "scenario_k10.yaml"), "--generalist", ""])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1         # the K = 6 specialist names what differs, on one line
+    assert "num_devices" in err and "10" in err and "Traceback" not in err
+    assert not (tmp_path / "bags" / "demo.mcap").exists()

@@ -277,7 +277,9 @@ def _cmd_across(args: argparse.Namespace) -> int:
     rows, skipped = across(dict(args.policy), sweep, args.placements, args.seed_base)
     for what, why in skipped.items():
         print(f"left out {what}: {why}")
-    run = {"policies": dict(args.policy), "params": args.params, "ks": args.ks, "city_seeds": args.city_seeds,
+    params = Path(args.params).resolve()
+    run = {"policies": dict(args.policy),
+           "params": str(params.relative_to(Path.cwd()) if params.is_relative_to(Path.cwd()) else params), "ks": args.ks, "city_seeds": args.city_seeds,
            "batteries": args.batteries, "placements": args.placements, "seed_base": args.seed_base}
     paths = write(args.out, rows, skipped, f"{', '.join(n for n, _ in args.policy)}: {args.placements} placements "
                                            f"(seeds {args.seed_base}+) a scenario", run)

@@ -1,6 +1,8 @@
 # MOSAC-τ over the scenario family (params/family.yaml: K 1–16, batteries 70–150, three starts and three
-# destinations, nine cities): the generalist. It is the shipped specialist's config (mosac_tau.yaml: its header says
-# what each choice is) with four differences:
+# destinations, nine cities): the generalist. The shipped generalist (params/policies/mosac_tau_generalist/) is this
+# config at seed 0, 500 000 steps, the uniform average of its snapshots in [400K, 500K], chosen among two seeds'
+# candidates on validation scenarios (docs/generalist.md). It is the shipped specialist's config (mosac_tau.yaml:
+# its header says what each choice is) with four differences:
 # - each mission's scenario is drawn from the family (family);
 # - the actor and the critics read the devices through a set function (encoder: pooled, a deep set: each device's
 #   block with the UAV's numbers and w, max- and mean-pooled over the devices, so any K and any numbering);
