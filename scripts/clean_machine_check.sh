@@ -22,6 +22,7 @@ check "summary table printed" 'grep -q "switched mid-flight" "$WORK/demo.log" &&
 check "four mission bags" '[ $(ls runs/demo/bags/mission*.mcap 2>/dev/null | wc -l) -eq 4 ]'
 check "Rerun recording" '[ -s runs/demo/demo.rrd ]'
 check "trajectory and front PNGs" '[ -s runs/demo/trajectories.png ] && [ -s runs/demo/front.png ]'
+check "the generalist's K = 10 mission" '[ -s runs/demo/trajectory_k10.png ] && [ -s runs/demo/bags/k10.mcap ] && grep -q "K = 10" "$WORK/demo.log"'
 check "commands to open the results" 'grep -q "open the results" "$WORK/demo.log"'
 echo "README command 2: $second"
 start=$(date +%s)
