@@ -67,3 +67,9 @@ def test_the_papers_h0_variants_vary_h_and_tau_only(stem):
 def test_every_config_has_its_own_name():
     names = [load(stem).name for stem in VARIANTS] + [load(f"{stem}_paper").name for stem in VARIANTS]
     assert len(set(names)) == len(names)
+
+
+def test_the_attention_generalist_is_the_shipped_generalist_with_the_attention_encoder():
+    attention, shipped = load("mosac_tau_family_attention"), load("mosac_tau_family")
+    assert attention.encoder == "set" and shipped.encoder == "pooled"
+    assert differing(attention, shipped) == documented("mosac_tau_family_attention") == {"name", "encoder"}
