@@ -5,7 +5,10 @@ over one held-out placement: at w = (0, 1), (0.5, 0.5), (1, 0), and a fourth tha
 to (1, 0) mid-flight by this process publishing on ``/preference``, as ``uav-morl preference 1 0`` would from
 another terminal. A recorder node writes everything to MCAP (split afterwards into one bag per mission); the bag
 becomes a Rerun recording; the trajectories are drawn on the city map and the policy's Pareto front beside the
-Naive rule's; a table summarises each mission, and the commands to open the results are printed.
+Naive rule's; a table summarises each mission, and the commands to open the results are printed. Then a second
+graph, every node given another scenario of the generalist's family (``params/scenario_k10.yaml``: K = 10), flies
+the shipped generalist once at w = (1, 0), beside Naive's rule for every device and the planner's answer on the
+same placement.
 """
 
 import os
