@@ -67,7 +67,8 @@ def test_choose_takes_the_best_scoring_policy_that_answers_everywhere_and_refuse
             row("c", 6, 1.2, 0.9), row("Naive", 3, 0.9, 0.9), row("Naive", 6, 0.9, 0.9)]
     assert score(rows, "b") == pytest.approx(((0.95 + 1.0) / 2 + (0.95 + 1.0) / 2) / 2)
     policies = {"a": SHIPPED, "b": SHIPPED, "c": SHIPPED}
-    assert choose(tmp_path, rows, policies) == "b"              # c scores more, but answers only at K = 6
+    chosen, scores = choose(tmp_path, rows, policies)
+    assert chosen == "b" and set(scores) == {"a", "b"}         # c scores more, but answers only at K = 6
     choice = json.loads((tmp_path / "choice.json").read_text())
     assert choice["left_out"] == ["c"] and choice["chosen"] == "b" and set(choice["scores"]) == {"a", "b"}
     assert (tmp_path / "policy.pt").read_bytes() == SHIPPED.read_bytes()

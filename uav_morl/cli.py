@@ -270,7 +270,7 @@ def _named_policy(text: str) -> tuple[str, str]:
 
 
 def _cmd_across(args: argparse.Namespace) -> int:
-    from uav_morl.drivers.across_scenarios import across, choose, scenarios, score, write
+    from uav_morl.drivers.across_scenarios import across, choose, scenarios, write
     from uav_morl.scenario import Scenario
 
     sweep = scenarios(Scenario.load(args.params), args.ks, args.city_seeds, args.batteries)
@@ -279,15 +279,15 @@ def _cmd_across(args: argparse.Namespace) -> int:
         print(f"left out {what}: {why}")
     params = Path(args.params).resolve()
     run = {"policies": dict(args.policy),
-           "params": str(params.relative_to(Path.cwd()) if params.is_relative_to(Path.cwd()) else params), "ks": args.ks, "city_seeds": args.city_seeds,
-           "batteries": args.batteries, "placements": args.placements, "seed_base": args.seed_base}
+           "params": str(params.relative_to(Path.cwd()) if params.is_relative_to(Path.cwd()) else params),
+           "ks": args.ks, "city_seeds": args.city_seeds, "batteries": args.batteries, "placements": args.placements,
+           "seed_base": args.seed_base}
     paths = write(args.out, rows, skipped, f"{', '.join(n for n, _ in args.policy)}: {args.placements} placements "
                                            f"(seeds {args.seed_base}+) a scenario", run)
     if args.choose:
-        chosen = choose(args.out, rows, dict(args.policy))
-        ranking = sorted({r.learner for r in rows} - {"Naive"}, key=lambda n: -score(rows, n))
+        chosen, scores = choose(args.out, rows, dict(args.policy))
         print("scores (mean of the mean-front HV ratio and the data ratio): "
-              + ", ".join(f"{n} {score(rows, n):.4f}" for n in ranking))
+              + ", ".join(f"{n} {v:.4f}" for n, v in sorted(scores.items(), key=lambda item: -item[1])))
         paths += [Path(args.out) / "choice.json", Path(args.out) / "policy.pt"]
         print(f"chose {chosen}: copied to {Path(args.out) / 'policy.pt'}")
     print("wrote " + ", ".join(map(str, paths)))

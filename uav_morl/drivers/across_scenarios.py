@@ -156,9 +156,10 @@ def score(rows: list[Row], learner: str) -> float:
     return float(np.mean([(r.mean_front_hv_ratio + r.data_ratio) / 2 for r in mine]))
 
 
-def choose(out: str | Path, rows: list[Row], policies: dict[str, str | Path]) -> str:
+def choose(out: str | Path, rows: list[Row], policies: dict[str, str | Path]) -> tuple[str, dict[str, float]]:
     """The policy of the highest :func:`score` among those answering in every scenario of ``rows``; writes
-    ``choice.json`` and ``policy.pt`` (a copy of its checkpoint) in ``out``; returns its name."""
+    ``choice.json`` and ``policy.pt`` (a copy of its checkpoint) in ``out``; returns its name and every answering
+    policy's score."""
     out = Path(out)
     cells = {(r.axis, r.value) for r in rows}
     answering = [n for n in policies if {(r.axis, r.value) for r in rows if r.learner == n} == cells]
@@ -175,7 +176,7 @@ def choose(out: str | Path, rows: list[Row], policies: dict[str, str | Path]) ->
         "left_out": sorted(set(policies) - set(answering)), "chosen": chosen, "checkpoint": str(policies[chosen]),
     }, indent=1))
     shutil.copyfile(policies[chosen], out / "policy.pt")
-    return chosen
+    return chosen, scores
 
 
 def _figure(path: Path, rows: list[Row], title: str) -> Path:
