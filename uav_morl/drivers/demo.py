@@ -14,6 +14,7 @@ same placement.
 import os
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -127,8 +128,20 @@ def split_bag(bag: Path, out_dir: Path) -> list[Path]:
     return paths
 
 
-def _rows(scenario, missions, flown):
-    """Per mission: name, preference shown, data, share, battery, slots, arrived, and its path for the map."""
+class Flown(NamedTuple):
+    """One mission's line of the table, and its path for the map."""
+
+    name: str
+    preference: str
+    data: float
+    share: float
+    battery: float
+    slots: int
+    arrived: bool
+    path: np.ndarray | None
+
+
+def _rows(scenario, missions, flown) -> list[Flown]:
     rows = []
     for (name, w), trs in zip(missions, flown):
         data = sum(t["collected"] for t in trs)
@@ -137,7 +150,7 @@ def _rows(scenario, missions, flown):
         pref = f"{w}" if name != "switched mid-flight" else \
             f"{w} → {SWITCH_TO} at slot {next((t['step'] for t in trs if t['preference'] != list(w)), '—')}"
         path = np.array([t["position"] for t in trs] + [trs[-1]["next_position"]]) if trs else None
-        rows.append((name, pref, data, data / scenario.total_data, battery, len(trs), arrived, path))
+        rows.append(Flown(name, pref, data, data / scenario.total_data, battery, len(trs), arrived, path))
     return rows
 
 
@@ -170,15 +183,15 @@ def fly_other_scenario(out: Path, generalist: str, scenario_file: str, seed: int
     table = Table(title=f"K = {scenario.num_devices}, placement seed {seed}, w = (1, 0)")
     for column in ("who", "data collected", "of total", "battery used"):
         table.add_column(column, justify="right")
-    table.add_row("generalist (node graph)", f"{row[2]:,.0f}", f"{row[3]:.1%}", f"{row[4]:g}")
+    table.add_row("generalist (node graph)", f"{row.data:,.0f}", f"{row.share:.1%}", f"{row.battery:g}")
     table.add_row(f"Naive, N = {scenario.num_devices}", f"{naive[0]:,.0f}", f"{naive[0] / scenario.total_data:.1%}",
                   f"{naive[1]:g}")
     table.add_row("planner", f"{planned[0]:,.0f}", f"{planned[0] / scenario.total_data:.1%}", f"{planned[1]:g}")
     console.print(table)
     device_xy = next(m.msg for m in read_bag(bag, topics={tp.DEVICE_POSITIONS}))
     picture = save_map(out / f"trajectory_k{scenario.num_devices}.png", world, cv.parse_device_poses(device_xy),
-                       [row[7]] if row[7] is not None else [],
-                       [f"generalist, w = (1, 0): {row[3]:.0%} data, {row[4]:g} battery"],
+                       [row.path] if row.path is not None else [],
+                       [f"generalist, w = (1, 0): {row.share:.0%} data, {row.battery:g} battery"],
                        title=f"The generalist at K = {scenario.num_devices} over the node graph, placement seed {seed}")
     return [bag, picture]
 
