@@ -97,6 +97,10 @@ def family_file(tmp_path: Path, **values) -> Path:
     ({"city_files": ["nowhere.npz"]}, "'city_files': 'nowhere.npz' not found"),
     ({"city_seeds": [-1]}, "'city_seeds' must be a list of non-negative integers, got [-1]"),
     ({"cities": [1]}, "unknown family parameter 'cities' (value [1])"),
+    ({"base_share": 1.5}, "'base_share' = 1.5 must be a number within [0, 1]"),
+    ({"base_share": "half"}, "'base_share' = 'half' must be a number within [0, 1]"),
+    ({"base_share": 0.3, "num_devices": [8, 16]}, "'base_share' = 0.3 draws the base scenario"),
+    ({"base_share": 0.3, "city_files": [], "city_seeds": [3]}, "its city 'city.npz' is none of the family's cities"),
 ])
 def test_a_bad_family_is_refused_naming_the_key_and_the_value(tmp_path, values, message):
     with pytest.raises(FamilyError) as err:
@@ -118,3 +122,16 @@ def test_a_city_file_that_does_not_parse_is_refused_naming_it(tmp_path):
     with pytest.raises(FamilyError, match="family parameter 'city_files': .*broken.npz is not a city file .*: it is "
                                           "not an .npz archive"):
         Family.load(family_file(tmp_path, city_files=[str(broken)]))
+
+
+def test_a_base_share_flies_that_share_of_missions_in_the_base_scenario_and_keeps_the_members(family):
+    weighted = Family.load(ROOT / "params" / "family_base_weighted.yaml")
+    assert weighted.base_share == 0.25 and weighted.as_dict() == family.as_dict()       # a weighting, not members
+    base = Scenario.load()
+    drawn = [weighted.sample(np.random.default_rng(seed)) for seed in range(1200)]
+    share = np.mean([s.fingerprint() == base.fingerprint() for s in drawn])
+    assert 0.21 < share < 0.29                                   # 0.25 ± 3 standard deviations of 1200 draws
+    plain = [family.sample(np.random.default_rng(seed)).fingerprint() for seed in range(1200)]
+    assert np.mean([f == base.fingerprint() for f in plain]) < 0.01
+    others = [s for s in drawn if s.fingerprint() != base.fingerprint()]
+    assert {s.num_devices for s in others} == set(range(1, 17)) and all(weighted.outside(s) is None for s in others)

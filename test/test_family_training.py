@@ -74,6 +74,31 @@ def test_a_family_run_resumed_goes_on_as_the_uninterrupted_one(tmp_path, tiny_co
         assert np.array_equal(a.detach().numpy(), b.detach().numpy())
 
 
+def test_a_run_goes_on_drawing_from_a_reweighted_family_but_not_from_other_members(tmp_path, tiny_config, scenario,
+                                                                                     family):
+    """Resumed with another family file of the same members (params/family_base_weighted.yaml) a run continues from
+    its step, its simulator drawing from the new file; a family of other members, or none, is refused."""
+    from uav_morl.learn.trainer import ResumeRefused
+    family_run(tmp_path, tiny_config, scenario, family, total_steps=200, checkpoint_every=200).run(show_progress=False)
+    weighted_file = ROOT / "params" / "family_base_weighted.yaml"
+    weighted = Family.load(weighted_file)
+    cfg = tiny_config(family=str(weighted_file), encoder="pooled", num_envs=4, total_steps=600, checkpoint_every=200)
+    resumed = trainer_for(cfg, scenario, tmp_path, resume=True, family=weighted)
+    assert resumed.progress.step == 200 and resumed.batch.family is weighted
+    resumed.run(show_progress=False)
+    assert resumed.progress.step == 600
+    narrow = tmp_path / "narrow.yaml"
+    narrow.write_text(weighted_file.read_text().replace("num_devices: [1, 16]", "num_devices: [1, 8]")
+                      .replace("scenario_file: scenario.yaml", f"scenario_file: {ROOT / 'params' / 'scenario.yaml'}")
+                      .replace("city_files: [city.npz]", f"city_files: [{ROOT / 'params' / 'city.npz'}]"))
+    cfg = tiny_config(family=str(narrow), encoder="pooled", num_envs=4, total_steps=800, checkpoint_every=200)
+    with pytest.raises(CheckpointMismatch, match="another scenario family"):
+        trainer_for(cfg, scenario, tmp_path, resume=True, family=Family.load(narrow))
+    cfg = tiny_config(family="", encoder="pooled", num_envs=4, total_steps=800)
+    with pytest.raises(ResumeRefused, match="differs in: family"):
+        trainer_for(cfg, scenario, tmp_path, resume=True)
+
+
 def test_a_family_config_with_the_fixed_layout_networks_is_refused(tiny_config):
     from uav_morl.learn.config import ConfigError
     with pytest.raises(ConfigError, match="'family' = .* needs a set function: encoder 'set' or 'pooled', not 'mlp'"):
@@ -93,3 +118,7 @@ def test_the_generalist_config_is_the_shipped_config_over_the_family():
     assert differ == {"name", "family", "encoder", "exploring_starts", "compile_losses"}
     assert (generalist.family, generalist.encoder) == ("../family.yaml", "pooled")
     assert generalist.guided_missions == specialist.guided_missions > 0
+    weighted = TrainConfig.load(ROOT / "params" / "train" / "mosac_tau_family_base.yaml")
+    assert {f.name for f in dataclasses.fields(TrainConfig)
+            if getattr(weighted, f.name) != getattr(generalist, f.name)} == {"name", "family"}
+    assert weighted.family == "../family_base_weighted.yaml"

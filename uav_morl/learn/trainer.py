@@ -412,11 +412,14 @@ def resume_or_start(config: TrainConfig, scenario: Scenario, out: str | Path,
         config = arithmetic.adopt(config, saved)        # auto precision and threads: what the run chose at its start
     trainer = Trainer(config, scenario, out, demonstrator, world=world, snapshots=snapshots, family=family)
     if state is not None:
-        # a run may be extended (a larger total_steps) or relabelled (name); any other change would make the resumed
-        # run a different one
+        # a run may be extended (a larger total_steps), relabelled (name), or go on drawing from another family
+        # file whose members are the run's (another weighting: load_state_dict refuses other members); any other
+        # change would make the resumed run a different one
         defaults = TrainConfig().parameters()   # keys the run's state does not name take their defaults
         changed = [k for k, v in config.parameters().items()
-                   if saved.get(k, defaults[k]) != v and k not in ("total_steps", "name")]
+                   if saved.get(k, defaults[k]) != v and k not in ("total_steps", "name", "family")]
+        if bool(saved.get("family", defaults["family"])) != bool(config.family):
+            changed.append("family")
         if changed:
             raise ResumeRefused(f"{state_path}: the run was started with another config (differs in: "
                              f"{', '.join(changed)}); use a new --out or --no-resume")

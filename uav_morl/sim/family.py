@@ -12,9 +12,13 @@ A family file is a ROS 2 parameter file (section ``scenario_family`` or ``/**``)
         destinations: [520.0, 440.0]            # p_F choices, x, y pairs
         city_files: [city.npz]                  # city choices: files (relative to this file's folder) ...
         city_seeds: [7, 11]                     # ... and cities drawn by `uav-morl city --seed S`
+        base_share: 0.25                        # the share of missions flown in the base scenario itself
 
 A range is ``[low, high]`` with ``low <= high`` (equal: a constant); a list of choices is drawn uniformly; a
-start and a destination are drawn until they differ. A key not given is the base scenario's value alone.
+start and a destination are drawn until they differ. A key not given is the base scenario's value alone. ``base_share`` (0 unless given) weights the draw towards
+the base scenario: that share of the missions is the base scenario as its file gives it (its K, b0, D0, p_I, p_F
+and city, which must then be members), the others are drawn as above. It changes what training sees, not the
+family's members, so a checkpoint's family does not carry it.
 
 Everything is checked at load, before anything is written: empty or inverted ranges, K outside 1..16, choices
 off the lattice or outside the area, a start or destination in a building of some city, a city file that does not
@@ -42,7 +46,7 @@ FAMILY_NODE = "scenario_family"
 MAX_DEVICES = 16
 MAX_CHOICES = 64
 RANGE_KEYS = ("num_devices", "battery_capacity", "initial_data")
-KEYS = ("scenario_file", *RANGE_KEYS, "starts", "destinations", "city_files", "city_seeds")
+KEYS = ("scenario_file", *RANGE_KEYS, "starts", "destinations", "city_files", "city_seeds", "base_share")
 
 
 class Mission(NamedTuple):
@@ -76,6 +80,8 @@ class Family:
     """Absolute paths of the cities (those given by seed are generated once into the cache)."""
     cities: tuple[str, ...] = ()
     """Their digests (:func:`city_key`): what membership and a checkpoint go by, not the paths' spelling."""
+    base_share: float = 0.0
+    """The share of missions :meth:`draw` makes the base scenario itself (a weighting, not a membership)."""
 
     def __post_init__(self) -> None:
         if not self.cities:
@@ -104,7 +110,10 @@ class Family:
 
     # --- drawing ----------------------------------------------------------------------------------------
     def draw(self, rng: np.random.Generator) -> "Mission":
-        """One mission's scenario, as numbers (uniform over each range and list)."""
+        """One mission's scenario, as numbers: the base scenario with probability ``base_share``, else uniform over
+        each range and list (no draw is spent on the share when it is 0)."""
+        if self.base_share > 0 and rng.random() < self.base_share:
+            return self.base_mission()
         k = int(rng.integers(self.num_devices[0], self.num_devices[1] + 1))
         battery = float(rng.uniform(*self.battery_capacity))
         data = float(rng.uniform(*self.initial_data))
@@ -115,6 +124,13 @@ class Family:
                 break
         return Mission(k, battery, data, self.base.lattice_index(start), self.base.lattice_index(destination),
                        int(rng.integers(len(self.city_files))))
+
+    def base_mission(self) -> "Mission":
+        """The base scenario as a mission (its city among the family's, by content)."""
+        base = self.base
+        city = self.cities.index(city_key(base.city_path.resolve()))
+        return Mission(base.num_devices, base.battery_capacity, base.initial_data, base.lattice_index(base.start),
+                       base.lattice_index(base.destination), city)
 
     def scenario(self, mission: "Mission") -> Scenario:
         """The scenario of a mission drawn by :meth:`draw`."""
@@ -178,9 +194,19 @@ class Family:
         starts = _points_of("starts", values.get("starts", list(base.start)))
         destinations = _points_of("destinations", values.get("destinations", list(base.destination)))
         cities = _cities(values, base, base_dir)
+        share = values.get("base_share", 0.0)
+        if not _is_number(share) or not 0.0 <= float(share) <= 1.0:
+            raise FamilyError(f"family parameter 'base_share' = {quote(share)} must be a number within [0, 1]")
         family = cls(base, ranges["num_devices"], ranges["battery_capacity"], ranges["initial_data"], starts,
-                     destinations, tuple(cities))
+                     destinations, tuple(cities), base_share=float(share))
         family._check(cities)
+        if family.base_share > 0:
+            why = family.outside(base)
+            if why is None and city_key(base.city_path.resolve()) not in family.cities:
+                why = f"its city {quote(base.city_file)} is none of the family's cities"
+            if why is not None:
+                raise FamilyError(f"family parameter 'base_share' = {family.base_share:g} draws the base scenario "
+                                  f"{quote(scenario_file)}, which is not a member: {why}")
         return family
 
     def _check(self, cities: dict[str, City]) -> None:

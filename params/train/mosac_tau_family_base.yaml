@@ -1,0 +1,47 @@
+# The generalist's config (mosac_tau_family.yaml) drawing a quarter of its missions in the base scenario
+# (params/family_base_weighted.yaml: the same family members, base_share 0.25). It is meant to continue a run of
+# mosac_tau_family.yaml: copy the run folder without its snapshots and resume it with this config (a resumed run
+# may change its family file when the members stay the same); docs/generalist.md says which run and from what step.
+mosac_trainer:
+  ros__parameters:
+    name: MOSAC-τ generalist (demonstrated, base-weighted)
+    scenario: ../scenario.yaml
+    family: ../family_base_weighted.yaml
+    seed: 0
+    total_steps: 1000000
+    num_envs: 16
+    warmup_steps: 10000
+    exploring_starts: 0.0
+    guided_missions: 0.25
+    guided_planned: 1.0
+    guided_planned_random: 0.0
+    self_imitation: 0.2
+    self_imitation_critic: 0.1
+    self_imitation_source: planned
+    updates_per_step: 0.5
+    batch_size: 128
+    buffer_size: 500000
+    hidden: [256, 256]
+    critic_layer_norm: true
+    device_order: nearest
+    encoder: pooled
+    gamma: 0.995
+    critic_lr: 0.0003
+    actor_lr: 0.0003
+    alpha_lr: 0.0003
+    polyak: 0.005
+    num_preferences: 3
+    initial_alpha: 0.01
+    entropy_start: 0.6
+    entropy_end: 0.3
+    entropy_decay_steps: 250000
+    temperature_start: 5.0
+    temperature_end: 1.5
+    temperature_decay_steps: 100000
+    eval_every: 20000
+    eval_placements: 5
+    checkpoint_every: 20000
+    threads: auto
+    precision: auto
+    compile_losses: false
+    actor_average: 0.0001
