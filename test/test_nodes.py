@@ -208,3 +208,22 @@ def test_non_finite_and_negative_amounts_are_refused_and_a_lost_grant_does_not_s
     g.inject(tp.GRANT, String(json.dumps({"slot": expected + 2, "device": -1, "rate": 0.0})))
     g.run(until=lambda: devices.counters["missed_grants"] > 0)
     assert devices.counters["missed_grants"] == 2
+
+
+def test_each_mission_starts_with_its_own_preference_and_preference_still_switches_in_flight():
+    g, sim, pol, transitions, _ = graph(1_000_005, preference=(0.5, 0.5), mission_preferences=[0.0, 1.0, 1.0, 0.0],
+                                        sim={"missions": 3, "mission_pause": 0.0})
+    g.start()
+    g.run(until=lambda: sum(t["mission"] == 2 for t in transitions) >= 5)
+    g.inject(tp.PREFERENCE, cv.preference_message([0.5, 0.5]))
+    g.run()
+    by_mission = [[t["preference"] for t in transitions if t["mission"] == m] for m in range(3)]
+    assert set(map(tuple, by_mission[0])) == {(0.0, 1.0)} and set(map(tuple, by_mission[1])) == {(1.0, 0.0)}
+    assert by_mission[2][0] == [1.0, 0.0] and by_mission[2][-1] == [0.5, 0.5]    # the last pair, then the message
+    assert pol.counters["preferences_accepted"] == 4 and pol.missions_served == 3
+
+
+@pytest.mark.parametrize("value", [[0.0, 1.0, 1.0], [0.0, 0.0], [1.0, float("nan")], [-1.0, 2.0]])
+def test_bad_mission_preferences_are_refused_naming_the_parameter(value):
+    with pytest.raises(NodeParameterError, match="mission_preferences"):
+        load_node_params("policy_node", None, {"mission_preferences": value})

@@ -62,7 +62,10 @@ def fly_missions(out: Path, policy: str, seed: int, switch_slot: int | None, wat
     peers = ["device_node", "scheduler_node", "policy_node", "recorder_node", "demo"]
     overrides = {"sim_node": {"seed": seed, "missions": len(missions), "repeat_seed": True, "mission_pause": 0.4,
                               "pace_hz": pace_hz, "wait_for": peers},
-                 "policy_node": {"policy": policy, "preference": list(missions[0][1])},
+                 "policy_node": {"policy": policy, "preference": list(missions[0][1]),
+                                 # each mission's own preference, set by the node as the mission starts: a message
+                                 # sent during the pause between missions could arrive late on a loaded machine
+                                 "mission_preferences": [float(v) for _, w in missions for v in w]},
                  "recorder_node": {"path": str(bag)}}
     nodes = ("recorder_node",) + NODES
     if scenario_file is not None:
@@ -91,8 +94,6 @@ def fly_missions(out: Path, policy: str, seed: int, switch_slot: int | None, wat
                         and tr["step"] + 1 >= switch_slot:
                     dds.publish(tp.PREFERENCE, cv.preference_message(SWITCH_TO))
                     switched_at = tr["step"] + 1
-                if (tr["terminated"] or tr["truncated"]) and m + 1 < len(missions):
-                    dds.publish(tp.PREFERENCE, cv.preference_message(missions[m + 1][1]))   # during the pause
             time.sleep(0.002)
         time.sleep(0.2)
         for msg in transitions.take(N=256):               # what arrived after the simulator's last poll

@@ -181,15 +181,28 @@ class PolicyParams(NodeParams):
                                     read_only=False,
                                     constraints="two finite numbers ≥ 0 with a positive sum")
     seed: int = param(0, "Seed of the policy's sampling (when not greedy)", low=0, high=INT_MAX)
+    mission_preferences: list[float] = param([], "The preference each mission starts with, in the order this node "
+                                                 "serves them: [w_data, w_energy] pairs in one flat list, the last "
+                                                 "pair kept for later missions; /preference still switches in "
+                                                 "flight. Empty: the preference in force goes on",
+                                             constraints="pairs of finite numbers ≥ 0, each with a positive sum")
 
     def __post_init__(self):
         super().__post_init__()
-        w = self.preference
-        if (not isinstance(w, (list, tuple)) or len(w) != 2
-                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0
-                           for v in w) or sum(w) <= 0):
+        if not _is_preference(self.preference):
             self.fail("preference", "must be two finite non-negative numbers with a positive sum")
+        w = self.mission_preferences
+        if (not isinstance(w, (list, tuple)) or len(w) % 2 or len(w) > 2 * 1024
+                or not all(_is_preference(w[i:i + 2]) for i in range(0, len(w), 2))):
+            self.fail("mission_preferences", "must be pairs of finite non-negative numbers, each with a positive "
+                                             "sum, in one flat list of at most 1024 pairs")
         self._paths("policy")
+
+
+def _is_preference(w) -> bool:
+    return (isinstance(w, (list, tuple)) and len(w) == 2
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0
+                    for v in w) and sum(w) > 0)
 
 
 @dataclass(frozen=True)

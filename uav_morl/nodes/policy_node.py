@@ -8,7 +8,9 @@ from ``/devices/buffers`` and infers from there on; so does one that misses a co
 
 It acts on the latest *valid* preference from ``/preference`` or from its ``preference`` parameter (set while it
 runs through ROS 2's parameter service); a malformed one (NaN, negative, wrong length, zero sum) is refused with a
-logged reason, counted on ``/mission/status``, and the previous one stays in force.
+logged reason, counted on ``/mission/status``, and the previous one stays in force. With ``mission_preferences``
+each mission starts with its own preference, applied when the mission's device positions arrive (before its first
+decision), so no message needs to arrive between missions.
 Each command carries the preference it was decided with and the decision latency: from the arrival of the last
 input the decision needed (the runtime's ``arrived_ns``, queueing in the reader included) to the command's
 publication. A slot outside the mission's window is refused (:mod:`uav_morl.nodes.window`), as are poses off the
@@ -64,6 +66,7 @@ class PolicyServer(Node):
         self.preference = cv.parse_preference(cv.preference_message(params.preference))
         self.preference_source = "parameter"
         self.mission_start: int | None = None
+        self.missions_served = 0
         self.device_xy: np.ndarray | None = None
         self.remaining: np.ndarray | None = None
         self.known_through = -1                    # remaining[] accounts for collections of slots < this
@@ -149,6 +152,11 @@ class PolicyServer(Node):
         self.window.open(t0)
         self.device_xy = xy
         self.mission_start = t0
+        if self.p.mission_preferences:                 # the preference this mission starts with, set before it flies
+            pairs = self.p.mission_preferences
+            i = min(2 * self.missions_served, len(pairs) - 2)
+            self.apply_preference(cv.preference_message(pairs[i:i + 2]), "mission_preferences")
+        self.missions_served += 1
         self.remaining = np.full(len(self.device_xy), self.scenario.initial_data)
         self.known_through = t0
         self.synced = False                        # until the first decision shows whether history is missing

@@ -19,9 +19,9 @@ mosac_trainer:
     self_imitation: 0.2
     self_imitation_critic: 0.1
     actor_average: 0.0001
-    name: MOSAC-τ generalist (demonstrated)
+    name: MOSAC-τ generalist (demonstrated, base-weighted)
     scenario: ../scenario.yaml
-    family: ../family.yaml
+    family: ../family_base_weighted.yaml
     seed: 0
     total_steps: 1000000
     num_envs: 16
