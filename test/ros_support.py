@@ -31,8 +31,10 @@ class RosGraphUnderTest(GraphUnderTest):
 
     def __init__(self, domain, runtime="rclpy", default="rclpy", sim=None, policy=None, nodes=None):
         super().__init__(domain, sim=sim, policy=policy, nodes=nodes)
+        # grace: rclpy's teardown (Fast DDS's threads) has taken more than the launcher's 5 s + 2 s once, under the
+        # suite's four workers on two cores (the scheduler SIGKILLed); a node that hangs still fails after 20 s
         self.graph = Graph(overrides=self.graph.overrides, domain=domain, stderr=self.log, nodes=self.graph.nodes,
-                           runtime=runtime, default_runtime=default)
+                           runtime=runtime, default_runtime=default, grace=20.0)
         # every slot's record, even when this process is not scheduled for a while (keep last 10 lost two of a
         # mission once, on a machine loaded 5 times over)
         self.readers[tp.TRANSITION] = self.dds.reader(tp.TRANSITION, lossless=True)
