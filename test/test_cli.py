@@ -53,3 +53,23 @@ def test_the_demo_flies_the_scenario_it_is_given_and_refuses_one_its_policy_was_
     assert code == 2 and len(err.splitlines()) == 1         # the K = 6 specialist names what differs, on one line
     assert "num_devices" in err and "10" in err and "Traceback" not in err
     assert not (tmp_path / "bags" / "demo.mcap").exists()
+
+
+def test_the_demo_splits_its_bag_by_mission_in_log_time_order(tmp_path):
+    """The recorder writes a batch topic by topic: the next mission's positions may come first in the file."""
+    from msg_adapters import conversions as cv
+    from msg_adapters import topics as tp
+    from msg_adapters.std_msgs import String
+    from uav_morl.bags.reader import read_bag
+    from uav_morl.bags.writer import BagWriter
+    from uav_morl.drivers.demo import split_bag
+    bag = tmp_path / "demo.mcap"
+    positions = cv.device_poses(np.zeros((6, 2)), 0, 1.0)
+    with BagWriter(bag) as writer:
+        for topic, msg, t in [(tp.DEVICE_POSITIONS, positions, 1), (tp.STATUS, String("first a"), 2),
+                              (tp.STATUS, String("first b"), 3), (tp.DEVICE_POSITIONS, positions, 5),
+                              (tp.STATUS, String("first c"), 4), (tp.STATUS, String("second a"), 6)]:
+            writer.write(topic, msg, t)
+    first, second = split_bag(bag, tmp_path)
+    said = [[m.msg.data for m in read_bag(p, topics={tp.STATUS})] for p in (first, second)]
+    assert said == [["first a", "first b", "first c"], ["second a"]]

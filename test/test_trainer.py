@@ -98,6 +98,7 @@ def test_the_first_signal_asks_the_run_to_stop_and_a_second_acts_as_before():
     from uav_morl.drivers.training import stop_on_signals
     seen = []
     before = signal.signal(signal.SIGTERM, lambda *a: seen.append("as before"))
+    sigint = signal.signal(signal.SIGINT, signal.default_int_handler)   # Python's own, even under a job started with &
     try:
         with stop_on_signals() as asked:
             assert not asked()
@@ -113,7 +114,7 @@ def test_the_first_signal_asks_the_run_to_stop_and_a_second_acts_as_before():
             assert not asked()
     finally:
         signal.signal(signal.SIGTERM, before)
-        signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signal.SIGINT, sigint)
 
 
 def rows_of(run):
