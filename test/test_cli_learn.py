@@ -50,8 +50,14 @@ def test_a_training_stopped_by_ctrl_c_says_so_in_one_line_and_the_same_command_c
     config.write_text(yaml.safe_dump({"mosac_trainer": {"ros__parameters": body}}))
     out = tmp_path / "run"
     command = [sys.executable, "-m", "uav_morl.cli", "train", "--config", str(config), "--out", str(out), "--quiet"]
-    run = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                           env={**os.environ, "PYTHONPATH": str(root)})
+    # as from a terminal: under a job started with & SIGINT is ignored, and an ignored signal is inherited (a
+    # handled one is reset to the default at exec)
+    ignored = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        run = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               env={**os.environ, "PYTHONPATH": str(root)})
+    finally:
+        signal.signal(signal.SIGINT, ignored)
     deadline = time.monotonic() + 120
     while not (out / "trainer_state.pt").exists():                  # its first checkpoint is written
         assert run.poll() is None and time.monotonic() < deadline, run.stderr.read()[-2000:]
