@@ -128,10 +128,11 @@ def test_a_base_share_flies_that_share_of_missions_in_the_base_scenario_and_keep
     weighted = Family.load(ROOT / "params" / "family_base_weighted.yaml")
     assert weighted.base_share == 0.25 and weighted.as_dict() == family.as_dict()       # a weighting, not members
     base = Scenario.load()
-    drawn = [weighted.sample(np.random.default_rng(seed)) for seed in range(1200)]
-    share = np.mean([s.fingerprint() == base.fingerprint() for s in drawn])
+    assert weighted.scenario(weighted.base_mission).fingerprint() == base.fingerprint()   # the base scenario itself
+    drawn = [weighted.draw(np.random.default_rng(seed)) for seed in range(1200)]
+    share = np.mean([m == weighted.base_mission for m in drawn])
     assert 0.21 < share < 0.29                                   # 0.25 ± 3 standard deviations of 1200 draws
-    plain = [family.sample(np.random.default_rng(seed)).fingerprint() for seed in range(1200)]
-    assert np.mean([f == base.fingerprint() for f in plain]) < 0.01
-    others = [s for s in drawn if s.fingerprint() != base.fingerprint()]
+    plain = [family.draw(np.random.default_rng(seed)) for seed in range(1200)]
+    assert np.mean([m == weighted.base_mission for m in plain]) < 0.01
+    others = [weighted.scenario(m) for m in drawn if m != weighted.base_mission]
     assert {s.num_devices for s in others} == set(range(1, 17)) and all(weighted.outside(s) is None for s in others)

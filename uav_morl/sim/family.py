@@ -15,10 +15,10 @@ A family file is a ROS 2 parameter file (section ``scenario_family`` or ``/**``)
         base_share: 0.25                        # the share of missions flown in the base scenario itself
 
 A range is ``[low, high]`` with ``low <= high`` (equal: a constant); a list of choices is drawn uniformly; a
-start and a destination are drawn until they differ. A key not given is the base scenario's value alone. ``base_share`` (0 unless given) weights the draw towards
-the base scenario: that share of the missions is the base scenario as its file gives it (its K, b0, D0, p_I, p_F
-and city, which must then be members), the others are drawn as above. It changes what training sees, not the
-family's members, so a checkpoint's family does not carry it.
+start and a destination are drawn until they differ. A key not given is the base scenario's value alone.
+``base_share`` (0 unless given) weights the draw towards the base scenario: that share of the missions is the base
+scenario as its file gives it (its K, b0, D0, p_I, p_F and city, which must then be members), the others are drawn
+as above. It changes what training sees, not the family's members, so a checkpoint's family does not carry it.
 
 Everything is checked at load, before anything is written: empty or inverted ranges, K outside 1..16, choices
 off the lattice or outside the area, a start or destination in a building of some city, a city file that does not
@@ -30,6 +30,7 @@ which is what a checkpoint's family answers to a scenario it was not trained for
 import math
 import os
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -113,7 +114,7 @@ class Family:
         """One mission's scenario, as numbers: the base scenario with probability ``base_share``, else uniform over
         each range and list (no draw is spent on the share when it is 0)."""
         if self.base_share > 0 and rng.random() < self.base_share:
-            return self.base_mission()
+            return self.base_mission
         k = int(rng.integers(self.num_devices[0], self.num_devices[1] + 1))
         battery = float(rng.uniform(*self.battery_capacity))
         data = float(rng.uniform(*self.initial_data))
@@ -125,12 +126,16 @@ class Family:
         return Mission(k, battery, data, self.base.lattice_index(start), self.base.lattice_index(destination),
                        int(rng.integers(len(self.city_files))))
 
-    def base_mission(self) -> "Mission":
-        """The base scenario as a mission (its city among the family's, by content)."""
+    @cached_property
+    def base_mission(self) -> "Mission | None":
+        """The base scenario as a mission, its city found among the family's by content (read once, not at every
+        draw); None when its city is none of them."""
         base = self.base
-        city = self.cities.index(city_key(base.city_path.resolve()))
+        key = city_key(base.city_path.resolve())
+        if key not in self.cities:
+            return None
         return Mission(base.num_devices, base.battery_capacity, base.initial_data, base.lattice_index(base.start),
-                       base.lattice_index(base.destination), city)
+                       base.lattice_index(base.destination), self.cities.index(key))
 
     def scenario(self, mission: "Mission") -> Scenario:
         """The scenario of a mission drawn by :meth:`draw`."""
@@ -202,7 +207,7 @@ class Family:
         family._check(cities)
         if family.base_share > 0:
             why = family.outside(base)
-            if why is None and city_key(base.city_path.resolve()) not in family.cities:
+            if why is None and family.base_mission is None:
                 why = f"its city {quote(base.city_file)} is none of the family's cities"
             if why is not None:
                 raise FamilyError(f"family parameter 'base_share' = {family.base_share:g} draws the base scenario "
