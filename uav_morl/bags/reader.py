@@ -198,7 +198,8 @@ def _chunk(body: bytes, offset: int, max_chunk_bytes: int) -> Iterator[Any]:
 
 def read_bag(path: str | Path, topics: set[str] | None = None, damage: list | None = None,
              undecodable: list | None = None, max_chunk_bytes: int = MAX_CHUNK_BYTES) -> Iterator[BagMessage]:
-    """The bag's messages in file order (the writer's log-time order).
+    """The bag's messages in file order: a :class:`BagWriter`'s order of writing, which for the recorder node is
+    take order, topic by topic within a batch, not log-time order (sort by ``log_time_ns`` where it matters).
 
     A damaged bag raises :class:`BagDamage` at the point of damage; with a ``damage`` list, the error is appended
     to it instead and the iteration simply ends there. A message that does not decode is skipped, and appended as

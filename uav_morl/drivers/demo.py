@@ -108,7 +108,8 @@ def fly_missions(out: Path, policy: str, seed: int, switch_slot: int | None, wat
 def split_bag(bag: Path, out_dir: Path) -> list[Path]:
     """One bag per mission (each with its /devices/positions), from the recorder's single bag, split in log-time
     order: the recorder writes a batch topic by topic, so on a loaded machine the next mission's positions can come
-    before the last transitions of the one before in file order."""
+    before the last transitions of the one before in file order (what :func:`uav_morl.bags.transitions.missions_of`
+    answers with the slots, for transitions only; here every topic is split)."""
     paths, writer, mission = [], None, -1
     latched = []
     for m in sorted(read_bag(bag), key=lambda m: m.log_time_ns):      # stable: file order within a timestamp
