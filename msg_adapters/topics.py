@@ -1,7 +1,8 @@
 """The graph's topics: name → message type and durability, one table for every node and runtime (DESIGN.md §6).
 
 ``latched`` topics are transient local (keep last 1 per writer) — a viewer or a restarted node that joins
-late still gets them; every other topic uses rclpy's default QoS (reliable, volatile, keep last 10).
+late still gets them; every other topic is reliable and volatile, as rclpy's default QoS, but its writers keep
+every sample not yet acknowledged (:func:`writer_depth`).
 
 Departures from DESIGN.md §6, and why: per-device arrays are Float64 (bit-exact Shannon rates, see
 :mod:`msg_adapters.conversions`); ``/uav/cmd`` and ``/scheduler/grant`` are JSON in a ``std_msgs/String``
@@ -26,6 +27,10 @@ class Topic(NamedTuple):
     type: type
     latched: bool
     about: str
+    acked_before_replaced: bool = False
+    """A latched topic whose every sample a recorder needs (a mission's device positions): its writer replaces a
+    sample only once every reader has acknowledged it (at most ``runtime.ending.ACK_SECONDS``). A latched writer
+    keeps one sample, so a recorder that lagged by a mission would otherwise never receive that mission's start."""
 
 
 UAV_POSE = "/uav/pose"
@@ -48,7 +53,8 @@ TOPICS: dict[str, Topic] = {
     UAV_PATH: Topic(Path, False, "the mission's positions so far"),
     UAV_CMD: Topic(String, False, 'JSON {"slot", "action" (0 hover, 1 N, 2 W, 3 S, 4 E), "preference", ...}'),
     CHANNEL_SNR: Topic(Float64MultiArray, False, "SNR (dB) of each device's link in the slot"),
-    DEVICE_POSITIONS: Topic(PoseArray, True, "device positions on the ground (stamp = the mission's first slot)"),
+    DEVICE_POSITIONS: Topic(PoseArray, True, "device positions on the ground (stamp = the mission's first slot)",
+                            acked_before_replaced=True),
     DEVICE_BUFFERS: Topic(Float64MultiArray, False, "data each device holds at the start of the slot"),
     DEVICE_COLLECTED: Topic(Float64MultiArray, False, "data each device delivered in the slot"),
     GRANT: Topic(String, False, 'JSON {"slot", "device" (−1: none), "rate", "snr_db"}'),
@@ -67,18 +73,25 @@ slot. A recorder takes the bytes as they are, whatever their size."""
 
 
 # ---- history depths, one rule for every runtime ----------------------------------------------------------------
-WRITER_DEPTH = 10                 # rclpy's default; a latched writer keeps its last sample only
+READER_DEPTH = 10                 # rclpy's default: a node that reads a topic wants its latest samples
 LATCHED_READER_DEPTH = 32
 """A reader of a latched topic keeps more than one sample: on a keyless topic its history is shared by every
 writer, and a late joiner receives each writer's latched sample at once (the status of every node, say)."""
 
 
-def writer_depth(topic: str) -> int:
-    return 1 if TOPICS[topic].latched else WRITER_DEPTH
+def writer_depth(topic: str) -> int | None:
+    """Samples a writer keeps: a latched one its last (what a late joiner gets); any other all it has not had
+    acknowledged (keep-all). rclpy's default is keep last 10, and a reliable keep-last writer drops unacknowledged
+    samples beyond its depth: a recorder that the machine left unscheduled for a moment, whose socket buffer
+    overflowed meanwhile, was sent a gap for the samples it never received, and its bag lost that mission (a
+    4 s SIGSTOP lost 75 of 321 transitions). A keep-all writer instead waits, for at most the 10 s lease after
+    which DDS drops an unresponsive reader. History is not matched between endpoints: ROS 2 peers see rclpy's
+    QoS."""
+    return 1 if TOPICS[topic].latched else None
 
 
 def reader_depth(topic: str, lossless: bool = False) -> int | None:
     """Samples a subscription keeps until taken; None: all of them (keep-all, the writer waits)."""
     if lossless:
         return None
-    return LATCHED_READER_DEPTH if TOPICS[topic].latched else WRITER_DEPTH
+    return LATCHED_READER_DEPTH if TOPICS[topic].latched else READER_DEPTH

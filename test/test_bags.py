@@ -89,7 +89,7 @@ def test_a_damaged_bag_is_reported_with_its_file_and_where_it_broke(tmp_path):
 
 def _recorder(tmp_path, domain, chunk_size):
     """A recorder process at niceness 0: these tests are about what reaches the file, not about scheduling (at its
-    default niceness 19 a recorder on a busy machine takes its samples late, and a kill loses those not taken)."""
+    default niceness 5 a recorder on a busy machine takes its samples late, and a kill loses those not taken)."""
     path = tmp_path / "rec.mcap"
     env = {**os.environ, "ROS_DOMAIN_ID": str(domain)}
     proc = subprocess.Popen([sys.executable, "-m", "uav_morl.runtime.main", "recorder_node", "--runtime", "dds",

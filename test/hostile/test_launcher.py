@@ -22,7 +22,8 @@ class Launch:
 
     def __init__(self, *args: str):
         self.log = tempfile.TemporaryFile(mode="w+")
-        env = {**os.environ, "ROS_DOMAIN_ID": str(unique_domain())}
+        self.domain = unique_domain()
+        env = {**os.environ, "ROS_DOMAIN_ID": str(self.domain)}
         self.started = time.monotonic()
         self.proc = subprocess.Popen([sys.executable, "-m", "uav_morl.cli", "launch", "--runtime", "dds", *args],
                                      env=env, stderr=self.log, stdout=self.log)
@@ -133,3 +134,74 @@ def test_the_nodes_die_with_the_launcher_even_when_it_is_killed_outright(launch)
     g.proc.wait()
     assert wait_until(lambda: not any(alive(p) for p in pids.values()), 10, interval=0.2), \
         {n: p for n, p in pids.items() if alive(p)}
+
+
+def _slots(output: str) -> int:
+    line = next(x for x in output.splitlines() if "counters: slots" in x)
+    return int(line.split("counters: slots", 1)[1].split(",", 1)[0])
+
+
+def _wait_until_flying(g: Launch, monkeypatch) -> None:
+    """Until the simulator says its first mission started (it waited for the recorder to announce itself)."""
+    from msg_adapters import topics as tp
+    from uav_morl.nodes.node import status_dict
+    from uav_morl.runtime.dds import DdsParticipant
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(g.domain))
+    dds = DdsParticipant()
+    status = dds.reader(tp.STATUS)
+
+    def started() -> bool:
+        for msg in status.take(N=64):
+            if isinstance(msg, tp.TOPICS[tp.STATUS].type):
+                sim = status_dict(msg).get("uav_morl/sim_node", {})
+                if "started" in sim.get("message", ""):
+                    return True
+        return False
+    assert wait_until(started, 90, interval=0.02), g.output()
+
+
+@pytest.mark.parametrize("runtime", ["dds", "rclpy"])
+def test_a_recorder_held_up_for_seconds_still_records_every_mission(launch, tmp_path, scenario, monkeypatch,
+                                                                    runtime):
+    """A reliable writer waits for a recorder that is not scheduled for seconds (SIGSTOP here, for less than the
+    10 s lease after which DDS would drop it), the simulator waits for its acknowledgements before it leaves, and
+    the recorder, asked to stop, takes what is still on its way: nothing is lost."""
+    from uav_morl.bags.transitions import transitions_from_bags
+    bag = tmp_path / "held.mcap"
+    g = launch("--record", str(bag), "--policy", "naive", "--missions", "3", "--seed", "1000002",
+               "--runtime", runtime)
+    _wait_until_flying(g, monkeypatch)
+    recorder = g.children()["recorder_node"]
+    os.kill(recorder, signal.SIGSTOP)
+    time.sleep(4.0)
+    os.kill(recorder, signal.SIGCONT)
+    assert g.wait(60) == 0, g.output()
+    got = transitions_from_bags([bag], scenario)
+    assert (got.missions, got.skipped, got.malformed) == (3, 0, [])
+    assert len(got) == _slots(g.output())
+
+
+def test_a_recorder_killed_while_it_closes_its_bag_fails_the_launch_and_says_how_to_recover(launch, tmp_path,
+                                                                                           monkeypatch):
+    bag = tmp_path / "killed.mcap"
+    g = launch("--record", str(bag), "--policy", "naive", "--missions", "1")
+    _wait_until_flying(g, monkeypatch)
+    recorder = g.children()["recorder_node"]
+    os.kill(recorder, signal.SIGSTOP)          # never scheduled again: SIGINT and SIGTERM wait, SIGKILL does not
+    assert g.wait(90) == 1, g.output()
+    out = g.output()
+    assert "recorder_node had to be killed while it closed its output" in out and "uav-morl bag recover" in out, out
+
+
+def test_the_launcher_gives_every_lossless_node_and_only_those_the_longer_stop():
+    from uav_morl.nodes.device_node import Devices
+    from uav_morl.nodes.params import PARAMS
+    from uav_morl.nodes.policy_node import PolicyServer
+    from uav_morl.nodes.recorder_node import Recorder
+    from uav_morl.nodes.rerun_node import RerunView
+    from uav_morl.nodes.scheduler_node import Scheduler
+    from uav_morl.nodes.sim_node import Simulator
+    from uav_morl.runtime.launcher import LOSSLESS_NODES
+    classes = {cls.name: cls for cls in (Simulator, Devices, Scheduler, PolicyServer, Recorder, RerunView)}
+    assert sorted(classes) == sorted(PARAMS)
+    assert sorted(LOSSLESS_NODES) == sorted(n for n, cls in classes.items() if cls.lossless)

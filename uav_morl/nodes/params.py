@@ -213,12 +213,14 @@ class RecorderParams(NodeParams):
                                    "killed (SIGKILL)", low=1024, high=1 << 30)
     compression: str = param("zstd", "Chunk compression", constraints="zstd, lz4 or none")
     # The recorder is not on the lockstep chain. Measured on 2 cores (benchmarks/bench_bags.py): nice 0 and no
-    # batching slow the graph 16 %, nice 5 + 20 ms 10 %, nice 19 + 50 ms 6–7 %.
+    # batching slow the graph 16 %, nice 5 + 20 ms 10 %, nice 19 + 50 ms 6–8 %, nice 5 + 50 ms 3 % (docs/
+    # performance.md). At nice 19 under eight busy loops the recorder could not close its bag within 17 s and was
+    # killed; at nice 5 it recorded every mission (docs/robustness.md).
     batch_ms: float = param(50.0, "Milliseconds the recorder lets samples gather between takes (keep-all "
                                   "readers: nothing is lost; a SIGKILL loses at most this much beyond the last "
                                   "chunk); 0: take each as it arrives", low=0.0, high=1000.0)
-    nice: int = param(19, "Scheduling niceness added to the recorder's process, so that the lockstep chain goes "
-                          "first (0: none)", low=0, high=19)
+    nice: int = param(5, "Scheduling niceness added to the recorder's process, so that the lockstep chain goes "
+                         "first (0: none; 19 starves it on a loaded machine)", low=0, high=19)
 
     def __post_init__(self):
         super().__post_init__()

@@ -38,6 +38,7 @@ from uav_morl.nodes.node import Node
 from msg_adapters.topics import TOPICS, reader_depth, writer_depth
 from uav_morl import UserError
 from uav_morl.runtime.discovery import configure_cyclone, domain_id
+from uav_morl.runtime.ending import ACK_SECONDS, drain_bound
 from uav_morl.runtime.log_format import console_line
 from msg_adapters.quoting import quote
 
@@ -138,6 +139,11 @@ class DdsParticipant:
         return decoded, errors
 
     def publish(self, topic: str, msg) -> None:
+        if TOPICS[topic].acked_before_replaced and topic in self.writers:
+            try:
+                self.writers[topic].wait_for_acks(duration(seconds=ACK_SECONDS))
+            except Exception:              # no matched reader: nothing to wait for
+                pass
         if isinstance(msg, Encoded):                      # bytes made already: written as they are
             from cyclonedds._clayer import ddspy_write
             cdr = msg.cdr.ljust((len(msg.cdr) + 3) & ~3, b"\0")
@@ -151,11 +157,13 @@ class DdsParticipant:
         """Readers matched to this participant's writer of ``topic``."""
         return matched_readers(self.writer(topic))
 
-    def flush(self, seconds: float = 1.0) -> None:
-        """Wait until every reliable reader acknowledged what was written (before leaving)."""
+    def flush(self, seconds: float = ACK_SECONDS) -> None:
+        """Wait until every reliable reader acknowledged what was written (before leaving), at most ``seconds``
+        for all the writers together."""
+        end = time.monotonic() + seconds
         for w in self.writers.values():
             try:
-                w.wait_for_acks(duration(seconds=seconds))
+                w.wait_for_acks(duration(seconds=max(end - time.monotonic(), 0.0)))
             except Exception:              # a writer without matched readers has nothing to wait for
                 pass
 
@@ -216,9 +224,17 @@ class DdsRuntime(DdsParticipant):
             wait = next_tick - time.monotonic()
             if wait > 0:
                 self.waitset.wait(duration(seconds=min(wait, 0.5)))
-        deadline = time.monotonic() + 1.0              # what has arrived is still handled (a recorder's last slots)
-        while self._drain() and time.monotonic() < deadline:
-            pass
+        self.guard.set(False)                           # set by stop(): the waits below are to wait
+        longest, quiet = drain_bound(self.node.lossless)   # what has arrived is still handled (runtime.ending)
+        now = time.monotonic()
+        deadline, last = now + longest, now
+        while time.monotonic() < deadline:
+            if self._drain():
+                last = time.monotonic()
+            elif time.monotonic() - last >= quiet:
+                break
+            else:
+                self.waitset.wait(duration(seconds=min(quiet, 0.05)))
         self.flush()
 
     def _drain(self) -> int:

@@ -31,6 +31,7 @@ from pathlib import Path
 
 from uav_morl.nodes.params import DEFAULT_MISSION_FILE
 from uav_morl.runtime.discovery import DiscoveryError, configure_cyclone, graph_environment
+from uav_morl.runtime.ending import LOSSLESS_DRAIN_SECONDS
 from uav_morl.runtime.main import CANNOT_START, chosen_runtime
 
 NODES = ("device_node", "scheduler_node", "policy_node", "sim_node")
@@ -39,6 +40,9 @@ RESPAWN = {"policy_node": 3}
 RESPAWN_DELAY = 0.5
 """Seconds between a node's death and its restart (ROS 2 launch's ``respawn_delay``)."""
 PR_SET_PDEATHSIG = 1
+LOSSLESS_NODES = ("recorder_node", "rerun_node")
+"""The nodes that, asked to stop, first take everything still on its way (:mod:`.ending`): their stop is given
+that much longer before SIGTERM."""
 
 
 def _die_with_parent(parent: int):
@@ -148,9 +152,10 @@ class Graph:
         for p in live.values():
             p.send_signal(signal.SIGINT)
         deadline = time.monotonic() + self.grace
-        for p in live.values():
+        for name, p in sorted(live.items(), key=lambda item: item[0] in LOSSLESS_NODES):   # lossless ones last
+            extra = LOSSLESS_DRAIN_SECONDS if name in LOSSLESS_NODES else 0.0
             try:
-                p.wait(timeout=max(deadline - time.monotonic(), 0.1))
+                p.wait(timeout=max(deadline + extra - time.monotonic(), 0.1))
             except subprocess.TimeoutExpired:
                 p.terminate()
                 try:
@@ -235,6 +240,11 @@ def launch(params: str | Path, overrides: dict[str, dict], nodes: tuple[str, ...
         codes = graph.stop()
         for s, handler in previous.items():
             signal.signal(s, handler)
+    for name in LOSSLESS_NODES:
+        if codes.get(name, 0) < 0 and -codes[name] == signal.SIGKILL:
+            say(f"launch: {name} had to be killed while it closed its output: a bag is readable up to its last "
+                f"complete chunk (uav-morl bag recover rewrites it)")
+            status = status or 1
     if signalled:
         say(f"launch: stopped by {signal.Signals(signalled[0]).name} before the missions were done: "
             + ", ".join(f"{n} {_status(c)}" for n, c in codes.items()))

@@ -39,10 +39,9 @@ from uav_morl.nodes.factory import build_node
 from uav_morl.nodes.node import Node
 from uav_morl.nodes.params import NodeParameterError, declared, params_class
 from uav_morl.runtime.discovery import configure_fastdds
+from uav_morl.runtime.ending import ACK_SECONDS, drain_bound
 from uav_morl.runtime.log_format import console_line
 
-DRAIN_SECONDS = 1.0                 # after the node is finished, what has arrived is still handled (a recorder's)
-QUIET_SECONDS, LOSSLESS_DRAIN_SECONDS = 0.5, 10.0   # a lossless node drains until nothing came for QUIET_SECONDS
 REARM_SLACK_SECONDS = 1e-4          # a tick asked for this much sooner than the timer's: the timer stands
 WAKE_SECONDS = 0.5                  # how soon the spin loop sees a stop asked by a signal
 
@@ -186,6 +185,9 @@ class RclpyRuntime:
 
     # --- the node's Bus -----------------------------------------------------------------------------------
     def publish(self, topic, msg) -> None:
+        if TOPICS[topic].acked_before_replaced:
+            from rclpy.duration import Duration
+            self.publishers[topic].wait_for_all_acked(Duration(seconds=ACK_SECONDS))
         self.publishers[topic].publish(msg.cdr if isinstance(msg, Encoded) else msg.serialize())
 
     def matched(self, topic) -> int:
@@ -288,13 +290,12 @@ class RclpyRuntime:
             # bounded: this rclpy's EventsExecutor spins without end (and at full CPU) when given no timeout; and
             # short, so that a stop asked by a signal is seen within WAKE_SECONDS
             executor.spin_until_future_complete(self.done, timeout_sec=WAKE_SECONDS)
-        lossless = self.node.lossless
-        end = time.monotonic() + (LOSSLESS_DRAIN_SECONDS if lossless else DRAIN_SECONDS)
-        quiet = QUIET_SECONDS if lossless else 0.1
+        longest, quiet = drain_bound(self.node.lossless)
+        end = time.monotonic() + longest
         while time.monotonic() < end and time.monotonic() - max(self.last_message, self.drain_from) < quiet:
             executor.spin_once(timeout_sec=0.05)
-        end = time.monotonic() + 1.0
-        for p in self.publishers.values():          # one second for all: a reader that has left never acks
+        end = time.monotonic() + ACK_SECONDS
+        for p in self.publishers.values():          # one bound for all (runtime.ending)
             p.wait_for_all_acked(Duration(seconds=max(end - time.monotonic(), 0.0)))
 
 
