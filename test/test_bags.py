@@ -130,6 +130,25 @@ def test_a_stopped_recorder_leaves_a_complete_bag(tmp_path, sig):
         assert sum(1 for c, _, _ in r.messages() if c.topic == tp.UAV_POSE) == 600
 
 
+@pytest.mark.parametrize("runtime", ["dds", "rclpy"])
+def test_a_recorder_interrupted_while_it_starts_leaves_a_complete_empty_bag(tmp_path, monkeypatch, runtime):
+    """Ctrl-C after the bag is opened and before the runtime answers signals (its participant still being made)."""
+    from uav_morl.runtime import main
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+    if runtime == "dds":
+        monkeypatch.setattr("uav_morl.runtime.dds.DdsRuntime.__init__", interrupted)
+    else:
+        monkeypatch.setattr("uav_morl.runtime.ros.RclpyRuntime.__init__", interrupted)
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(unique_domain()))
+    path = tmp_path / "interrupted.mcap"
+    assert main.run_node("recorder_node", ["--runtime", runtime, "-p", f"path:={path}", "-p", "nice:=0"]) == 0
+    assert list(read_bag(path)) == []                                  # complete: no damage raised
+    summary = make_reader(open(path, "rb")).get_summary()
+    assert summary is not None and {c.topic for c in summary.channels.values()} == set(tp.TOPICS)
+
+
 def test_a_killed_recorder_leaves_a_bag_readable_up_to_its_last_chunk(tmp_path):
     proc, path, dds = _recorder(tmp_path, unique_domain(), 4096)
     _publish(dds, 2000)

@@ -101,9 +101,13 @@ def _dds(name: str, params) -> int:
     from uav_morl.nodes.factory import build_node
     from uav_morl.runtime.dds import DdsRuntime
     node = build_node(name, params)
-    rt = DdsRuntime(node)
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: rt.stop())
+    try:                              # a Ctrl-C while the participant is made still closes the node (a bag's footer)
+        rt = DdsRuntime(node)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, lambda *_: rt.stop())
+    except BaseException:
+        node.close()
+        raise
     rt.spin()
     for line in node.report():
         rt.log("info", line)

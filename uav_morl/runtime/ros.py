@@ -338,6 +338,7 @@ def run_with_rclpy(name: str, argv: list[str]) -> int:
         for key in shadowed_overrides(name, argv):
             ros.get_logger().warning(f"-p {key}:=... is overridden by this node's section of the parameter file "
                                      f"(ROS 2 gives it precedence); to override it, write -p {name}:{key}:=...")
+        node = None
         try:
             try:
                 params = cls(node=name, base_dir=params_base(argv), **declare_parameters(ros, cls))
@@ -345,14 +346,16 @@ def run_with_rclpy(name: str, argv: list[str]) -> int:
                 raise NodeParameterError(f"{name}: {err}") from None
             node = build_node(name, params)
             runtime = RclpyRuntime(ros, node, cls)
-        except Exception:
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, runtime.stop)
+        except BaseException:                          # a Ctrl-C meanwhile too: the node is closed (a bag's footer)
+            if node is not None:
+                node.close()
             ros.destroy_node()
             raise
         node_name = ros.get_name()
         executor = make_executor()
         executor.add_node(ros)
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, runtime.stop)
         try:
             runtime.spin(executor)
         except (KeyboardInterrupt, ExternalShutdownException):
