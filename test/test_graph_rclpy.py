@@ -228,6 +228,7 @@ def test_launch_starts_every_node_recorder_and_rerun_view_included_on_the_runtim
     transitions = [parse_transition(m.msg) for m in read_bag(bag, topics={tp.TRANSITION})]
     assert transitions and transitions[-1]["terminated"] and len(transitions) == transitions[-1]["step"] + 1
     assert rrd.stat().st_size > 10_000 and "Traceback" not in done.stderr
+    assert "starting without" not in done.stderr, done.stderr             # the recorder and the view announced
 
 
 @pytest.mark.parametrize("runtime", ["dds", "rclpy"])

@@ -23,3 +23,9 @@ class RerunView(Node):
         # a malformed record raises MalformedMessage: counted and logged by Node.deliver, and the view goes on
         return {tp.DEVICE_POSITIONS: self.logger.positions, tp.TRANSITION: self.logger.transition,
                 tp.PREFERENCE: self.logger.preference_message}
+
+    def start(self, bus):
+        super().start(bus)
+        # announced as the recorder is: a simulator that waits for this node starts once it listens (it had
+        # waited its whole startup_timeout, 30 s, then flown without it)
+        self.publish_status(f"viewing into {self.p.save}" if self.p.save else "viewing in a spawned viewer")
