@@ -242,8 +242,9 @@ def launch(params: str | Path, overrides: dict[str, dict], nodes: tuple[str, ...
             signal.signal(s, handler)
     for name in LOSSLESS_NODES:
         if codes.get(name, 0) < 0 and -codes[name] == signal.SIGKILL:
-            say(f"launch: {name} had to be killed while it closed its output: a bag is readable up to its last "
-                f"complete chunk (uav-morl bag recover rewrites it)")
+            what = (": its bag is readable up to its last complete chunk (uav-morl bag recover rewrites it)"
+                    if name == "recorder_node" else "")
+            say(f"launch: {name} had to be killed while it closed its output{what}")
             status = status or 1
     if signalled:
         say(f"launch: stopped by {signal.Signals(signalled[0]).name} before the missions were done: "
