@@ -82,11 +82,10 @@ writer, and a late joiner receives each writer's latched sample at once (the sta
 def writer_depth(topic: str) -> int | None:
     """Samples a writer keeps: a latched one its last (what a late joiner gets); any other all it has not had
     acknowledged (keep-all). rclpy's default is keep last 10, and a reliable keep-last writer drops unacknowledged
-    samples beyond its depth: a recorder that the machine left unscheduled for a moment, whose socket buffer
-    overflowed meanwhile, was sent a gap for the samples it never received, and its bag lost that mission (a
-    4 s SIGSTOP lost 75 of 321 transitions). A keep-all writer instead waits, for at most the 10 s lease after
-    which DDS drops an unresponsive reader. History is not matched between endpoints: ROS 2 peers see rclpy's
-    QoS."""
+    samples beyond its depth: a recorder that the machine left unscheduled for a while lost those it had not
+    received, and its bag that mission (a 4 s SIGSTOP lost 75 of 321 transitions, over Cyclone DDS). A keep-all
+    writer instead waits, for at most the 10 s lease after which DDS drops an unresponsive reader. History is not
+    matched between endpoints: ROS 2 peers see rclpy's QoS."""
     return 1 if TOPICS[topic].latched else None
 
 

@@ -213,7 +213,7 @@ class RecorderParams(NodeParams):
                                    "killed (SIGKILL)", low=1024, high=1 << 30)
     compression: str = param("zstd", "Chunk compression", constraints="zstd, lz4 or none")
     # The recorder is not on the lockstep chain. Measured on 2 cores (benchmarks/bench_bags.py): nice 0 and no
-    # batching slow the graph 16 %, nice 5 + 20 ms 10 %, nice 19 + 50 ms 6–8 %, nice 5 + 50 ms 3 % (docs/
+    # batching slow the graph 16 %, nice 5 + 20 ms 10 %, nice 19 + 50 ms 6–8 %, nice 5 + 50 ms 3–4 % (docs/
     # performance.md). At nice 19 under eight busy loops the recorder could not close its bag within 17 s and was
     # killed; at nice 5 it recorded every mission (docs/robustness.md).
     batch_ms: float = param(50.0, "Milliseconds the recorder lets samples gather between takes (keep-all "

@@ -42,7 +42,8 @@ RESPAWN_DELAY = 0.5
 PR_SET_PDEATHSIG = 1
 LOSSLESS_NODES = ("recorder_node", "rerun_node")
 """The nodes that, asked to stop, first take everything still on its way (:mod:`.ending`): their stop is given
-that much longer before SIGTERM."""
+that much longer before SIGTERM. Named, not read from the node classes' ``lossless``: importing a node's module
+costs the launcher about half a second (numba, the message types); a test keeps the two the same."""
 
 
 def _die_with_parent(parent: int):
@@ -241,7 +242,7 @@ def launch(params: str | Path, overrides: dict[str, dict], nodes: tuple[str, ...
         for s, handler in previous.items():
             signal.signal(s, handler)
     for name in LOSSLESS_NODES:
-        if codes.get(name, 0) < 0 and -codes[name] == signal.SIGKILL:
+        if codes.get(name) == -signal.SIGKILL:
             what = (": its bag is readable up to its last complete chunk (uav-morl bag recover rewrites it)"
                     if name == "recorder_node" else "")
             say(f"launch: {name} had to be killed while it closed its output{what}")
