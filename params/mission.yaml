@@ -28,3 +28,4 @@ policy_node:
     greedy: true
     preference: [0.5, 0.5]   # [w_data, w_energy] until one arrives on /preference
     seed: 0
+    homing: true             # once every buffer is empty, the shortest route home (README, "Homing")

@@ -8,6 +8,7 @@ import time
 import numpy as np
 
 from uav_morl.learn.policy import MosacPolicy
+from uav_morl.nodes.params import load_node_params
 from uav_morl.sim.env import HarvestEnv
 
 SHIPPED = os.path.join(os.path.dirname(__file__), "..", "params", "policies", "mosac_tau", "policy.pt")
@@ -56,8 +57,9 @@ def assert_same_mission(transitions: list[dict], replayed: list[dict]) -> None:
 
 
 def mosac(preference_of_step):
-    """A decide() for :func:`replay`: the shipped policy, greedy, with the preference of each step."""
-    policy = MosacPolicy.load(SHIPPED)
+    """A decide() for :func:`replay`: the shipped policy, greedy, with the preference of each step, homing as the
+    policy node's parameters say (``params/mission.yaml``: on)."""
+    policy = MosacPolicy.load(SHIPPED, homing=load_node_params("policy_node").homing)
     return lambda n, obs, mask: policy.act(obs, mask, np.asarray(preference_of_step(n), np.float32))
 
 

@@ -31,6 +31,7 @@ from uav_morl.nodes.policy_node import PolicyServer
 from uav_morl.nodes.scheduler_node import Scheduler
 from uav_morl.nodes.sim_node import Simulator
 from uav_morl.runtime.local import LocalGraph
+from uav_morl.sim.homing import buffers_empty, homing_mask
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -119,6 +120,22 @@ def test_sampled_actions_follow_pi_and_never_take_a_masked_one(exported, shipped
     np.testing.assert_allclose(frequencies, policy.probabilities(obs[:1], mask[:1], w[:1])[0], atol=0.015)
 
 
+def test_with_homing_the_export_decides_as_the_torch_policy_and_only_toward_the_destination(exported, shipped, world):
+    sample = mission_observations(shipped, world, 2_000, seed=6_000_000)
+    obs = sample.observation.copy()
+    obs[:, 4 + 3::6] = 0.0                                          # every buffer empty
+    torch_home = MosacPolicy(shipped.actor, shipped.meta, homing=True).act_batch(obs, sample.mask, sample.preference)
+    onnx_home = OnnxPolicy.load(exported[0], homing=True).act_batch(obs, sample.mask, sample.preference)
+    np.testing.assert_array_equal(onnx_home, torch_home)
+    toward = homing_mask(obs, sample.mask)
+    assert toward[np.arange(len(obs)), onnx_home].all() and (toward.sum(-1) < sample.mask.sum(-1)).mean() > 0.5
+    left = ~buffers_empty(sample.observation)                        # data left: the policy's own decisions
+    assert left.mean() > 0.5
+    held, free = (p.act_batch(sample.observation[left], sample.mask[left], sample.preference[left])
+                  for p in (OnnxPolicy.load(exported[0], homing=True), shipped.with_mode(True)))
+    np.testing.assert_array_equal(held, free)
+
+
 def onnx_graph(policy_path, seed, preference):
     pol = PolicyServer(load_node_params("policy_node", None, {"policy": str(policy_path),
                                                               "preference": list(preference)}))
@@ -134,7 +151,7 @@ def test_the_graph_with_the_onnx_policy_flies_the_torch_policys_mission(exported
     g, pol, transitions = onnx_graph(exported[0], seed, (0.3, 0.7))
     g.start()
     g.run()
-    assert pol.label == "MOSAC-tau (policy.onnx, onnxruntime)"
+    assert pol.label == "MOSAC-tau (policy.onnx, onnxruntime, homing)"
     assert pol.counters["decisions"] == len(transitions) > 10
     assert_same_mission(transitions, replay(seed, mosac(lambda n: (0.3, 0.7))))
 
@@ -179,7 +196,7 @@ def test_the_policy_node_serves_an_onnx_policy_without_importing_torch(exported)
                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
     served = json.loads(run.stdout.strip().splitlines()[-1])
-    assert served["torch"] is False and served["label"].endswith("onnxruntime)")
+    assert served["torch"] is False and served["label"].endswith("onnxruntime, homing)")
     expected = [step["action"] for step in replay(seed, mosac(lambda n: (0.8, 0.2)))]
     assert served["decisions"] == len(expected) and served["actions"] == expected
 

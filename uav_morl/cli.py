@@ -109,7 +109,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     from uav_morl.drivers.checkpoint_report import evaluate_checkpoint
 
     evaluate_checkpoint(args.checkpoint, args.out, params=args.params, placements=args.placements,
-                        trajectory_seed=args.seed, seed_base=args.seed_base, planner=args.planner)
+                        trajectory_seed=args.seed, seed_base=args.seed_base, planner=args.planner,
+                        homing=args.homing)
     return 0
 
 
@@ -274,16 +275,16 @@ def _cmd_across(args: argparse.Namespace) -> int:
     from uav_morl.scenario import Scenario
 
     sweep = scenarios(Scenario.load(args.params), args.ks, args.city_seeds, args.batteries)
-    rows, skipped = across(dict(args.policy), sweep, args.placements, args.seed_base)
+    rows, skipped = across(dict(args.policy), sweep, args.placements, args.seed_base, homing=args.homing)
     for what, why in skipped.items():
         print(f"left out {what}: {why}")
     params = Path(args.params).resolve()
     run = {"policies": dict(args.policy),
            "params": str(params.relative_to(Path.cwd()) if params.is_relative_to(Path.cwd()) else params),
            "ks": args.ks, "city_seeds": args.city_seeds, "batteries": args.batteries, "placements": args.placements,
-           "seed_base": args.seed_base}
+           "seed_base": args.seed_base, "homing": args.homing}
     paths = write(args.out, rows, skipped, f"{', '.join(n for n, _ in args.policy)}: {args.placements} placements "
-                                           f"(seeds {args.seed_base}+) a scenario", run)
+                                           f"(seeds {args.seed_base}+) a scenario" + (", homing" if args.homing else ""), run)
     if args.choose:
         chosen, scores = choose(args.out, rows, dict(args.policy))
         print("scores (mean of the mean-front HV ratio and the data ratio): "
@@ -298,7 +299,8 @@ def _cmd_gaps(args: argparse.Namespace) -> int:
     from uav_morl.drivers.gaps import gaps, write
     from uav_morl.scenario import Scenario
 
-    result = gaps(args.checkpoint, Scenario.load(args.params), args.placements, args.seed_base, slack=args.slack)
+    result = gaps(args.checkpoint, Scenario.load(args.params), args.placements, args.seed_base, slack=args.slack,
+                  homing=args.homing)
     ends, missed = result["data_end"], result["naive_points_missed"]
     print(f"data at w = (1, 0): {ends['policy']:.1%} (planner {ends['planner']:.1%})")
     for w, h in result["way_home"].items():
@@ -526,6 +528,9 @@ def build_parser() -> argparse.ArgumentParser:
                                "to report a checkpoint selected by those evaluations)")
     evaluate.add_argument("--planner", action="store_true",
                           help="also the full-knowledge planner's front, and each front's share of its hypervolume")
+    evaluate.add_argument("--homing", action="store_true",
+                          help="once every buffer is empty, only the moves toward the destination (the policy "
+                               "node's homing parameter; not in the paper)")
     evaluate.set_defaults(func=_cmd_evaluate)
 
     across_ = sub.add_parser("across", help="policies scenario by scenario (K, city, battery) beside Naive and the "
@@ -545,6 +550,8 @@ def build_parser() -> argparse.ArgumentParser:
     across_.add_argument("--choose", action="store_true",
                          help="also choose one policy by the rule of drivers/across_scenarios.py (on placements kept "
                               "for choosing) and copy it to OUT/policy.pt")
+    across_.add_argument("--homing", action="store_true", help="every learnt policy homes once every buffer is "
+                                                                "empty (the policy node's homing parameter)")
     across_.set_defaults(func=_cmd_across)
 
     gaps_ = sub.add_parser("gaps", help="where a policy falls short: its data end beside the planner's, detours "
@@ -557,6 +564,8 @@ def build_parser() -> argparse.ArgumentParser:
     gaps_.add_argument("--slack", type=_number(0.0), default=5.0, help="battery units beyond the shortest route "
                                                                       "home that count as a detour")
     gaps_.add_argument("--out", required=True, help="the result as JSON")
+    gaps_.add_argument("--homing", action="store_true", help="the policy homes once every buffer is empty (the "
+                                                             "policy node's homing parameter)")
     gaps_.set_defaults(func=_cmd_gaps)
 
     select = sub.add_parser("select", help="choose one policy among runs' snapshots on validation placements "

@@ -81,8 +81,10 @@ def data_end(report: FrontReport) -> float:
 
 
 def across(policies: dict[str, str | Path], sweep: list[tuple[str, float, Scenario]], placements: int = 10,
-           seed_base: int = EVAL_SEED_BASE, log: Callable[[str], object] = print) -> tuple[list[Row], dict[str, str]]:
-    """Rows for every scenario of ``sweep`` and every policy (and Naive); the reasons a policy was left out."""
+           seed_base: int = EVAL_SEED_BASE, log: Callable[[str], object] = print,
+           homing: bool = False) -> tuple[list[Row], dict[str, str]]:
+    """Rows for every scenario of ``sweep`` and every policy (and Naive); the reasons a policy was left out. With
+    ``homing`` every policy flies the shortest route home once every buffer is empty (:mod:`uav_morl.sim.homing`)."""
     rows, skipped = [], {}
     first = world_for(sweep[0][2])
     for axis, value, scenario in sweep:
@@ -90,7 +92,7 @@ def across(policies: dict[str, str | Path], sweep: list[tuple[str, float, Scenar
         learners: dict[str, Callable] = {}
         for name, path in policies.items():
             try:
-                learners[name] = MosacPolicy.load(path, scenario, greedy=True).act_batch
+                learners[name] = MosacPolicy.load(path, scenario, greedy=True, homing=homing).act_batch
             except CheckpointMismatch as err:
                 skipped[f"{name} at {axis} {value:g}"] = str(err)
         ratios: dict[str, list[float]] = {n: [] for n in [*learners, NAIVE]}

@@ -26,7 +26,7 @@ FIGURE_PREFERENCES = ((0.0, 1.0), (0.8, 0.2), (1.0, 0.0))
 def evaluate_checkpoint(checkpoint: str | Path, out: str | Path | None = None,
                         params: str | Path = DEFAULT_SCENARIO_FILE, placements: int = 20,
                         trajectory_seed: int = 1_000_000, seed_base: int = EVAL_SEED_BASE,
-                        console: Console | None = None, planner: bool = False) -> dict:
+                        console: Console | None = None, planner: bool = False, homing: bool = False) -> dict:
     console = console or make_console()
     checkpoint = Path(checkpoint)
     out = Path(out) if out else checkpoint.parent / f"eval-{checkpoint.stem}"
@@ -35,8 +35,8 @@ def evaluate_checkpoint(checkpoint: str | Path, out: str | Path | None = None,
     world = world_for(scenario)
     start = time.perf_counter()
     reports = []
-    policy = MosacPolicy.load(checkpoint, scenario, greedy=True)
-    name = policy.meta["algorithm"]
+    policy = MosacPolicy.load(checkpoint, scenario, greedy=True, homing=homing)
+    name = policy.meta["algorithm"] + (", homing" if homing else "")
     for greedy in (True, False):
         reports.append(evaluate_preference_policy(world, policy.with_mode(greedy).act_batch,
                                                   f"{name} ({'greedy' if greedy else 'stochastic'})",

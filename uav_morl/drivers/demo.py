@@ -3,9 +3,9 @@
 One graph (four processes over Cyclone DDS on loopback, lockstep, paced so it can be watched) flies four missions
 over one held-out placement: at w = (0, 1), (0.5, 0.5), (1, 0), and a fourth that starts at (0, 1) and is switched
 to (1, 0) mid-flight by this process publishing on ``/preference``, as ``uav-morl preference 1 0`` would from
-another terminal. A recorder node writes everything to MCAP (split afterwards into one bag per mission); the bag
-becomes a Rerun recording; the trajectories are drawn on the city map and the policy's Pareto front beside the
-Naive rule's; a table summarises each mission, and the commands to open the results are printed. Then a second
+another terminal; the policy homes once every buffer is empty (:mod:`uav_morl.sim.homing`). A recorder node
+writes everything to MCAP (split afterwards into one bag per mission); the bag becomes a Rerun recording; the
+trajectories are drawn on the city map and the policy's Pareto front beside the Naive rule's; a table summarises each mission, and the commands to open the results are printed. Then a second
 graph, every node given another scenario of the generalist's family (``params/scenario_k10.yaml``: K = 10), flies
 the shipped generalist once at w = (1, 0), beside Naive's rule for every device and the planner's answer on the
 same placement.
@@ -62,7 +62,7 @@ def fly_missions(out: Path, policy: str, seed: int, switch_slot: int | None, wat
     peers = ["device_node", "scheduler_node", "policy_node", "recorder_node", "demo"]
     overrides = {"sim_node": {"seed": seed, "missions": len(missions), "repeat_seed": True, "mission_pause": 0.4,
                               "pace_hz": pace_hz, "wait_for": peers},
-                 "policy_node": {"policy": policy, "preference": list(missions[0][1]),
+                 "policy_node": {"policy": policy, "preference": list(missions[0][1]), "homing": True,
                                  # each mission's own preference, set by the node as the mission starts: a message
                                  # sent during the pause between missions could arrive late on a loaded machine
                                  "mission_preferences": [float(v) for _, w in missions for v in w]},
@@ -221,7 +221,7 @@ def run_demo(out: str | Path, policy: str, seed: int, switch_slot: int, placemen
     params = str(params or DEFAULT_SCENARIO_FILE)
     scenario = Scenario.load(params)
     world = world_for(scenario)
-    mosac = MosacPolicy.load(policy, scenario)
+    mosac = MosacPolicy.load(policy, scenario, homing=True)        # as the graph's policy node flies it
     console.print(f"[bold]uav_morl demo[/bold]: {mosac.meta['algorithm']} ({policy}, trained "
                   f"{mosac.meta['step']:,} steps) on held-out placement seed {seed}; K = {scenario.num_devices} "
                   f"devices × {scenario.initial_data:g} data units, battery {scenario.battery_capacity:g}")
@@ -249,7 +249,8 @@ def run_demo(out: str | Path, policy: str, seed: int, switch_slot: int, placemen
     console.print(f"evaluating the front on {placements} held-out placements × 101 preferences, with Naive and "
                   f"the planner ...")
     from uav_morl.references.planner import evaluate_planner
-    reports = [evaluate_preference_policy(world, mosac.act_batch, "MOSAC-τ (greedy)", placements=placements),
+    reports = [evaluate_preference_policy(world, mosac.act_batch, "MOSAC-τ (greedy, homing)",
+                                          placements=placements),
                evaluate_naive(world, placements=placements), evaluate_planner(world, placements=placements)]
     written.append(front_figure(out / "front.png", reports,
                                 "MOSAC-τ beside Naive and the full-knowledge planner, held-out placements"))

@@ -50,12 +50,13 @@ def way_home(env: HarvestEnv, act, seed: int) -> dict | None:
 
 
 def gaps(checkpoint: str | Path, scenario: Scenario, placements: int, seed_base: int,
-         preferences=PREFERENCES, slack: float = 5.0) -> dict:
+         preferences=PREFERENCES, slack: float = 5.0, homing: bool = False) -> dict:
     world = world_for(scenario)
-    policy = MosacPolicy.load(checkpoint, scenario, greedy=True)
+    policy = MosacPolicy.load(checkpoint, scenario, greedy=True, homing=homing)
     seeds = list(range(seed_base, seed_base + placements))
     env = HarvestEnv(world=world)
-    out: dict = {"checkpoint": str(checkpoint), "placements": placements, "seed_base": seed_base, "slack": slack}
+    out: dict = {"checkpoint": str(checkpoint), "placements": placements, "seed_base": seed_base, "slack": slack,
+                 "homing": homing}
     # the policy's front placement by placement: its data end (averaged, as one evaluation of them all would) and,
     # below, Naive's points it misses
     fronts = [evaluate_preference_policy(world, policy.act_batch, "policy", placements=1, seed_base=seed)

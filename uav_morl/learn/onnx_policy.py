@@ -16,6 +16,7 @@ import numpy as np
 
 from uav_morl.learn import checkpoint
 from uav_morl.scenario import Scenario
+from uav_morl.sim.homing import homing_mask
 
 EXPORT_FORMAT = "uav_morl.mosac.onnx/1"
 INPUTS = ("observation", "preference", "mask")
@@ -73,30 +74,34 @@ class OnnxPolicy:
     """``act(obs, mask, preference)``, greedy or sampled from π(·|s, w), through onnxruntime.
 
     Greedy decisions are those of the torch policy (the export is checked to agree); sampled ones draw from the
-    same π with a numpy generator, so they are not the torch policy's random stream.
+    same π with a numpy generator, so they are not the torch policy's random stream. With ``homing`` the mask is
+    narrowed to the moves toward p_F once every buffer is empty (:mod:`uav_morl.sim.homing`), as in MosacPolicy.
     """
 
-    def __init__(self, session, meta: dict, greedy: bool = True, seed: int = 0):
+    def __init__(self, session, meta: dict, greedy: bool = True, seed: int = 0, homing: bool = False):
         self.session = session
         self.meta = meta
         self.greedy = greedy
+        self.homing = homing
         self.rng = np.random.default_rng(seed)
 
     @classmethod
     def load(cls, path: str | Path, scenario: Scenario | None = None, greedy: bool = True,
-             seed: int = 0) -> "OnnxPolicy":
+             seed: int = 0, homing: bool = False) -> "OnnxPolicy":
         """Load ``path``; with ``scenario``, refuse a model exported for another one (naming what differs)."""
         session = open_session(path, path)
         meta = model_metadata(session, path)
         if scenario is not None:
             checkpoint.check_compatible(meta, scenario, path)
-        return cls(session, meta, greedy, seed)
+        return cls(session, meta, greedy, seed, homing)
 
     def probabilities(self, obs: np.ndarray, mask: np.ndarray, preference: np.ndarray) -> np.ndarray:
         """π(·|s, w) for a batch, (B, |A|) float32; masked actions are 0."""
         return self._run(OUTPUTS[0], obs, mask, preference)
 
     def act_batch(self, obs: np.ndarray, mask: np.ndarray, preference: np.ndarray) -> np.ndarray:
+        if self.homing:
+            mask = homing_mask(obs, mask)
         if self.greedy:
             return self._run(OUTPUTS[1], obs, mask, preference)
         pi = self.probabilities(obs, mask, preference).astype(np.float64)

@@ -181,6 +181,8 @@ class PolicyParams(NodeParams):
                                     read_only=False,
                                     constraints="two finite numbers ≥ 0 with a positive sum")
     seed: int = param(0, "Seed of the policy's sampling (when not greedy)", low=0, high=INT_MAX)
+    homing: bool = param(False, "Once every buffer is empty, only the moves toward the destination: the shortest "
+                                "route home (a learnt policy only; not in the paper)")
     mission_preferences: list[float] = param([], "The preference each mission starts with, in the order this node "
                                                  "serves them: [w_data, w_energy] pairs in one flat list, the last "
                                                  "pair kept for later missions; /preference still switches in "

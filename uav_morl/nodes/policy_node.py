@@ -44,11 +44,14 @@ def load_policy(params: PolicyParams, scenario: Scenario):
     path = params.path(params.policy)
     if path.suffix == ".onnx":                     # an export (uav-morl export --onnx): onnxruntime, no torch
         from uav_morl.learn.onnx_policy import OnnxPolicy
-        policy, backend = OnnxPolicy.load(path, scenario, greedy=params.greedy, seed=params.seed), "onnxruntime"
+        policy, backend = OnnxPolicy.load(path, scenario, greedy=params.greedy, seed=params.seed,
+                                          homing=params.homing), "onnxruntime"
     else:
         from uav_morl.learn.policy import MosacPolicy
-        policy, backend = MosacPolicy.load(path, scenario, greedy=params.greedy, seed=params.seed), "torch"
-    return policy.act, (lambda: None), f"{policy.meta.get('algorithm', 'MOSAC')} ({path.name}, {backend})"
+        policy, backend = MosacPolicy.load(path, scenario, greedy=params.greedy, seed=params.seed,
+                                           homing=params.homing), "torch"
+    homing = ", homing" if params.homing else ""
+    return policy.act, (lambda: None), f"{policy.meta.get('algorithm', 'MOSAC')} ({path.name}, {backend}{homing})"
 
 
 class PolicyServer(Node):
