@@ -45,3 +45,13 @@ def test_the_command_reports_the_three_gaps_of_the_shipped_policy(tmp_path, caps
     assert 0 <= result["naive_points_missed"]["placements"] <= 3
     printed = capsys.readouterr().out
     assert "data at w = (1, 0):" in printed and "placements whose own front misses a Naive point" in printed
+
+
+@pytest.mark.artifact
+def test_with_homing_the_command_reports_no_detour(tmp_path):
+    out = tmp_path / "gaps.json"
+    assert main(["gaps", "--checkpoint", str(SHIPPED), "--placements", "3", "--homing", "--out", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert result["homing"] is True
+    assert all(h["detours"] == 0 and h["most_extra"] == 0 for h in result["way_home"].values())
+    assert sum(h["emptied"] for h in result["way_home"].values()) >= 1

@@ -116,6 +116,30 @@ def test_a_policy_that_homes_spends_the_shortest_route_home_and_collects_what_it
     assert max(saved) > 0
 
 
+def test_sampled_decisions_home_too_and_switching_mode_keeps_the_rule(world):
+    held = MosacPolicy.load(SHIPPED, homing=True)
+    sampled = held.with_mode(False)
+    assert sampled.homing and not sampled.greedy and held.with_mode(True).homing
+    env, rng = HarvestEnv(world=world), np.random.default_rng(1)
+    obs, info = env.reset(seed=1_000_000)
+    rows, masks = [], []
+    for _ in range(40):                                   # observations of one mission, every buffer then emptied
+        rows.append(obs.copy())
+        masks.append(info["action_mask"].copy())
+        obs, _, terminated, truncated, info = env.step(int(rng.choice(np.flatnonzero(info["action_mask"]))))
+        if terminated or truncated:
+            break
+    obs = np.repeat(np.stack(rows), 50, axis=0)
+    obs[:, 4 + 3::6] = 0.0
+    mask = np.repeat(np.stack(masks), 50, axis=0)
+    w = np.tile(np.float32([0.5, 0.5]), (len(obs), 1))
+    toward = homing_mask(obs, mask).astype(bool)
+    assert (toward.sum(-1) < mask.sum(-1)).any()
+    assert toward[np.arange(len(obs)), sampled.act_batch(obs, mask, w)].all()
+    free = MosacPolicy.load(SHIPPED, greedy=False).act_batch(obs, mask, w)
+    assert not toward[np.arange(len(obs)), free].all()          # without the rule, sampling strays
+
+
 def test_the_policy_node_with_homing_flies_the_in_process_policys_mission(emptied_seed):
     pol = PolicyServer(load_node_params("policy_node", None, {"preference": list(DATA_FIRST), "homing": True}))
     g = LocalGraph([Simulator(load_node_params("sim_node", None, {"seed": emptied_seed})),

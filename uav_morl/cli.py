@@ -283,8 +283,9 @@ def _cmd_across(args: argparse.Namespace) -> int:
            "params": str(params.relative_to(Path.cwd()) if params.is_relative_to(Path.cwd()) else params),
            "ks": args.ks, "city_seeds": args.city_seeds, "batteries": args.batteries, "placements": args.placements,
            "seed_base": args.seed_base, "homing": args.homing}
-    paths = write(args.out, rows, skipped, f"{', '.join(n for n, _ in args.policy)}: {args.placements} placements "
-                                           f"(seeds {args.seed_base}+) a scenario" + (", homing" if args.homing else ""), run)
+    title = (f"{', '.join(n for n, _ in args.policy)}: {args.placements} placements (seeds {args.seed_base}+) a "
+             f"scenario" + (", homing" if args.homing else ""))
+    paths = write(args.out, rows, skipped, title, run)
     if args.choose:
         chosen, scores = choose(args.out, rows, dict(args.policy))
         print("scores (mean of the mean-front HV ratio and the data ratio): "

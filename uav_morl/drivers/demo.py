@@ -3,12 +3,12 @@
 One graph (four processes over Cyclone DDS on loopback, lockstep, paced so it can be watched) flies four missions
 over one held-out placement: at w = (0, 1), (0.5, 0.5), (1, 0), and a fourth that starts at (0, 1) and is switched
 to (1, 0) mid-flight by this process publishing on ``/preference``, as ``uav-morl preference 1 0`` would from
-another terminal; the policy homes once every buffer is empty (:mod:`uav_morl.sim.homing`). A recorder node
-writes everything to MCAP (split afterwards into one bag per mission); the bag becomes a Rerun recording; the
-trajectories are drawn on the city map and the policy's Pareto front beside the Naive rule's; a table summarises each mission, and the commands to open the results are printed. Then a second
-graph, every node given another scenario of the generalist's family (``params/scenario_k10.yaml``: K = 10), flies
-the shipped generalist once at w = (1, 0), beside Naive's rule for every device and the planner's answer on the
-same placement.
+another terminal; the policy homes once every buffer is empty (:mod:`uav_morl.sim.homing`). A recorder node writes
+everything to MCAP (split afterwards into one bag per mission); the bag becomes a Rerun recording; the trajectories
+are drawn on the city map and the policy's Pareto front beside the Naive rule's; a table summarises each mission,
+and the commands to open the results are printed. Then a second graph, every node given another scenario of the
+generalist's family (``params/scenario_k10.yaml``: K = 10), flies the shipped generalist once at w = (1, 0), beside
+Naive's rule for every device and the planner's answer on the same placement.
 """
 
 import os

@@ -133,7 +133,8 @@ def mission_observations(policy: MosacPolicy, world: World, count: int, seed: in
     other half sample π (the states around them).
     """
     rng = np.random.default_rng(seed)
-    greedy, sampled = policy.with_mode(True), MosacPolicy(policy.actor, policy.meta, greedy=False, seed=seed)
+    greedy = policy.with_mode(True)
+    sampled = MosacPolicy(policy.actor, policy.meta, greedy=False, seed=seed, homing=policy.homing)
     sampling = np.arange(num_envs) % 2 == 1
     batch = HarvestBatch(num_envs, world=world)
     obs, info = batch.reset(seed=seed)
@@ -183,7 +184,8 @@ def agreement(policy: MosacPolicy, exported: OnnxPolicy, sample: MissionSample) 
         logits = policy.actor(torch.as_tensor(obs), torch.as_tensor(preference))
         reference, _ = masked_policy(logits, torch.as_tensor(mask).bool())
     pi = exported.probabilities(obs, mask, preference)
-    greedy = OnnxPolicy(exported.session, exported.meta, greedy=True).act_batch(obs, mask, preference)
+    greedy = OnnxPolicy(exported.session, exported.meta, greedy=True, homing=policy.homing).act_batch(obs, mask,
+                                                                                                     preference)
     same = int((greedy == policy.with_mode(True).act_batch(obs, mask, preference)).sum())
     return Agreement(len(obs), sample.missions, same, float(np.abs(pi - reference.numpy()).max()),
                      float(pi[mask == 0].max(initial=0.0)))

@@ -96,7 +96,8 @@ class OnnxPolicy:
         return cls(session, meta, greedy, seed, homing)
 
     def probabilities(self, obs: np.ndarray, mask: np.ndarray, preference: np.ndarray) -> np.ndarray:
-        """π(·|s, w) for a batch, (B, |A|) float32; masked actions are 0."""
+        """π(·|s, w) for a batch, (B, |A|) float32; masked actions are 0. The mask is taken as given (homing narrows
+        it in :meth:`act_batch` only)."""
         return self._run(OUTPUTS[0], obs, mask, preference)
 
     def act_batch(self, obs: np.ndarray, mask: np.ndarray, preference: np.ndarray) -> np.ndarray:

@@ -8,7 +8,8 @@ to those moves and leaves the choice among them (x or y first) to the policy.
 
 Each shortening move is valid whenever the UAV is not yet at p_F: it stays inside the area (it goes toward a point of
 it) and keeps the margin ``b − b_SC`` (both fall by one move's cost). The rule reads the observation alone (DESIGN
-§2: the buffers as the UAV infers them, the offset to p_F), so the policy server applies it as the simulator would.
+§2: the buffers as the UAV infers them, the offset to p_F), so the policy server applies it as in-process evaluation
+does. It is a rule of serving: training and the choice among snapshots fly the actor without it.
 A device block of zeros (a padded slot of a family's batch) holds no data and changes nothing.
 """
 
@@ -25,8 +26,8 @@ DY_DESTINATION = UAV_FEATURES.index("dy_destination")
 def buffers_empty(obs: np.ndarray) -> np.ndarray:
     """(…) bool: no device of the observation has data left."""
     obs = np.asarray(obs)
-    blocks = obs[..., len(UAV_FEATURES):].reshape(*obs.shape[:-1], -1, len(DEVICE_FEATURES))
-    return ~(blocks[..., DATA_LEFT] > 0).any(axis=-1)
+    data_left = obs[..., len(UAV_FEATURES) + DATA_LEFT::len(DEVICE_FEATURES)]     # each device block's D^k
+    return ~(data_left > 0).any(axis=-1)
 
 
 def homing_mask(obs: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -34,11 +35,14 @@ def homing_mask(obs: np.ndarray, mask: np.ndarray) -> np.ndarray:
 
     ``obs`` is (…, 4 + 6K), ``mask`` (…, 5); a row with no valid shortening move (at p_F) keeps its mask."""
     obs, mask = np.asarray(obs), np.asarray(mask)
+    empty = buffers_empty(obs)
+    if not empty.any():                                  # the common case: data left everywhere, the mask as given
+        return mask
     dx, dy = obs[..., DX_DESTINATION], obs[..., DY_DESTINATION]
     toward = np.zeros(mask.shape, bool)
     toward[..., EAST], toward[..., WEST] = dx > 0, dx < 0
     toward[..., NORTH], toward[..., SOUTH] = dy > 0, dy < 0
     narrowed = mask.astype(bool) & toward
-    use = buffers_empty(obs) & narrowed.any(axis=-1)
+    use = empty & narrowed.any(axis=-1)
     return np.where(use[..., None], narrowed, mask.astype(bool)).astype(mask.dtype)
 
