@@ -26,6 +26,7 @@ from msg_adapters import topics as tp
 from uav_morl.nodes.node import Node
 from uav_morl.runtime.launcher import NODES, Graph
 
+HOMING = True                 # the policy node's homing, and the in-process front's (uav_morl.sim.homing)
 MISSIONS = [("energy first", (0.0, 1.0)), ("balanced", (0.5, 0.5)), ("data first", (1.0, 0.0)),
             ("switched mid-flight", (0.0, 1.0))]
 SWITCH_TO = (1.0, 0.0)
@@ -62,7 +63,7 @@ def fly_missions(out: Path, policy: str, seed: int, switch_slot: int | None, wat
     peers = ["device_node", "scheduler_node", "policy_node", "recorder_node", "demo"]
     overrides = {"sim_node": {"seed": seed, "missions": len(missions), "repeat_seed": True, "mission_pause": 0.4,
                               "pace_hz": pace_hz, "wait_for": peers},
-                 "policy_node": {"policy": policy, "preference": list(missions[0][1]), "homing": True,
+                 "policy_node": {"policy": policy, "preference": list(missions[0][1]), "homing": HOMING,
                                  # each mission's own preference, set by the node as the mission starts: a message
                                  # sent during the pause between missions could arrive late on a loaded machine
                                  "mission_preferences": [float(v) for _, w in missions for v in w]},
@@ -221,7 +222,7 @@ def run_demo(out: str | Path, policy: str, seed: int, switch_slot: int, placemen
     params = str(params or DEFAULT_SCENARIO_FILE)
     scenario = Scenario.load(params)
     world = world_for(scenario)
-    mosac = MosacPolicy.load(policy, scenario, homing=True)        # as the graph's policy node flies it
+    mosac = MosacPolicy.load(policy, scenario, homing=HOMING)      # as the graph's policy node flies it
     console.print(f"[bold]uav_morl demo[/bold]: {mosac.meta['algorithm']} ({policy}, trained "
                   f"{mosac.meta['step']:,} steps) on held-out placement seed {seed}; K = {scenario.num_devices} "
                   f"devices × {scenario.initial_data:g} data units, battery {scenario.battery_capacity:g}")

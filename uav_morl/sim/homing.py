@@ -42,7 +42,8 @@ def homing_mask(obs: np.ndarray, mask: np.ndarray) -> np.ndarray:
     toward = np.zeros(mask.shape, bool)
     toward[..., EAST], toward[..., WEST] = dx > 0, dx < 0
     toward[..., NORTH], toward[..., SOUTH] = dy > 0, dy < 0
-    narrowed = mask.astype(bool) & toward
+    valid = mask.astype(bool)
+    narrowed = valid & toward
     use = empty & narrowed.any(axis=-1)
-    return np.where(use[..., None], narrowed, mask.astype(bool)).astype(mask.dtype)
+    return np.where(use[..., None], narrowed, valid).astype(mask.dtype)
 
