@@ -1,6 +1,7 @@
 """A run over a scenario family: missions of mixed K in one replay, a policy that loads for any member of the
 family and refuses, in one line, a scenario outside it; the run resumes as it would have gone on."""
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -99,6 +100,41 @@ def test_a_run_goes_on_drawing_from_a_reweighted_family_but_not_from_other_membe
         trainer_for(cfg, scenario, tmp_path, resume=True)
 
 
+def test_layer_normalised_critics_are_the_mlps_only_and_a_run_recorded_with_them_over_a_set_function_goes_on(
+        tmp_path, tiny_config, scenario, family):
+    """The set functions' critics have no layer normalisation: a config asking for it is refused in one line naming
+    the key, and so is the network. A run whose records say ``critic_layer_norm: true`` over a set function (which
+    configs could once say, to no effect) resumes under the config that says false, and its snapshots average as one
+    run's."""
+    from uav_morl.drivers.averaging import average_snapshots
+    from uav_morl.learn import checkpoint
+    from uav_morl.learn.config import ConfigError
+    from uav_morl.learn.networks import TwinCritic
+    from uav_morl.learn.trainer import snapshot_paths
+    with pytest.raises(ConfigError, match="^training parameter 'critic_layer_norm' = true applies to the mlp critics "
+                                          "only: encoder 'pooled' has no layer normalisation, so it must be false$"):
+        tiny_config(family="family.yaml", encoder="pooled", critic_layer_norm=True)
+    with pytest.raises(ValueError, match="layer_norm applies to the mlp critics only; encoder 'set' has none"):
+        TwinCritic(4 + 6 * 3, 2, 5, [8], layer_norm=True, encoder="set")
+    cfg = tiny_config(family=str(ROOT / "params" / "family.yaml"), encoder="pooled", num_envs=4, total_steps=200,
+                      eval_every=100, checkpoint_every=200)
+    trainer_for(cfg, scenario, tmp_path, resume=False, snapshots=True, family=family).run(show_progress=False)
+    first = snapshot_paths(tmp_path)[0]
+    for path in (tmp_path / "trainer_state.pt", first):          # the records as the earlier trainer wrote them
+        payload = checkpoint.load(path)
+        config = payload["config"] if "config" in payload else payload["meta"]["config"]
+        assert config["critic_layer_norm"] is False
+        config["critic_layer_norm"] = True
+        checkpoint.save(path, payload)
+    resumed = trainer_for(dataclasses.replace(cfg, total_steps=300), scenario, tmp_path, resume=True,
+                          snapshots=True, family=family)
+    assert resumed.progress.step == 200
+    resumed.run(show_progress=False)
+    paths = snapshot_paths(tmp_path)
+    assert first in paths and len(paths) == 3
+    assert average_snapshots(paths)["meta"]["averaged"]["snapshots"] == 3
+
+
 def test_a_family_config_with_the_fixed_layout_networks_is_refused(tiny_config):
     from uav_morl.learn.config import ConfigError
     with pytest.raises(ConfigError, match="'family' = .* needs a set function: encoder 'set' or 'pooled', not 'mlp'"):
@@ -107,7 +143,8 @@ def test_a_family_config_with_the_fixed_layout_networks_is_refused(tiny_config):
 
 def test_the_generalist_config_is_the_shipped_config_over_the_family():
     """params/train/mosac_tau_family.yaml differs from the shipped specialist's config in the keys its header names
-    (the family, the set function, no exploring starts, eager losses) and its name, nothing else."""
+    (the family, the set function, critics without layer normalisation, no exploring starts, eager losses) and its
+    name, nothing else."""
     import dataclasses
 
     from uav_morl.learn.config import TrainConfig
@@ -115,7 +152,7 @@ def test_the_generalist_config_is_the_shipped_config_over_the_family():
     specialist = TrainConfig.load(ROOT / "params" / "train" / "mosac_tau.yaml")
     differ = {f.name for f in dataclasses.fields(TrainConfig)
               if getattr(generalist, f.name) != getattr(specialist, f.name)}
-    assert differ == {"name", "family", "encoder", "exploring_starts", "compile_losses"}
+    assert differ == {"name", "family", "encoder", "critic_layer_norm", "exploring_starts", "compile_losses"}
     assert (generalist.family, generalist.encoder) == ("../family.yaml", "pooled")
     assert generalist.guided_missions == specialist.guided_missions > 0
     weighted = TrainConfig.load(ROOT / "params" / "train" / "mosac_tau_family_base.yaml")

@@ -168,7 +168,7 @@ def test_the_demonstrator_plans_at_the_first_guided_slot_and_its_state_round_tri
     batch = HarvestBatch(4, world=world)
     obs, info = batch.reset(seed=[2_000_003, 2_000_004, 2_000_005, 2_000_006])
     mask = info["action_mask"]
-    demonstrator = PlannedTours(world, 4, planned=0.5, planned_random=0.3)
+    demonstrator = PlannedTours(world, 4, planned=0.5)
     rng = np.random.default_rng(1)
     for e in range(4):
         demonstrator.start(e, rng)
@@ -183,12 +183,12 @@ def test_the_demonstrator_plans_at_the_first_guided_slot_and_its_state_round_tri
             assert {e: demonstrator.tours.plan(e) for e in expected} == expected
             assert not demonstrator.pending[list(expected)].any()
         if step == 20:
-            copy = PlannedTours(world, 4, planned=0.5, planned_random=0.3)
+            copy = PlannedTours(world, 4, planned=0.5)
             copy.load_state(demonstrator.state())
             assert copy.state() == demonstrator.state()
         actions, toured, chance = demonstrator.act(rows, obs, mask, batch.state, preference)
         assert (toured == (rows & demonstrator.toured)).all()
-        assert np.allclose(chance, np.where(demonstrator.toured, 0.3, NAIVE_RANDOM))
+        assert np.allclose(chance, np.where(demonstrator.toured, 0.0, NAIVE_RANDOM))
         assert mask[np.flatnonzero(rows), actions[rows]].all()
         if step >= 20:
             again, _, _ = copy.act(rows, obs, mask, batch.state, preference)
@@ -230,7 +230,7 @@ def test_a_familys_demonstrator_flies_each_mission_as_planned_in_its_own_scenari
     batch = HarvestBatch(n, family=family)
     obs, info = batch.reset(seed=2_000_100)
     mask = info["action_mask"]
-    demonstrator = FamilyTours(family, n, planned=0.75, planned_random=0.3)
+    demonstrator = FamilyTours(family, n, planned=0.75)
     rng = np.random.default_rng(3)
     missions = list(batch.missions)
     for e in range(n):
@@ -245,11 +245,11 @@ def test_a_familys_demonstrator_flies_each_mission_as_planned_in_its_own_scenari
     results, running, copy = {}, np.ones(n, np.bool_), None
     for step in range(400):
         if step == 15:
-            copy = FamilyTours(family, n, planned=0.75, planned_random=0.3)
+            copy = FamilyTours(family, n, planned=0.75)
             copy.load_state(demonstrator.state())
             assert copy.state() == demonstrator.state()
         actions, toured, chance = demonstrator.act(rows & running, obs, mask, batch.state, preference)
-        assert np.allclose(chance, [0.3 if t is not None else NAIVE_RANDOM for t in demonstrator.tours])
+        assert np.allclose(chance, [0.0 if t is not None else NAIVE_RANDOM for t in demonstrator.tours])
         assert mask[np.flatnonzero(running), actions[running]].all()
         assert set(np.flatnonzero(toured)) == {e for e in planned if running[e]}
         if copy is not None:

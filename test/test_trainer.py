@@ -11,7 +11,7 @@ import torch
 
 from uav_morl.drivers.training import trainer_for
 from uav_morl.learn import checkpoint
-from uav_morl.learn.config import RETIRED, ConfigError, TrainConfig
+from uav_morl.learn.config import RETIRED, ConfigError, TrainConfig, as_run
 from uav_morl.learn.policy import MosacPolicy
 from uav_morl.learn.trainer import Trainer, resume_or_start
 from uav_morl.references.demonstrator import NAIVE_RANDOM
@@ -225,7 +225,7 @@ def test_shipped_configs_follow_the_paper():
         "seed", "name", "precision", "threads"}
     assert (shipped.name, shipped.precision, shipped.threads) == ("MOSAC-tau", "bfloat16", 1)
     assert (tau.name, tau.precision, tau.threads) == ("MOSAC-τ (demonstrated)", "auto", "auto")
-    assert tau.total_steps == 1_000_000 and tau.actor_average > 0 and tau.guided_planned_random == 0
+    assert tau.total_steps == 1_000_000 and tau.actor_average > 0
 
 
 def test_self_imitation_from_planned_missions_only(scenario, world, tiny_config):
@@ -256,16 +256,14 @@ def test_guided_missions_need_a_demonstrator(scenario, world, tiny_config):
         Trainer(tiny_config(guided_missions=0.5), scenario, "unused", world=world)
 
 
-@pytest.mark.parametrize("planned, planned_random, chance", [(1.0, 0.0, 0.0), (1.0, 0.5, 0.5),
-                                                             (0.0, 0.9, NAIVE_RANDOM)])
+@pytest.mark.parametrize("planned, chance", [(1.0, 0.0), (0.0, NAIVE_RANDOM)])
 def test_guided_missions_fly_the_demonstrators_actions_and_random_ones_at_its_rate(scenario, world, tiny_config,
-                                                                                   planned, planned_random, chance):
+                                                                                   planned, chance):
     """In a guided mission the trainer flies the demonstrator's action, replaced by a uniformly random valid one with
-    the probability the mission's rule has: ``guided_planned_random`` for the planner's tours (0: every action the
-    tour's own), 0.2 for the Naive family's; the random choice and the replacement are the trainer's generator's next
-    draws. Checked action by action against a copy of the demonstrator and of the generator."""
-    cfg = tiny_config(num_envs=4, warmup_steps=0, guided_missions=1.0, guided_planned=planned,
-                      guided_planned_random=planned_random)
+    the probability the mission's rule has: 0 for the planner's tours (every action the tour's own), 0.2 for the
+    Naive family's; the random choice and the replacement are the trainer's generator's next draws. Checked action
+    by action against a copy of the demonstrator and of the generator."""
+    cfg = tiny_config(num_envs=4, warmup_steps=0, guided_missions=1.0, guided_planned=planned)
     trainer = trainer_for(cfg, scenario, "unused", resume=False, world=world)
     trainer.guided[:] = True                   # the missions in flight are guided too
     flown = []
@@ -316,14 +314,16 @@ def test_retired_options_load_at_their_no_op_values_only(tmp_path, scenario, wor
     assert trainer_for(tiny_config(), scenario, run, world=world).progress.step == 100
 
 
-def test_the_shipped_policy_loads_and_its_config_names_no_retired_option():
+@pytest.mark.parametrize("name", ["mosac_tau", "mosac_tau_generalist"])
+def test_a_shipped_policy_loads_and_its_config_names_no_retired_option(name):
+    """The config beside a shipped policy is the one its checkpoint records, as it ran (:func:`as_run`), and loads."""
     from pathlib import Path
-    folder = Path(__file__).parent.parent / "params" / "policies" / "mosac_tau"
+    folder = Path(__file__).parent.parent / "params" / "policies" / name
     import yaml
     written = yaml.safe_load((folder / "config.yaml").read_text())["mosac_trainer"]["ros__parameters"]
     assert not set(written) & set(RETIRED)
     meta = checkpoint.load(folder / "policy.pt")["meta"]
-    assert TrainConfig.from_mapping(meta["config"]) == TrainConfig.load(folder / "config.yaml")
+    assert TrainConfig.from_mapping(as_run(meta["config"])) == TrainConfig.load(folder / "config.yaml")
 
 
 def test_the_trainer_leaves_the_thread_count_to_its_driver(scenario, world, tiny_config):

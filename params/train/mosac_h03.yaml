@@ -12,7 +12,6 @@ mosac_trainer:
     exploring_starts: 0.5
     guided_missions: 0.25
     guided_planned: 1.0
-    guided_planned_random: 0.0
     self_imitation: 0.2
     self_imitation_critic: 0.1
     self_imitation_source: planned

@@ -8,7 +8,7 @@
 # missions begin from a random feasible state; evaluation: p_I only), networks that read the devices nearest first
 # (device_order: nearest), 1M steps, and what MOSAC learns from besides its own missions: a quarter of the training
 # missions are flown by the full-knowledge planner's tour for the mission's own preference, as planned
-# (guided_missions, guided_planned, guided_planned_random 0), and self-imitation learns from those demonstrations only
+# (guided_missions, guided_planned), and self-imitation learns from those demonstrations only
 # (β_π = 0.2, β_Q = 0.1, self_imitation_source: planned); hence its name, "MOSAC-τ (demonstrated)", apart from the
 # paper's MOSAC-τ (params/train/mosac_tau_paper.yaml: no demonstrations, no self-imitation, none of the choices above
 # that the paper does not make). What is evaluated, selected and shipped is a Polyak average of the actor's weights
@@ -27,7 +27,6 @@ mosac_trainer:
     exploring_starts: 0.5
     guided_missions: 0.25
     guided_planned: 1.0
-    guided_planned_random: 0.0
     self_imitation: 0.2
     self_imitation_critic: 0.1
     self_imitation_source: planned

@@ -1,11 +1,12 @@
 # MOSAC-τ over the scenario family (params/family.yaml: K 1–16, batteries 70–150, three starts and three
 # destinations, nine cities): the generalist. The shipped generalist (params/policies/mosac_tau_generalist/) is this
-# config at seed 0, 500 000 steps, the uniform average of its snapshots in [400K, 500K], chosen among two seeds'
-# candidates on validation scenarios (docs/generalist.md). It is the shipped specialist's config (mosac_tau.yaml:
-# its header says what each choice is) with four differences:
+# config at seed 0 to 580 000 steps, continued with mosac_tau_family_base.yaml, chosen among candidates of several
+# runs on validation scenarios (docs/generalist.md). It is the shipped specialist's config (mosac_tau.yaml: its
+# header says what each choice is) with five differences:
 # - each mission's scenario is drawn from the family (family);
 # - the actor and the critics read the devices through a set function (encoder: pooled, a deep set: each device's
 #   block with the UAV's numbers and w, max- and mean-pooled over the devices, so any K and any numbering);
+# - critics without layer normalisation (critic_layer_norm: false): the set functions' critics have none;
 # - no exploring starts: each mission starts at its own scenario's p_I;
 # - eager losses: with the pooled set function torch.compile made the updates slower (10.9 against 15.4 updates/s
 #   on one thread of an Intel Xeon @ 2.60GHz without bf16 units, 2026-12-17).
@@ -23,7 +24,6 @@ mosac_trainer:
     exploring_starts: 0.0
     guided_missions: 0.25
     guided_planned: 1.0
-    guided_planned_random: 0.0
     self_imitation: 0.2
     self_imitation_critic: 0.1
     self_imitation_source: planned
@@ -31,7 +31,7 @@ mosac_trainer:
     batch_size: 128
     buffer_size: 500000
     hidden: [256, 256]
-    critic_layer_norm: true
+    critic_layer_norm: false
     device_order: nearest
     encoder: pooled
     gamma: 0.995

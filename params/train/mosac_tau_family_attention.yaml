@@ -19,7 +19,6 @@ mosac_trainer:
     exploring_starts: 0.0
     guided_missions: 0.25
     guided_planned: 1.0
-    guided_planned_random: 0.0
     self_imitation: 0.2
     self_imitation_critic: 0.1
     self_imitation_source: planned
@@ -27,7 +26,7 @@ mosac_trainer:
     batch_size: 128
     buffer_size: 500000
     hidden: [256, 256]
-    critic_layer_norm: true
+    critic_layer_norm: false
     device_order: nearest
     encoder: set
     gamma: 0.995

@@ -37,7 +37,6 @@ mosac_trainer:
     exploring_starts: 0.0
     guided_missions: 0.0
     guided_planned: 0.0
-    guided_planned_random: 0.0
     self_imitation: 0.0
     self_imitation_critic: 0.0
     self_imitation_source: all

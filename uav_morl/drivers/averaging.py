@@ -49,13 +49,14 @@ _META_DEFAULTS = {"device_order": "fixed"}
 
 def _comparable(meta: dict[str, Any]) -> dict[str, Any]:
     """The entries that make snapshots one run's. An option a snapshot does not name counts at its default, and one
-    of the trainer's retired options at its no-op value (:data:`uav_morl.learn.config.RETIRED`) counts as absent:
-    a run whose snapshots were written by trainers with different sets of options compares as one run."""
-    from uav_morl.learn.config import TrainConfig, retired_no_op
+    of the trainer's retired options at its no-op value (:data:`uav_morl.learn.config.RETIRED`) counts as absent,
+    and the config reads as it ran (:func:`uav_morl.learn.config.as_run`): a run whose snapshots were written by
+    trainers with different sets of options compares as one run."""
+    from uav_morl.learn.config import TrainConfig, as_run, retired_no_op
     out = {**_META_DEFAULTS, **{k: v for k, v in meta.items() if k not in _PER_SNAPSHOT and not retired_no_op(k, v)}}
     if isinstance(out.get("config"), dict):
         config = {**TrainConfig().parameters(),
-                  **{k: v for k, v in out["config"].items() if not retired_no_op(k, v)}}
+                  **{k: v for k, v in as_run(out["config"]).items() if not retired_no_op(k, v)}}
         out["config"] = {k: v for k, v in config.items() if k not in _PER_EXTENSION}
     return out
 

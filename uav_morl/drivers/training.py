@@ -23,10 +23,9 @@ from uav_morl.sim.world import World, world_for
 
 
 def demonstrator_for(config: TrainConfig, world: World) -> PlannedTours:
-    """The demonstrator of ``config``'s guided missions: the planner's tours for a share ``guided_planned`` of them
-    (a random action with probability ``guided_planned_random``), the Naive family for the rest."""
-    return PlannedTours(world, config.num_envs, planned=config.guided_planned,
-                        planned_random=config.guided_planned_random)
+    """The demonstrator of ``config``'s guided missions: the planner's tours for a share ``guided_planned`` of them,
+    the Naive family for the rest."""
+    return PlannedTours(world, config.num_envs, planned=config.guided_planned)
 
 
 def trainer_for(config: TrainConfig, scenario: Scenario, out: str | Path, resume: bool = True,
@@ -37,8 +36,8 @@ def trainer_for(config: TrainConfig, scenario: Scenario, out: str | Path, resume
     if family is None:
         demonstrator = demonstrator_for(config, world)
     else:                                            # a family's guided missions, each in its own scenario
-        demonstrator = FamilyTours(family, config.num_envs, planned=config.guided_planned,
-                                   planned_random=config.guided_planned_random) if config.guided_missions > 0 else None
+        demonstrator = (FamilyTours(family, config.num_envs, planned=config.guided_planned)
+                        if config.guided_missions > 0 else None)
     return resume_or_start(config, scenario, out, demonstrator, resume=resume, snapshots=snapshots, world=world,
                            family=family)
 

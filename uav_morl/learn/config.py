@@ -53,14 +53,10 @@ class TrainConfig(MosacHyperparameters):
     guided_planned: float = 0.0
     """Share of the guided missions flown by the full-knowledge planner's tour for the mission's own preference
     (:func:`uav_morl.references.tour.best_tour`: the devices' positions and the episode's channel known, ≈ 0.1 s of
-    planning per mission): demonstrations of tours through far devices in a good order, which neither a
-    nearest-first rule nor a heated-up policy flies. The rest are flown by the Naive family (N drawn per mission,
+    planning per mission), flown as planned (closed-loop: collection still follows the episode's channel):
+    demonstrations of tours through far devices in a good order, which neither a nearest-first rule nor a heated-up
+    policy flies. The rest are flown by the Naive family (N drawn per mission,
     each action replaced by a random valid one with probability 0.2)."""
-    guided_planned_random: float = 0.2
-    """Probability of a random valid action in a mission flown by the planner's tour. At 0 (the shipped config) the
-    tours are the planner's demonstrations as planned (closed-loop: collection still follows the episode's
-    channel); at 0.2 the planner's tour at w = (1, 0) collects 80.3 % of the data on the 20 held-out placements
-    instead of 97.0 %."""
     self_imitation_source: str = "all"
     """Which missions self-imitation learns from (with ``self_imitation`` or ``self_imitation_critic`` > 0):
     ``all`` arrived missions (Oh et al. 2018), or only the ``planned`` ones — the guided missions flown by the
@@ -108,6 +104,9 @@ class TrainConfig(MosacHyperparameters):
         if self.family and self.encoder == "mlp":
             raise ConfigError(f"training parameter 'family' = {short(self.family)} needs a set function: encoder "
                               f"'set' or 'pooled', not 'mlp' (the fixed layout reads one K)")
+        if self.critic_layer_norm and self.encoder != "mlp":
+            raise ConfigError(f"training parameter 'critic_layer_norm' = true applies to the mlp critics only: "
+                              f"encoder {self.encoder!r} has no layer normalisation, so it must be false")
         if self.family and self.exploring_starts > 0:
             raise ConfigError(f"training parameter 'family' = {short(self.family)} starts each mission at its "
                               f"scenario's p_I: exploring_starts must be 0, got {short(self.exploring_starts)}")
@@ -156,7 +155,7 @@ def linear(start: float, end: float, step: int, duration: int) -> float:
 RETIRED: dict[str, Any] = {
     "warmup_policy": "uniform", "warmup_random": 0.2, "guided_random_order": 0.0, "planned_data_end": 0.0,
     "behaviour_concentration": 1.0, "n_step": 1, "self_imitation_own_preference": False, "entropy_backup": True,
-    "serving_points": False, "demonstration": 0.0, "demonstration_margin": 0.0}
+    "serving_points": False, "demonstration": 0.0, "demonstration_margin": 0.0, "guided_planned_random": 0.0}
 
 
 def retired_no_op(key: str, value: Any) -> bool:
@@ -172,6 +171,16 @@ def without_retired(values: Mapping[str, Any]) -> dict[str, Any]:
             raise ConfigError(f"training parameter {key!r} = {short(values[key])} is a retired option: the "
                               f"trainer runs as with {key} = {RETIRED[key]!r} (see docs/experiments.md)")
     return {k: v for k, v in values.items() if k not in RETIRED}
+
+
+def as_run(saved: Mapping[str, Any]) -> dict[str, Any]:
+    """A run's recorded config (its trainer state's, a snapshot's) as the trainer ran it: ``critic_layer_norm`` true
+    with a set encoder, which configs could once say, left the set functions' critics without layer normalisation
+    all the same, and reads as false."""
+    values = dict(saved)
+    if values.get("encoder", "mlp") != "mlp" and values.get("critic_layer_norm") is True:
+        values["critic_layer_norm"] = False
+    return values
 
 
 def short(value: Any, limit: int = 60) -> str:
@@ -223,7 +232,7 @@ RULES: dict[str, Rule] = {
     # the trainer
     "name": TEXT, "scenario": TEXT, "family": TEXT, "seed": NON_NEGATIVE_INT, "total_steps": POSITIVE_INT, "num_envs": POSITIVE_INT,
     "warmup_steps": NON_NEGATIVE_INT, "exploring_starts": FRACTION, "guided_missions": FRACTION,
-    "guided_planned": FRACTION, "guided_planned_random": FRACTION, "self_imitation_source": one_of("all", "planned"),
+    "guided_planned": FRACTION, "self_imitation_source": one_of("all", "planned"),
     "updates_per_step": POSITIVE, "batch_size": POSITIVE_INT, "buffer_size": POSITIVE_INT,
     "entropy_start": FRACTION, "entropy_end": FRACTION, "entropy_decay_steps": POSITIVE_INT,
     "temperature_start": POSITIVE, "temperature_end": POSITIVE, "temperature_decay_steps": POSITIVE_INT,

@@ -82,13 +82,15 @@ class MosacHyperparameters:
     initial_alpha: float = 0.1
     """Initial entropy coefficient α."""
     critic_layer_norm: bool = False
-    """Layer normalisation in the critics' hidden layers (not in the paper; see :class:`TwinCritic`)."""
+    """Layer normalisation in the critics' hidden layers (not in the paper; see :class:`TwinCritic`); the ``mlp``
+    critics only: the set functions' critics have none."""
     device_order: str = "fixed"
-    encoder: str = "mlp"
-    """The networks: ``mlp`` (the paper's, on the observation's layout) or ``set`` (device tokens, attention and
-    pooling: any number of devices, invariant to their numbering; :mod:`uav_morl.learn.set_encoder`)."""
-    """How the networks see the devices: ``fixed`` (the observation's order, the paper) or ``nearest``
+    """How the ``mlp`` networks see the devices: ``fixed`` (the observation's order, the paper) or ``nearest``
     (:func:`uav_morl.learn.networks.nearest_first`: exactly invariant to the devices' numbering)."""
+    encoder: str = "mlp"
+    """The networks: ``mlp`` (the paper's, on the observation's layout), or a set function for any number of
+    devices, invariant to their numbering (:mod:`uav_morl.learn.set_encoder`): ``set`` (device tokens, attention and
+    pooling) or ``pooled`` (a deep set)."""
     precision: str = "auto"
     """The networks' matrix products in the update: ``float32``, ``bfloat16`` under CPU autocast (weights, optimizer
     state, outputs and losses stay float32; see the module docstring), or ``auto``: bf16 only on a CPU with bf16

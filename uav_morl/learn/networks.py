@@ -157,6 +157,8 @@ class TwinCritic(nn.Module):
         self.device_order, self.encoder = device_order, encoder
         self.num_objectives, self.num_actions = num_objectives, num_actions
         if encoder != "mlp":                # two set functions, one a critic (no stacked layers to share)
+            if layer_norm:
+                raise ValueError(f"layer_norm applies to the mlp critics only; encoder {encoder!r} has none")
             from uav_morl.learn.set_encoder import set_function
             self.members = nn.ModuleList(set_function(encoder)(num_objectives, num_objectives * num_actions, hidden,
                                                                generator=generator) for _ in range(2))

@@ -26,7 +26,7 @@ from uav_morl.evaluation.figures import curves_figure
 from uav_morl.evaluation.fronts import evaluate_preference_policy
 from uav_morl.evaluation.pacing import Pacing
 from uav_morl.learn import arithmetic, checkpoint
-from uav_morl.learn.config import TRAINER_NODE, TrainConfig, without_retired
+from uav_morl.learn.config import TRAINER_NODE, TrainConfig, as_run, without_retired
 from uav_morl.learn.demonstrator import Demonstrator
 from uav_morl.learn.mosac import Mosac
 from uav_morl.learn.replay import ReplayBuffer
@@ -152,8 +152,7 @@ class Trainer:
         actions = self._behaviour()
         guided_before = self.guided.copy()
         obs, reward, terminated, truncated, info = self.batch.step(actions)
-        # self_imitation_source: planned — only missions flown by a planned tour (its random actions included at
-        # guided_planned_random > 0)
+        # self_imitation_source: planned — only missions flown by a planned tour
         eligible = self.planned if cfg.self_imitation_source == "planned" else None
         self.buffer.add(self.obs, actions, reward, info["final_obs"], terminated, self.mask, info["final_mask"],
                         ends=terminated | truncated, eligible=eligible)
@@ -408,7 +407,7 @@ def resume_or_start(config: TrainConfig, scenario: Scenario, out: str | Path,
     state_path = Path(out) / "trainer_state.pt"
     state = checkpoint.load(state_path) if resume and state_path.exists() else None
     if state is not None:
-        saved = without_retired(state["config"])
+        saved = as_run(without_retired(state["config"]))
         config = arithmetic.adopt(config, saved)        # auto precision and threads: what the run chose at its start
     trainer = Trainer(config, scenario, out, demonstrator, world=world, snapshots=snapshots, family=family)
     if state is not None:

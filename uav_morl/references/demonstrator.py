@@ -5,8 +5,8 @@ A mission handed to it (the trainer's ``guided_missions``) is flown, with probab
 slot from the simulator's state (:func:`uav_morl.references.tour.best_tour`: the devices' positions and the
 episode's channel known, ≈ 0.1 s) and flown closed-loop by a :class:`~uav_morl.references.plans.PlanFollower` row —
 and otherwise by the Naive rule for N devices, N drawn uniformly in 0..K (:class:`~uav_morl.references.naive.
-NaivePolicy`). The trainer replaces a tour's action by a uniformly random valid one with probability
-``planned_random`` (the config's ``guided_planned_random``), a Naive action with probability :data:`NAIVE_RANDOM`.
+NaivePolicy`). A tour is flown as planned; the trainer replaces a Naive action by a uniformly random valid one with
+probability :data:`NAIVE_RANDOM`.
 It implements :class:`uav_morl.learn.demonstrator.Demonstrator`.
 
 :class:`FamilyTours` does the same for a scenario family's missions (:mod:`uav_morl.sim.family`): each row is
@@ -31,12 +31,11 @@ NAIVE_RANDOM = 0.2
 
 
 class PlannedTours:
-    def __init__(self, world: World, rows: int, planned: float = 1.0, planned_random: float = 0.0,
-                 patience: int = 2):
-        if not 0 <= planned <= 1 or not 0 <= planned_random <= 1:
-            raise ValueError(f"planned and planned_random must lie in [0, 1], got {planned!r} and {planned_random!r}")
+    def __init__(self, world: World, rows: int, planned: float = 1.0, patience: int = 2):
+        if not 0 <= planned <= 1:
+            raise ValueError(f"planned must lie in [0, 1], got {planned!r}")
         self.world, self.s = world, world.scenario
-        self.planned, self.planned_random = planned, planned_random
+        self.planned = planned
         self.tours = PlanFollower(self.s, rows, patience)      # the rows of planned missions
         self.toured = np.zeros(rows, np.bool_)                  # the mission is the planner's (else Naive's)
         self.pending = np.zeros(rows, np.bool_)                 # its tour is planned at its first guided slot
@@ -58,7 +57,7 @@ class PlannedTours:
         actions = self.tours.act(obs, mask, toured)
         for e in np.flatnonzero(rows & ~self.toured):
             actions[e] = self.naive[e].act(obs[e], mask[e])
-        return actions, toured, np.where(self.toured, self.planned_random, NAIVE_RANDOM)
+        return actions, toured, np.where(self.toured, 0.0, NAIVE_RANDOM)
 
     def state(self) -> list[dict]:
         return [_saved_rule(self.tours if self.toured[e] else None, e, self.pending[e], self.naive[e])
@@ -76,12 +75,11 @@ class FamilyTours:
     scenario. The trainer says which mission a row starts (``start(env, rng, mission)``); the row's observation,
     mask and simulator state are read on its mission's K devices (the batch pads them to the family's widest)."""
 
-    def __init__(self, family: Family, rows: int, planned: float = 1.0, planned_random: float = 0.0,
-                 patience: int = 2):
-        if not 0 <= planned <= 1 or not 0 <= planned_random <= 1:
-            raise ValueError(f"planned and planned_random must lie in [0, 1], got {planned!r} and {planned_random!r}")
+    def __init__(self, family: Family, rows: int, planned: float = 1.0, patience: int = 2):
+        if not 0 <= planned <= 1:
+            raise ValueError(f"planned must lie in [0, 1], got {planned!r}")
         self.family, self.patience = family, patience
-        self.planned, self.planned_random = planned, planned_random
+        self.planned = planned
         self.missions: list[Mission | None] = [None] * rows
         self.tours: list[PlanFollower | None] = [None] * rows   # a planned mission's one-row follower
         self.naive: list[NaivePolicy | None] = [None] * rows
@@ -126,7 +124,7 @@ class FamilyTours:
                 self.pending[e] = False
             actions[e] = self.tours[e].act(own, mask[e:e + 1], np.ones(1, np.bool_))[0]
             toured[e] = True
-        chance = np.array([self.planned_random if t is not None else NAIVE_RANDOM for t in self.tours])
+        chance = np.array([0.0 if t is not None else NAIVE_RANDOM for t in self.tours])
         return actions, toured, chance
 
     def state(self) -> list[dict]:

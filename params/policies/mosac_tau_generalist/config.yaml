@@ -11,7 +11,7 @@ mosac_trainer:
     polyak: 0.005
     num_preferences: 3
     initial_alpha: 0.01
-    critic_layer_norm: true
+    critic_layer_norm: false     # recorded as true, which the pooled critics ignored: they have no layer norm
     device_order: nearest
     encoder: pooled
     precision: float32
@@ -29,7 +29,6 @@ mosac_trainer:
     exploring_starts: 0.0
     guided_missions: 0.25
     guided_planned: 1.0
-    guided_planned_random: 0.0
     self_imitation_source: planned
     updates_per_step: 0.5
     batch_size: 128
