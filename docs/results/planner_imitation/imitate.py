@@ -10,6 +10,8 @@ The checkpoint is then measured by ``uav-morl across`` on placements used by not
     python docs/results/planner_imitation/imitate.py collect --missions 3000 --out runs/imitation/tours.npz
     python docs/results/planner_imitation/imitate.py fit --data runs/imitation/tours.npz --steps 20000 \
         --out runs/imitation/policy.pt
+
+``collect --learner`` and ``fit --init`` make the DAgger round (COMMAND beside this).
 """
 
 import argparse
@@ -128,7 +130,8 @@ def fit(data_paths: list[Path], steps: int, batch_size: int, lr: float, out: Pat
             bar.write(f"step {step}: train CE {loss.item():.3f}, held-out CE {held_loss.item():.3f}, "
                       f"agreement {held_acc.item():.3f}")
     meta = dict(shipped["meta"], name="planner imitation (behaviour cloning)", step=steps,
-                imitation={"data": [str(p) for p in data_paths], "init": str(init) if init else None, "slots": n, "steps": steps, "batch": batch_size, "lr": lr})
+                imitation={"data": [str(p) for p in data_paths], "init": str(init) if init else None, "slots": n,
+                           "steps": steps, "batch": batch_size, "lr": lr})
     meta.pop("averaged", None)
     out.parent.mkdir(parents=True, exist_ok=True)
     checkpoint.save(out, {"meta": meta, "actor": actor.state_dict()})
