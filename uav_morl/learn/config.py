@@ -55,8 +55,8 @@ class TrainConfig(MosacHyperparameters):
     (:func:`uav_morl.references.tour.best_tour`: the devices' positions and the episode's channel known, ≈ 0.1 s of
     planning per mission), flown as planned (closed-loop: collection still follows the episode's channel):
     demonstrations of tours through far devices in a good order, which neither a nearest-first rule nor a heated-up
-    policy flies. The rest are flown by the Naive family (N drawn per mission,
-    each action replaced by a random valid one with probability 0.2)."""
+    policy flies. The rest are flown by the Naive family (N drawn per mission, each action replaced by a random valid
+    one with probability 0.2)."""
     self_imitation_source: str = "all"
     """Which missions self-imitation learns from (with ``self_imitation`` or ``self_imitation_critic`` > 0):
     ``all`` arrived missions (Oh et al. 2018), or only the ``planned`` ones — the guided missions flown by the

@@ -57,7 +57,7 @@ class PlannedTours:
         actions = self.tours.act(obs, mask, toured)
         for e in np.flatnonzero(rows & ~self.toured):
             actions[e] = self.naive[e].act(obs[e], mask[e])
-        return actions, toured, np.where(self.toured, 0.0, NAIVE_RANDOM)
+        return actions, toured, _random_chance(self.toured)
 
     def state(self) -> list[dict]:
         return [_saved_rule(self.tours if self.toured[e] else None, e, self.pending[e], self.naive[e])
@@ -124,8 +124,7 @@ class FamilyTours:
                 self.pending[e] = False
             actions[e] = self.tours[e].act(own, mask[e:e + 1], np.ones(1, np.bool_))[0]
             toured[e] = True
-        chance = np.array([0.0 if t is not None else NAIVE_RANDOM for t in self.tours])
-        return actions, toured, chance
+        return actions, toured, _random_chance(np.array([t is not None for t in self.tours]))
 
     def state(self) -> list[dict]:
         return [{**(_saved_rule(self.tours[e], 0, self.pending[e], self.naive[e]) if mission is not None
@@ -148,6 +147,12 @@ class FamilyTours:
                 self.pending[e] = _load_tour(self.tours[e], 0, saved, s.num_devices)
             else:
                 self.naive[e] = _naive_from(s, saved)
+
+
+def _random_chance(toured: np.ndarray) -> np.ndarray:
+    """Each row's chance of a random action in place of its rule's: none in a planner's tour (flown as planned),
+    :data:`NAIVE_RANDOM` in a Naive mission."""
+    return np.where(toured, 0.0, NAIVE_RANDOM)
 
 
 def _drawn_rule(planned: float, rng: np.random.Generator, scenario: Scenario) -> NaivePolicy | None:
