@@ -20,24 +20,26 @@ from gymnasium.utils import seeding
 from uav_morl.evaluation.fronts import evaluation_seeds, front_report, scaled_returns
 from uav_morl.evaluation.metrics import preference_grid
 from uav_morl.references.legs import Episode
-from uav_morl.references.planner import fly_plans, placement_front, search_front
+from uav_morl.references.planner import fly_plans, search_front
 from uav_morl.references.plans import serving_cells
 from uav_morl.scenario import Scenario
 from uav_morl.sim.world import world_for
 
 
 def answers(world, seed, weights):
-    """(foresighted, blind): each w's plan flown on the true episode, (W, 4) each."""
+    """(foresighted, blind): each w's plan flown on the true episode, (W, 4) each. The foresighted planner is
+    placement_front's: its search on the true episode, its plans flown there."""
     s = world.scenario
-    full = placement_front(world, seed)
-    best = np.argmax(scaled_returns(s, full["flown"][:, 0], full["flown"][:, 1]) @ weights.T, axis=0)
     rng, _ = seeding.np_random(seed)
-    cells, shadowing = world.draw_episode(rng)                     # the same placement as placement_front's
+    cells, shadowing = world.draw_episode(rng)                     # the placement and draws HarvestEnv has for seed
     points = serving_cells(world, cells)
+    full = fly_plans(world, seed, search_front(world, Episode.for_placement(world, cells, shadowing, points)).plans,
+                     points)
+    best = np.argmax(scaled_returns(s, full[:, 0], full[:, 1]) @ weights.T, axis=0)
     blind = search_front(world, Episode.for_placement(world, cells, np.zeros_like(shadowing), points))
     predicted = scaled_returns(s, np.asarray(blind.data), np.asarray(blind.battery))
     chosen = [blind.plans[i] for i in np.argmax(predicted @ weights.T, axis=0)]
-    return full["flown"][best], fly_plans(world, seed, chosen, points)
+    return full[best], fly_plans(world, seed, chosen, points)
 
 
 def main() -> None:

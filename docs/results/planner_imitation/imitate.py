@@ -47,16 +47,13 @@ def collect(missions: int, rows: int, out: Path, seed: int, learner: Path | None
 
     handed = np.zeros(rows, np.int64)
     slot = np.zeros(rows, np.int64)
-    actor = None
-    if learner is not None:
-        from uav_morl.learn import checkpoint
-        from uav_morl.learn.networks import Actor
-        payload = checkpoint.load(learner)
-        actor = Actor(obs.shape[1], 2, mask.shape[1], [256, 256], "nearest", torch.Generator().manual_seed(0), "pooled")
-        actor.load_state_dict(payload["actor"])
+    own_policy = None
+    if learner is not None:            # a set function: it reads the batch's padded observations as they are
+        from uav_morl.learn.policy import MosacPolicy
+        own_policy = MosacPolicy.load(learner, greedy=True)
     for e in range(rows):
         start(e)
-        handed[e] = rng.integers(handover + 1) if actor is not None else 0
+        handed[e] = rng.integers(handover + 1) if own_policy is not None else 0
     kept = {"obs": [], "mask": [], "preference": [], "action": []}
     done_missions, arrived = 0, 0
     running = np.ones(rows, np.bool_)
@@ -65,11 +62,8 @@ def collect(missions: int, rows: int, out: Path, seed: int, learner: Path | None
         while done_missions < missions:
             planned = running & (slot >= handed)
             actions, _, _ = tours.act(planned, obs, mask, batch.state, preference)
-            if actor is not None and (~planned).any():
-                with torch.no_grad():
-                    logits = actor(torch.from_numpy(obs).float(), torch.from_numpy(preference))
-                    own = logits.masked_fill(~torch.from_numpy(mask).bool(), -1e9).argmax(-1).numpy()
-                actions = np.where(planned, actions, own)
+            if own_policy is not None and (~planned).any():
+                actions = np.where(planned, actions, own_policy.act_batch(obs, mask, preference))
             for name, value in (("obs", obs), ("mask", mask), ("preference", preference), ("action", actions)):
                 kept[name].append(np.array(value, copy=True)[planned])
             obs, _, terminated, _, info = batch.step(actions)
@@ -81,7 +75,7 @@ def collect(missions: int, rows: int, out: Path, seed: int, learner: Path | None
                 bar.update(1)
                 start(e)
                 slot[e] = 0
-                handed[e] = rng.integers(handover + 1) if actor is not None else 0
+                handed[e] = rng.integers(handover + 1) if own_policy is not None else 0
     data = {k: np.concatenate(v) for k, v in kept.items()}
     out.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(out, **data)
@@ -106,9 +100,11 @@ def fit(data_paths: list[Path], steps: int, batch_size: int, lr: float, out: Pat
     held[torch.randperm(n, generator=torch.Generator().manual_seed(seed))[: n // 20]] = True   # 5 % to watch
     train_idx, held_idx = torch.nonzero(~held).squeeze(1), torch.nonzero(held).squeeze(1)
     shipped = checkpoint.load(ROOT / "params" / "policies" / "mosac_tau_generalist" / "policy.pt")
-    actor = Actor(obs.shape[1], 2, mask.shape[1], [256, 256], "nearest", torch.Generator().manual_seed(seed), "pooled")
+    meta = shipped["meta"]                             # the generalist's networks, fresh weights
+    actor = Actor(obs.shape[1], meta["num_objectives"], meta["num_actions"], meta["hidden"], meta["device_order"],
+                  torch.Generator().manual_seed(seed), meta["encoder"])
     if init is not None:
-        actor.load_state_dict(checkpoint.load(init)["actor"])
+        checkpoint.load_state(actor, checkpoint.load(init)["actor"], init)
     optimizer = torch.optim.Adam(actor.parameters(), lr=lr)
     generator = torch.Generator().manual_seed(seed + 1)
 
@@ -129,7 +125,7 @@ def fit(data_paths: list[Path], steps: int, batch_size: int, lr: float, out: Pat
                 held_loss, held_acc = loss_on(held_idx[:20000])
             bar.write(f"step {step}: train CE {loss.item():.3f}, held-out CE {held_loss.item():.3f}, "
                       f"agreement {held_acc.item():.3f}")
-    meta = dict(shipped["meta"], name="planner imitation (behaviour cloning)", step=steps,
+    meta = dict(meta, name="planner imitation (behaviour cloning)", step=steps,
                 imitation={"data": [str(p) for p in data_paths], "init": str(init) if init else None, "slots": n,
                            "steps": steps, "batch": batch_size, "lr": lr})
     meta.pop("averaged", None)
