@@ -333,9 +333,11 @@ class DdsProbe:
         from cyclonedds.qos import Policy, Qos
         from cyclonedds.util import duration
         latched = topic in LATCHED
+        # its readers keep every sample until taken, as the project's lossless readers do: a reader that kept the
+        # last 16 lost transitions whenever the test process was not scheduled for 16 slots (a loaded CI machine)
         return Qos(Policy.Reliability.Reliable(duration(infinite=True)),
                    Policy.Durability.TransientLocal if latched else Policy.Durability.Volatile,
-                   Policy.History.KeepLast(16 if latched or not writer else 10))
+                   Policy.History.KeepLast(16 if latched else 10) if writer else Policy.History.KeepAll)
 
     def _topic(self, topic: str):
         from cyclonedds.topic import Topic
@@ -376,8 +378,13 @@ class DdsProbe:
         """Raw samples (not decoded: the probe's own hostile ones are among them on /mission/status)."""
         from cyclonedds._clayer import ddspy_take
         from cyclonedds.core import InstanceState, SampleState, ViewState
-        got = ddspy_take(self.reader(topic)._ref, SampleState.Any | ViewState.Any | InstanceState.Any, 256)
-        return [] if isinstance(got, int) else [bytes(data) for data, info in got if info.valid_data]
+        samples = []
+        while True:             # every sample waiting, 256 a take
+            got = ddspy_take(self.reader(topic)._ref, SampleState.Any | ViewState.Any | InstanceState.Any, 256)
+            got = [] if isinstance(got, int) else got
+            samples += [bytes(data) for data, info in got if info.valid_data]
+            if len(got) < 256:
+                return samples
 
     def statuses(self, payloads: list[bytes]) -> list[dict]:
         """``{"name", "message", key: value}`` of every status that decodes (the probe's own bad ones do not)."""
