@@ -41,7 +41,9 @@ class GraphUnderTest:
         import os
         os.environ["ROS_DOMAIN_ID"] = str(domain)
         self.dds = DdsParticipant()
-        self.readers = {t: self.dds.reader(t) for t in (tp.TRANSITION, tp.STATUS, tp.UAV_CMD)}
+        # the mission's topics kept whole until taken (keep-all): a keep-last reader drops slots whenever this
+        # process is not scheduled for a while, and the tests compare whole missions
+        self.readers = {t: self.dds.reader(t, lossless=t != tp.STATUS) for t in (tp.TRANSITION, tp.STATUS, tp.UAV_CMD)}
         self.dds.writer(tp.PREFERENCE)          # made now, so it is matched while the graph starts (see publish)
         self.messages = {t: [] for t in self.readers}
         listener = Listener()
