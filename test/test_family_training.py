@@ -159,3 +159,12 @@ def test_the_generalist_config_is_the_shipped_config_over_the_family():
     assert {f.name for f in dataclasses.fields(TrainConfig)
             if getattr(weighted, f.name) != getattr(generalist, f.name)} == {"name", "family"}
     assert weighted.family == "../family_base_weighted.yaml"
+    # the continuation starts from the shipped generalist's actor, its schedules where the shipped run ended
+    continued = TrainConfig.load(ROOT / "params" / "train" / "mosac_tau_family_continued.yaml")
+    assert {f.name for f in dataclasses.fields(TrainConfig)
+            if getattr(continued, f.name) != getattr(weighted, f.name)} == {
+        "name", "total_steps", "start_from", "critic_warmup_updates", "initial_alpha", "entropy_start",
+        "temperature_start"}
+    assert (ROOT / "params" / "train" / continued.start_from).resolve() == (
+        ROOT / "params" / "policies" / "mosac_tau_generalist" / "policy.pt")
+    assert (continued.entropy_start, continued.temperature_start) == (weighted.entropy_end, weighted.temperature_end)

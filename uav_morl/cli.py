@@ -92,8 +92,13 @@ def _cmd_train(args: argparse.Namespace) -> int:
         print(f"{args.out} already holds a run; offline training does not resume (the replay is rebuilt from "
               f"the bags): use a new --out", file=sys.stderr)
         return 2
+    if cfg.start_from and args.from_bags:
+        print(f"training parameter 'start_from' = {cfg.start_from!r}: a run from bags starts from fresh weights",
+              file=sys.stderr)
+        return 2
+    start_from = _beside_config(config_path, cfg.start_from) if cfg.start_from else None
     trainer = train(cfg, scenario, args.out, resume=not args.no_resume, snapshots=args.snapshots,
-                    bags=args.from_bags, show_progress=not args.quiet, family=family)
+                    bags=args.from_bags, show_progress=not args.quiet, family=family, start_from=start_from)
     out = Path(args.out)
     if args.from_bags:
         print(f"trained {cfg.name} offline from {trainer.source['transitions']:,} transitions to "

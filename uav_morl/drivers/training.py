@@ -29,7 +29,8 @@ def demonstrator_for(config: TrainConfig, world: World) -> PlannedTours:
 
 
 def trainer_for(config: TrainConfig, scenario: Scenario, out: str | Path, resume: bool = True,
-                snapshots: bool = False, world: World | None = None, family: Family | None = None) -> Trainer:
+                snapshots: bool = False, world: World | None = None, family: Family | None = None,
+                start_from: str | Path | None = None) -> Trainer:
     """A trainer for ``config`` writing to ``out``, with its demonstrator (a family's: :class:`FamilyTours`); with
     ``resume``, continued from the ``trainer_state.pt`` in ``out`` if there is one."""
     world = world if world is not None else world_for(scenario)
@@ -39,23 +40,25 @@ def trainer_for(config: TrainConfig, scenario: Scenario, out: str | Path, resume
         demonstrator = (FamilyTours(family, config.num_envs, planned=config.guided_planned)
                         if config.guided_missions > 0 else None)
     return resume_or_start(config, scenario, out, demonstrator, resume=resume, snapshots=snapshots, world=world,
-                           family=family)
+                           family=family, start_from=start_from)
 
 
 def train(config: TrainConfig, scenario: Scenario, out: str | Path, resume: bool = True, snapshots: bool = False,
           bags: str | Path | None = None, show_progress: bool = True, log: Callable[[str], object] = print,
-          family: Family | None = None) -> Trainer:
+          family: Family | None = None, start_from: str | Path | None = None) -> Trainer:
     """Train ``config`` into the run folder ``out`` on ``config.threads`` torch threads (set for this process).
 
     Online it resumes a run found in ``out`` (unless ``resume`` is false); with ``bags`` (a bag or a folder of
     them) it trains offline from their transitions (:mod:`uav_morl.learn.offline`), always from the start.
+    ``start_from`` is the file the config's ``start_from`` names, resolved (a new run starts from its actor).
     ``auto`` precision and threads are resolved by the trainer (:mod:`uav_morl.learn.arithmetic`; a resumed run
     keeps its start's choice) and logged."""
     if bags is not None:
         from uav_morl.learn.offline import OfflineTrainer
         trainer = OfflineTrainer(config, scenario, out, bags, log=log, snapshots=snapshots)
     else:
-        trainer = trainer_for(config, scenario, out, resume=resume, snapshots=snapshots, family=family)
+        trainer = trainer_for(config, scenario, out, resume=resume, snapshots=snapshots, family=family,
+                              start_from=start_from)
         if trainer.progress.step:
             log(f"resuming {out} at step {trainer.progress.step:,}")
     for choice in trainer.choices:

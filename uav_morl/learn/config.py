@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping, NamedTuple
 
+from uav_morl import UserError
 from uav_morl.evaluation.fronts import EVAL_SEED_BASE
 from uav_morl.learn.arithmetic import AUTO, PRECISIONS
 from uav_morl.learn.mosac import MosacHyperparameters
@@ -20,8 +21,8 @@ from uav_morl.ros_params import node_parameters
 TRAINER_NODE = "mosac_trainer"
 
 
-class ConfigError(ValueError):
-    """A training parameter with an invalid value."""
+class ConfigError(UserError, ValueError):
+    """A training parameter with an invalid value (``uav-morl`` says it in one line, exit status 2)."""
 
 
 @dataclass(frozen=True)
@@ -42,7 +43,15 @@ class TrainConfig(MosacHyperparameters):
     num_envs: int = 16
     """Scenarios collected in parallel by the batched simulator."""
     warmup_steps: int = 5_000
-    """Steps collected before the first update, by uniformly random valid actions."""
+    """Steps collected before the first update, by uniformly random valid actions (with ``start_from``: by the
+    actor it starts from)."""
+    start_from: str = ""
+    """A policy checkpoint, relative to this config's folder, whose actor a new run starts from instead of fresh
+    weights: its online actor where it carries one, its averaged actor as the average. The critics, α and the
+    replay start afresh (the checkpoint holds none of them). Empty: fresh weights."""
+    critic_warmup_updates: int = 0
+    """Updates, after the warm-up, in which only the critics learn (the actor and α held): with ``start_from``, the
+    critics first learn the loaded actor's values before the actor follows them."""
     exploring_starts: float = 0.0
     """Fraction of training episodes that start from a random state (lattice point, feasible battery, partly
     drained buffers) instead of p_I (see :class:`uav_morl.sim.batch.HarvestBatch`); evaluation always starts at p_I."""
@@ -231,7 +240,8 @@ RULES: dict[str, Rule] = {
     "actor_average": Rule("a number in [0, 1)", lambda v: _number(v) and 0 <= v < 1),
     # the trainer
     "name": TEXT, "scenario": TEXT, "family": TEXT, "seed": NON_NEGATIVE_INT, "total_steps": POSITIVE_INT, "num_envs": POSITIVE_INT,
-    "warmup_steps": NON_NEGATIVE_INT, "exploring_starts": FRACTION, "guided_missions": FRACTION,
+    "warmup_steps": NON_NEGATIVE_INT, "start_from": TEXT, "critic_warmup_updates": NON_NEGATIVE_INT,
+    "exploring_starts": FRACTION, "guided_missions": FRACTION,
     "guided_planned": FRACTION, "self_imitation_source": one_of("all", "planned"),
     "updates_per_step": POSITIVE, "batch_size": POSITIVE_INT, "buffer_size": POSITIVE_INT,
     "entropy_start": FRACTION, "entropy_end": FRACTION, "entropy_decay_steps": POSITIVE_INT,

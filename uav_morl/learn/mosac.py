@@ -250,10 +250,11 @@ class Mosac(nn.Module):
     def alpha(self) -> float:
         return float(self.log_alpha.detach().exp())
 
-    def update(self, batch: Batch, entropy_fraction: float) -> dict:
+    def update(self, batch: Batch, entropy_fraction: float, critics_only: bool = False) -> dict:
         """Alg. 1 steps 13–18: one gradient step on B transitions, each paired with J preferences w ~ D_W.
 
         With self-imitation on, ``batch`` must carry the missions' returns-to-go (``ReplayBuffer(returns=True)``).
+        With ``critics_only`` the critics step (and their targets follow); the actor, its average and α are held.
         """
         if self.hp.imitates and batch.ret is None:
             raise ValueError("self-imitation needs the missions' returns: sample from a ReplayBuffer(returns=True)")
@@ -268,11 +269,12 @@ class Mosac(nn.Module):
         for optimizer in (self.critic_opt, self.actor_opt, self.alpha_opt):
             optimizer.zero_grad(set_to_none=True)
         total.backward()
-        for optimizer in (self.critic_opt, self.actor_opt, self.alpha_opt):                  # steps 15–17
+        stepped = (self.critic_opt,) if critics_only else (self.critic_opt, self.actor_opt, self.alpha_opt)
+        for optimizer in stepped:                                                              # steps 15–17
             optimizer.step()
         with torch.no_grad():
             torch._foreach_lerp_(self._target, self._online, self.hp.polyak)                  # step 18
-            if self.hp.actor_average > 0:                                                     # φ̄ ← φ̄ + ρ̄(φ − φ̄)
+            if self.hp.actor_average > 0 and not critics_only:                                # φ̄ ← φ̄ + ρ̄(φ − φ̄)
                 torch._foreach_lerp_(self._average_params, self._actor_params, self.hp.actor_average)
         return report
 

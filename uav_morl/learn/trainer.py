@@ -26,7 +26,7 @@ from uav_morl.evaluation.figures import curves_figure
 from uav_morl.evaluation.fronts import evaluate_preference_policy
 from uav_morl.evaluation.pacing import Pacing
 from uav_morl.learn import arithmetic, checkpoint
-from uav_morl.learn.config import TRAINER_NODE, TrainConfig, as_run, without_retired
+from uav_morl.learn.config import TRAINER_NODE, ConfigError, TrainConfig, as_run, short, without_retired
 from uav_morl.learn.demonstrator import Demonstrator
 from uav_morl.learn.mosac import Mosac
 from uav_morl.learn.replay import ReplayBuffer
@@ -128,7 +128,7 @@ class Trainer:
         p = self.progress
         self.planned[:] = False
         uniform = (self.rng.random(self.mask.shape) * self.mask).argmax(axis=1)
-        if p.step < self.cfg.warmup_steps:
+        if p.step < self.cfg.warmup_steps and not self.cfg.start_from:     # a loaded actor flies its own warm-up
             return uniform
         actions = self.agent.act(torch.from_numpy(self.obs), torch.from_numpy(self.preference),
                                  torch.from_numpy(self.mask).bool(), temperature=self.cfg.temperature(p.step),
@@ -180,9 +180,31 @@ class Trainer:
         p.update_credit += steps * cfg.updates_per_step
         fraction = cfg.entropy_fraction(p.step)
         while p.update_credit >= 1.0:
-            self.last_losses = self.agent.update(self.buffer.sample(cfg.batch_size), fraction)
+            self.last_losses = self.agent.update(self.buffer.sample(cfg.batch_size), fraction,
+                                                 critics_only=p.updates < cfg.critic_warmup_updates)
             p.update_credit -= 1.0
             p.updates += 1
+
+    def start_from(self, path: str | Path) -> None:
+        """A new run's actor from the policy checkpoint ``path`` (``start_from``): its online actor where it carries
+        one (an averaged policy's), else its actor; the average starts from its actor. The checkpoint's networks
+        must be this config's: another encoder, device order or widths is refused naming the key."""
+        if self.progress.step:
+            raise ValueError(f"start_from applies to a new run; this one is at step {self.progress.step:,}")
+        named = f"training parameter 'start_from' = {short(self.cfg.start_from)}"
+        if not Path(path).is_file():
+            raise ConfigError(f"{named}: no file at {short(str(path), 120)}")
+        payload = checkpoint.load(path)
+        meta = payload.get("meta") if isinstance(payload, dict) else None
+        if not isinstance(meta, dict) or "actor" not in payload:
+            raise ConfigError(f"{named}: not a policy checkpoint (it has no actor)")
+        for key, default in (("encoder", "mlp"), ("device_order", "fixed"), ("hidden", None)):
+            theirs, ours = meta.get(key, default), getattr(self.cfg, key)
+            if theirs != ours:
+                raise ConfigError(f"{named}: its actor has {key} {short(theirs)}, this config {short(ours)}")
+        checkpoint.load_state(self.agent.actor, payload.get("online_actor", payload["actor"]), path)
+        if self.cfg.actor_average > 0:
+            checkpoint.load_state(self.agent.average_actor, payload["actor"], path)
 
     # --- evaluation ---------------------------------------------------------------------------------------
     def evaluate(self) -> dict[str, Any]:
@@ -402,8 +424,10 @@ class ResumeRefused(UserError, ValueError):
 
 def resume_or_start(config: TrainConfig, scenario: Scenario, out: str | Path,
                     demonstrator: Demonstrator | None = None, resume: bool = True, snapshots: bool = False,
-                    world: World | None = None, family: Family | None = None) -> Trainer:
-    """A trainer for ``out``: resumed from its ``trainer_state.pt`` when there is one (and ``resume``), else new."""
+                    world: World | None = None, family: Family | None = None,
+                    start_from: str | Path | None = None) -> Trainer:
+    """A trainer for ``out``: resumed from its ``trainer_state.pt`` when there is one (and ``resume``), else new;
+    a new one whose config names ``start_from`` starts from the actor of ``start_from``, that file resolved."""
     state_path = Path(out) / "trainer_state.pt"
     state = checkpoint.load(state_path) if resume and state_path.exists() else None
     if state is not None:
@@ -423,6 +447,12 @@ def resume_or_start(config: TrainConfig, scenario: Scenario, out: str | Path,
             raise ResumeRefused(f"{state_path}: the run was started with another config (differs in: "
                              f"{', '.join(changed)}); use a new --out or --no-resume")
         trainer.load_state_dict(state)
+    elif config.start_from:
+        if start_from is None:
+            raise ValueError(f"training parameter 'start_from' = {config.start_from!r} needs the file resolved "
+                             f"(resume_or_start's start_from)")
+        trainer.start_from(start_from)
+    if state is not None:
         if trainer.progress.step >= config.total_steps:
             raise ResumeRefused(f"{state_path}: the run is already at step {trainer.progress.step:,}; pass a larger "
                              f"--total-steps to extend it")
