@@ -129,3 +129,15 @@ def test_the_command_line_resolves_start_from_beside_the_config_and_refuses_a_ba
     err = capsys.readouterr().err
     assert err == "uav-morl train: training parameter 'gamma' must be a number in [0, 1], got 3\n", err
     assert not (tmp_path / "bad").exists()
+
+
+def test_a_resumed_run_goes_on_from_its_own_state_not_from_the_checkpoint(tmp_path, tiny_config, scenario, family,
+                                                                          source):
+    cfg = family_config(tiny_config, start_from="policy.pt", critic_warmup_updates=20, total_steps=200)
+    first = trainer_for(cfg, scenario, tmp_path, resume=False, family=family, start_from=source)
+    first.run(show_progress=False)
+    trained = tensors(first.agent.actor)
+    assert not same(trained, torch.load(source, weights_only=True)["online_actor"].values())
+    longer = family_config(tiny_config, start_from="policy.pt", critic_warmup_updates=20, total_steps=300)
+    resumed = trainer_for(longer, scenario, tmp_path, family=family, start_from=tmp_path / "no-such-file.pt")
+    assert resumed.progress.step == 200 and same(tensors(resumed.agent.actor), trained)
