@@ -168,3 +168,8 @@ def test_the_generalist_config_is_the_shipped_config_over_the_family():
     assert (ROOT / "params" / "train" / continued.start_from).resolve() == (
         ROOT / "params" / "policies" / "mosac_tau_generalist" / "policy.pt")
     assert (continued.entropy_start, continued.temperature_start) == (weighted.entropy_end, weighted.temperature_end)
+    gently = TrainConfig.load(ROOT / "params" / "train" / "mosac_tau_family_continued_gently.yaml")
+    assert {f.name for f in dataclasses.fields(TrainConfig)
+            if getattr(gently, f.name) != getattr(continued, f.name)} == {
+        "name", "total_steps", "critic_warmup_updates", "actor_lr"}
+    assert gently.critic_warmup_updates > continued.critic_warmup_updates and gently.actor_lr < continued.actor_lr
