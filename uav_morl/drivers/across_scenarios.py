@@ -24,6 +24,7 @@ the protocol's hypervolume ratio and of the data ratio at w = (1, 0), each a fra
 import csv
 import json
 import shutil
+import textwrap
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable
@@ -226,8 +227,8 @@ def _figure(path: Path, rows: list[Row], title: str) -> Path:
     axes[0][0].set_ylabel("hypervolume / planner's\n(filled: per placement; open: mean front)")
     axes[1][0].set_ylabel("data at w = (1, 0) / planner's")
     axes[0][0].legend(fontsize=8)
-    if title:
-        fig.suptitle(title)
+    if title:       # wrapped to the figure's width: a long list of learners stays readable
+        fig.suptitle(textwrap.fill(title, width=int(9 * 4.2 * len(axes_names))))
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
