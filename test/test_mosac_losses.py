@@ -10,6 +10,10 @@ from uav_morl.learn.mosac import (Mosac, MosacHyperparameters, actor_loss, alpha
                                   masked_policy, sample_preferences, soft_target, target_entropy)
 from uav_morl.learn.replay import Batch
 
+F32 = "float32"
+"""The agents of these tests compare numbers with float32 references: ``auto`` would take bf16 on a CPU whose probe
+finds it faster, a choice that depends on the machine and its load."""
+
 
 def test_masked_policy_zeroes_invalid_actions():
     logits = torch.tensor([[1.0, 2.0, 3.0]])
@@ -88,7 +92,7 @@ def test_preferences_are_uniform_on_the_simplex():
 
 
 def test_masked_actions_are_never_sampled():
-    agent = Mosac(6, 5, 2, MosacHyperparameters(hidden=[16]), seed=0)
+    agent = Mosac(6, 5, 2, MosacHyperparameters(precision=F32, hidden=[16]), seed=0)
     gen = torch.Generator().manual_seed(1)
     obs = torch.randn(4000, 6)
     w = sample_preferences(4000, 2, gen)
@@ -101,7 +105,7 @@ def test_masked_actions_are_never_sampled():
 
 
 def test_update_moves_parameters_and_targets_slowly():
-    agent = Mosac(6, 5, 2, MosacHyperparameters(hidden=[16], polyak=0.1), seed=0)
+    agent = Mosac(6, 5, 2, MosacHyperparameters(precision=F32, hidden=[16], polyak=0.1), seed=0)
     b = 8
     batch = (torch.randn(b, 6), torch.randint(0, 5, (b,)), torch.rand(b, 2), torch.randn(b, 6), torch.ones(b),
              torch.ones(b, 5, dtype=torch.bool), torch.ones(b, 5, dtype=torch.bool))
@@ -118,8 +122,8 @@ def test_averaged_actor_is_a_polyak_average_that_leaves_training_unchanged():
     b = 8
     batch = (torch.randn(b, 6), torch.randint(0, 5, (b,)), torch.rand(b, 2), torch.randn(b, 6), torch.ones(b),
              torch.ones(b, 5, dtype=torch.bool), torch.ones(b, 5, dtype=torch.bool))
-    plain = Mosac(6, 5, 2, MosacHyperparameters(hidden=[16]), seed=0)
-    averaged = Mosac(6, 5, 2, MosacHyperparameters(hidden=[16], actor_average=0.25), seed=0)
+    plain = Mosac(6, 5, 2, MosacHyperparameters(precision=F32, hidden=[16]), seed=0)
+    averaged = Mosac(6, 5, 2, MosacHyperparameters(precision=F32, hidden=[16], actor_average=0.25), seed=0)
     assert plain.deployed_actor is plain.actor and not hasattr(plain, "average_actor")
     expected = [p.clone() for p in averaged.actor.parameters()]        # φ̄₀ = φ₀
     for _ in range(3):
@@ -137,7 +141,7 @@ def test_averaged_actor_is_a_polyak_average_that_leaves_training_unchanged():
     assert torch.equal(online, plain.act(obs, w, mask, greedy=True))
     assert torch.equal(deployed, averaged.average_actor(obs, w).argmax(dim=-1))
     with pytest.raises(ValueError, match="actor_average must lie in \\[0, 1\\), got 1.5"):
-        Mosac(6, 5, 2, MosacHyperparameters(hidden=[16], actor_average=1.5))
+        Mosac(6, 5, 2, MosacHyperparameters(precision=F32, hidden=[16], actor_average=1.5))
 
 
 def test_schedules():
@@ -182,7 +186,7 @@ def test_self_imitation_losses_by_hand():
 
 
 def test_self_imitation_update_needs_returns_and_reports_its_terms():
-    hp = MosacHyperparameters(hidden=[8], self_imitation=1.0, self_imitation_critic=0.01)
+    hp = MosacHyperparameters(precision=F32, hidden=[8], self_imitation=1.0, self_imitation_critic=0.01)
     agent = Mosac(3, 5, 2, hp, seed=0)
     b = 4
     batch = (torch.randn(b, 3), torch.zeros(b, dtype=torch.int64), torch.rand(b, 2), torch.randn(b, 3),
@@ -277,7 +281,7 @@ def test_one_backward_of_the_summed_losses_is_the_three_pass_update():
     import copy
     torch.manual_seed(1)
     b = 16
-    agent = Mosac(10, 5, 2, MosacHyperparameters(hidden=[32, 32], initial_alpha=0.3), seed=4)
+    agent = Mosac(10, 5, 2, MosacHyperparameters(precision=F32, hidden=[32, 32], initial_alpha=0.3), seed=4)
     reference = copy.deepcopy(agent)
     for _ in range(3):
         mask = torch.rand(b, 5) < 0.7
@@ -296,7 +300,8 @@ def test_compiled_losses_give_the_update_of_the_eager_ones():
     b = 16
     batch = (torch.randn(b, 10), torch.randint(0, 5, (b,)), torch.rand(b, 2), torch.randn(b, 10), torch.ones(b),
              torch.ones(b, 5, dtype=torch.bool), torch.ones(b, 5, dtype=torch.bool))
-    agents = [Mosac(10, 5, 2, MosacHyperparameters(hidden=[32, 32], compile_losses=c), seed=5) for c in (False, True)]
+    agents = [Mosac(10, 5, 2, MosacHyperparameters(precision=F32, hidden=[32, 32], compile_losses=c), seed=5)
+              for c in (False, True)]
     outs = [a.update(Batch(*batch), 0.3) for a in agents]
     assert outs[0].keys() == outs[1].keys()
     assert math.isclose(float(outs[0]["loss_q"]), float(outs[1]["loss_q"]), rel_tol=1e-5)
@@ -310,7 +315,7 @@ def test_the_initial_weights_come_from_the_seed_and_global_torch_state_is_left_a
     and changes no thread count."""
     torch.manual_seed(123)
     state, threads = torch.random.get_rng_state(), torch.get_num_threads()
-    hp = MosacHyperparameters(hidden=[16, 8], critic_layer_norm=True, actor_average=0.1)
+    hp = MosacHyperparameters(precision=F32, hidden=[16, 8], critic_layer_norm=True, actor_average=0.1)
     a = Mosac(10, 5, 2, hp, seed=7)
     assert torch.equal(torch.random.get_rng_state(), state) and torch.get_num_threads() == threads
     torch.manual_seed(456)
