@@ -23,9 +23,12 @@ def family():
     return Family.load(FAMILY)
 
 
+FAMILY_RUN = {"family": str(FAMILY), "encoder": "pooled", "num_envs": 4, "actor_average": 0.01}
+"""What the tiny config changes for a run over the family with an averaged actor."""
+
+
 def family_config(tiny_config, **overrides):
-    return tiny_config(**{"family": str(FAMILY), "encoder": "pooled", "num_envs": 4, "actor_average": 0.01,
-                          **overrides})
+    return tiny_config(**{**FAMILY_RUN, **overrides})
 
 
 @pytest.fixture(scope="module")
@@ -34,8 +37,7 @@ def source(tmp_path_factory, scenario, family):
     from conftest import TINY
     from uav_morl.learn.config import TrainConfig
     out = tmp_path_factory.mktemp("source")
-    cfg = TrainConfig(**{**TINY, "family": str(FAMILY), "encoder": "pooled", "num_envs": 4, "actor_average": 0.01,
-                         "total_steps": 200})
+    cfg = TrainConfig(**{**TINY, **FAMILY_RUN, "total_steps": 200})
     trainer_for(cfg, scenario, out, resume=False, family=family).run(show_progress=False)
     return out / "policy.pt"
 

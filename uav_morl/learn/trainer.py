@@ -189,15 +189,14 @@ class Trainer:
         """A new run's actor from the policy checkpoint ``path`` (``start_from``): its online actor where it carries
         one (an averaged policy's), else its actor; the average starts from its actor. The checkpoint's networks
         must be this config's: another encoder, device order or widths is refused naming the key."""
-        if self.progress.step:
-            raise ValueError(f"start_from applies to a new run; this one is at step {self.progress.step:,}")
         named = f"training parameter 'start_from' = {short(self.cfg.start_from)}"
         if not Path(path).is_file():
             raise ConfigError(f"{named}: no file at {short(str(path), 120)}")
         payload = checkpoint.load(path)
-        meta = payload.get("meta") if isinstance(payload, dict) else None
-        if not isinstance(meta, dict) or "actor" not in payload:
+        if not isinstance(payload, dict) or not isinstance(payload.get("meta"), dict) or "actor" not in payload:
             raise ConfigError(f"{named}: not a policy checkpoint (it has no actor)")
+        meta = payload["meta"]
+        checkpoint.check_metadata(meta, path)
         for key, default in (("encoder", "mlp"), ("device_order", "fixed"), ("hidden", None)):
             theirs, ours = meta.get(key, default), getattr(self.cfg, key)
             if theirs != ours:
@@ -447,13 +446,12 @@ def resume_or_start(config: TrainConfig, scenario: Scenario, out: str | Path,
             raise ResumeRefused(f"{state_path}: the run was started with another config (differs in: "
                              f"{', '.join(changed)}); use a new --out or --no-resume")
         trainer.load_state_dict(state)
+        if trainer.progress.step >= config.total_steps:
+            raise ResumeRefused(f"{state_path}: the run is already at step {trainer.progress.step:,}; pass a larger "
+                             f"--total-steps to extend it")
     elif config.start_from:
         if start_from is None:
             raise ValueError(f"training parameter 'start_from' = {config.start_from!r} needs the file resolved "
                              f"(resume_or_start's start_from)")
         trainer.start_from(start_from)
-    if state is not None:
-        if trainer.progress.step >= config.total_steps:
-            raise ResumeRefused(f"{state_path}: the run is already at step {trainer.progress.step:,}; pass a larger "
-                             f"--total-steps to extend it")
     return trainer
