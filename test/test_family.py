@@ -136,3 +136,6 @@ def test_a_base_share_flies_that_share_of_missions_in_the_base_scenario_and_keep
     assert np.mean([m == weighted.base_mission for m in plain]) < 0.01
     others = [weighted.scenario(m) for m in drawn if m != weighted.base_mission]
     assert {s.num_devices for s in others} == set(range(1, 17)) and all(weighted.outside(s) is None for s in others)
+    half = Family.load(ROOT / "params" / "family_base_half.yaml")
+    assert half.base_share == 0.5 and half.as_dict() == family.as_dict()
+    assert 0.45 < np.mean([half.draw(np.random.default_rng(seed)) == half.base_mission for seed in range(1200)]) < 0.55

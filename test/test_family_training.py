@@ -173,3 +173,8 @@ def test_the_generalist_config_is_the_shipped_config_over_the_family():
             if getattr(gently, f.name) != getattr(continued, f.name)} == {
         "name", "total_steps", "critic_warmup_updates", "actor_lr"}
     assert gently.critic_warmup_updates > continued.critic_warmup_updates and gently.actor_lr < continued.actor_lr
+    # the fork of the gentle run resumes from a copy of its state: only what a resume may change differs
+    half = TrainConfig.load(ROOT / "params" / "train" / "mosac_tau_family_continued_gently_base_half.yaml")
+    assert {f.name for f in dataclasses.fields(TrainConfig)
+            if getattr(half, f.name) != getattr(gently, f.name)} == {"name", "family"}
+    assert half.family == "../family_base_half.yaml"
