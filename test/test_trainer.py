@@ -205,7 +205,7 @@ def test_shipped_configs_follow_the_paper():
     # its base-weighted continuations: test_family_training.py
     assert set(configs) == demonstrated | {f"{stem}_paper" for stem in demonstrated} | {
         "mosac_tau_family", "mosac_tau_family_attention", "mosac_tau_family_base", "mosac_tau_family_continued",
-        "mosac_tau_family_continued_gently"}
+        "mosac_tau_family_continued_gently", "mosac_tau_family_continued_gently_base_half"}
     for cfg in configs.values():
         assert (folder / cfg.scenario).resolve().exists()
         assert cfg.hidden == [256, 256] and cfg.num_preferences == 3 and 0 < cfg.updates_per_step <= 1.0
