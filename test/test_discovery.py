@@ -123,3 +123,19 @@ def test_a_reader_matched_while_the_readers_are_counted_is_counted_again():
 
     writer = Writer()
     assert matched_readers(writer) == 2 and writer.calls == 3
+
+
+def test_a_writer_matched_while_the_writers_are_counted_is_counted_again():
+    from uav_morl.runtime.dds import matched_writers
+
+    class Reader:                    # the same race on the reader's side
+        calls = 0
+
+        def get_matched_publications(self):
+            self.calls += 1
+            if self.calls < 2:
+                raise IndexError("invalid index")
+            return [21]
+
+    reader = Reader()
+    assert matched_writers(reader) == 1 and reader.calls == 2

@@ -227,3 +227,32 @@ def test_each_mission_starts_with_its_own_preference_and_preference_still_switch
 def test_bad_mission_preferences_are_refused_naming_the_parameter(value):
     with pytest.raises(NodeParameterError, match="mission_preferences"):
         load_node_params("policy_node", None, {"mission_preferences": value})
+
+
+def test_the_simulator_waits_for_its_peers_writers_as_well_as_their_readers():
+    """Discovery matches each pair of endpoints on its own: the simulator starts a mission only once the policy's
+    command writer and the devices' collection writer are matched to its readers, not only its writers to theirs."""
+    sim = Simulator(load_node_params("sim_node", None, {"wait_for": ["device_node", "scheduler_node", "policy_node"]}))
+
+    class Bus:
+        readers = {tp.UAV_POSE: 1, tp.UAV_BATTERY: 1, tp.CHANNEL_SNR: 2}
+        writers = {tp.UAV_CMD: 0, tp.DEVICE_COLLECTED: 1}
+
+        def matched(self, topic):
+            return self.readers[topic]
+
+        def writers_matched(self, topic):
+            return self.writers[topic]
+
+    sim.bus = bus = Bus()
+    assert sim.unmatched() == [f"a writer of {tp.UAV_CMD}"]
+    bus.writers = {tp.UAV_CMD: 1, tp.DEVICE_COLLECTED: 0}
+    bus.readers = {tp.UAV_POSE: 0, tp.UAV_BATTERY: 1, tp.CHANNEL_SNR: 2}
+    assert sim.unmatched() == [f"readers of {tp.UAV_POSE} (0 of 1)", f"a writer of {tp.DEVICE_COLLECTED}"]
+    bus.writers = {tp.UAV_CMD: 1, tp.DEVICE_COLLECTED: 1}
+    bus.readers = {tp.UAV_POSE: 1, tp.UAV_BATTERY: 1, tp.CHANNEL_SNR: 2}
+    assert sim.unmatched() == []
+    sim.p = sim.p.__class__(**{**sim.p.__dict__, "wait_for": ["device_node", "scheduler_node"]})
+    bus.writers = {tp.UAV_CMD: 0, tp.DEVICE_COLLECTED: 1}       # no policy waited for: its writer is not either
+    bus.readers = {tp.UAV_POSE: 0, tp.UAV_BATTERY: 0, tp.CHANNEL_SNR: 1}
+    assert sim.unmatched() == []

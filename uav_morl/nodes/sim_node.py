@@ -157,16 +157,24 @@ class Simulator(Node):
         return matched is None or matched(topic) > 0
 
     def unmatched(self) -> list[str]:
-        """The per-slot topics whose readers are not all matched yet (when the runtime can tell)."""
+        """The per-slot topics whose readers are not all matched yet, and the per-slot inputs whose writers are not
+        (when the runtime can tell): discovery matches each pair of endpoints on its own, so a peer's status heard
+        and its readers matched do not mean its writers are (a loaded host has kept them apart for 50 s)."""
+        missing = []
         matched = getattr(self.bus, "matched", None)
-        if matched is None:
-            return []
-        need = {tp.UAV_POSE: 0, tp.UAV_BATTERY: 0, tp.CHANNEL_SNR: 0}
-        if "policy_node" in self.p.wait_for:
-            need = {topic: n + 1 for topic, n in need.items()}
-        if "scheduler_node" in self.p.wait_for:
-            need[tp.CHANNEL_SNR] += 1
-        return [f"readers of {topic} ({matched(topic)} of {n})" for topic, n in need.items() if matched(topic) < n]
+        if matched is not None:
+            need = {tp.UAV_POSE: 0, tp.UAV_BATTERY: 0, tp.CHANNEL_SNR: 0}
+            if "policy_node" in self.p.wait_for:
+                need = {topic: n + 1 for topic, n in need.items()}
+            if "scheduler_node" in self.p.wait_for:
+                need[tp.CHANNEL_SNR] += 1
+            missing += [f"readers of {t} ({matched(t)} of {n})" for t, n in need.items() if matched(t) < n]
+        writers = getattr(self.bus, "writers_matched", None)
+        if writers is not None:
+            inputs = {tp.UAV_CMD: "policy_node", tp.DEVICE_COLLECTED: "device_node"}
+            missing += [f"a writer of {t}" for t, peer in inputs.items()
+                        if peer in self.p.wait_for and writers(t) < 1]
+        return missing
 
     def begin_mission(self, now):
         s, st = self.scenario, self.state

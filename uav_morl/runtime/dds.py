@@ -42,19 +42,29 @@ from uav_morl.runtime.ending import ACK_SECONDS, drain_bound
 from uav_morl.runtime.log_format import console_line
 from msg_adapters.quoting import quote
 
-#: Times a count of matched readers is asked again when a reader matched during the asking (``DdsRuntime.matched``).
+#: Times a count of matched endpoints is asked again when one matched during the asking (``matched_count``).
 MATCH_RETRIES = 8
 
 
-def matched_readers(writer: DataWriter) -> int:
-    """The readers matched to ``writer``. cyclonedds-python sizes its list by one call and fills it by a second, and
-    a reader matched in between makes it index past the list's end: then it is asked again."""
+def matched_count(ask) -> int:
+    """The length of ``ask()``, a list of matched endpoints. cyclonedds-python sizes its list by one call and fills
+    it by a second, and an endpoint matched in between makes it index past the list's end: then it is asked again."""
     for _ in range(MATCH_RETRIES):
         try:
-            return len(writer.get_matched_subscriptions())
+            return len(ask())
         except IndexError:
             continue
-    return len(writer.get_matched_subscriptions())
+    return len(ask())
+
+
+def matched_readers(writer: DataWriter) -> int:
+    """The readers matched to ``writer``."""
+    return matched_count(writer.get_matched_subscriptions)
+
+
+def matched_writers(reader: DataReader) -> int:
+    """The writers matched to ``reader``."""
+    return matched_count(reader.get_matched_publications)
 
 
 def _qos(topic: str, depth: int | None, writer: bool) -> Qos:
@@ -185,6 +195,7 @@ class DdsRuntime(DdsParticipant):
             reader = self.reader(topic, lossless=node.lossless)
             self.waitset.attach(ReadCondition(reader, SampleState.Any | ViewState.Any | InstanceState.Any))
             self.readers.append((topic, reader, handler))
+        self.reader_of = {topic: reader for topic, reader, _ in self.readers}
         self.guard = GuardCondition(self.dp)
         self.waitset.attach(self.guard)
         # cyclonedds builds a type's (de)serialiser on first use, which takes tens of milliseconds: do it now,
@@ -192,6 +203,10 @@ class DdsRuntime(DdsParticipant):
         for topic in set(node.publishes) | set(node.subscriptions()):
             cls = TOPICS[topic].type
             cls.deserialize(cls().serialize())
+
+    def writers_matched(self, topic: str) -> int:
+        """Writers matched to this node's reader of ``topic``."""
+        return matched_writers(self.reader_of[topic])
 
     def log(self, level: str, text: str) -> None:
         print(console_line(level, self.node.name, text), file=sys.stderr, flush=True)

@@ -171,10 +171,10 @@ class RclpyRuntime:
         self.publishers = {t: ros.create_publisher(ros_message_class(TOPICS[t].type), t, qos(t, writer_depth(t)),
                                                    event_callbacks=quiet_pub)
                            for t in node.publishes}
-        for topic, handler in node.subscriptions().items():
-            ros.create_subscription(ros_message_class(TOPICS[topic].type), topic, self._delivery(topic, handler),
-                                    qos(topic, reader_depth(topic, node.lossless)), raw=True,
-                                    event_callbacks=quiet_sub)
+        self.subscribers = {t: ros.create_subscription(ros_message_class(TOPICS[t].type), t, self._delivery(t, handler),
+                                                       qos(t, reader_depth(t, node.lossless)), raw=True,
+                                                       event_callbacks=quiet_sub)
+                            for t, handler in node.subscriptions().items()}
         self.timer = ros.create_timer(1.0, self._on_timer, autostart=False)
         hints = typing.get_type_hints(params_cls)
         self.settable = {f.name: parameter_type(hints[f.name]) for f in declared(params_cls)
@@ -192,6 +192,9 @@ class RclpyRuntime:
 
     def matched(self, topic) -> int:
         return self.publishers[topic].get_subscription_count()
+
+    def writers_matched(self, topic) -> int:
+        return self.subscribers[topic].get_publisher_count()
 
     def log(self, level, text) -> None:
         # one call per severity: rclpy keys its once/throttle state by call site and refuses a site whose
