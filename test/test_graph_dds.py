@@ -294,3 +294,17 @@ def _environ_of(pid: str) -> str:
             return fh.read().replace(b"\0", b" ").decode(errors="replace")
     except OSError:
         return ""
+
+
+def test_a_dds_runtime_counts_the_writers_matched_to_its_readers(monkeypatch):
+    """What the simulator waits for before a mission (``Simulator.unmatched``): a peer's writer of each input."""
+    from uav_morl.nodes.params import load_node_params
+    from uav_morl.nodes.sim_node import Simulator
+    from uav_morl.runtime.dds import DdsRuntime
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(unique_domain()))
+    runtime = DdsRuntime(Simulator(load_node_params("sim_node")))
+    assert runtime.writers_matched(tp.UAV_CMD) == 0 and runtime.writers_matched(tp.DEVICE_COLLECTED) == 0
+    peer = DdsParticipant()
+    peer.writer(tp.UAV_CMD)
+    assert wait_until(lambda: runtime.writers_matched(tp.UAV_CMD) == 1, 10)
+    assert runtime.writers_matched(tp.DEVICE_COLLECTED) == 0

@@ -228,7 +228,7 @@ def _figure(path: Path, rows: list[Row], title: str) -> Path:
     axes[1][0].set_ylabel("data at w = (1, 0) / planner's")
     axes[0][0].legend(fontsize=8)
     if title:       # wrapped to the figure's width: a long list of learners stays readable
-        fig.suptitle(textwrap.fill(title, width=int(9 * 4.2 * len(axes_names))))
+        fig.suptitle(textwrap.fill(title, width=int(9 * fig.get_figwidth())))     # about 9 characters an inch
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

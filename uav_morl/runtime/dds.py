@@ -195,7 +195,6 @@ class DdsRuntime(DdsParticipant):
             reader = self.reader(topic, lossless=node.lossless)
             self.waitset.attach(ReadCondition(reader, SampleState.Any | ViewState.Any | InstanceState.Any))
             self.readers.append((topic, reader, handler))
-        self.reader_of = {topic: reader for topic, reader, _ in self.readers}
         self.guard = GuardCondition(self.dp)
         self.waitset.attach(self.guard)
         # cyclonedds builds a type's (de)serialiser on first use, which takes tens of milliseconds: do it now,
@@ -205,8 +204,8 @@ class DdsRuntime(DdsParticipant):
             cls.deserialize(cls().serialize())
 
     def writers_matched(self, topic: str) -> int:
-        """Writers matched to this node's reader of ``topic``."""
-        return matched_writers(self.reader_of[topic])
+        """Writers matched to this node's reader of ``topic`` (asked while a node waits for its peers, not per slot)."""
+        return matched_writers(next(reader for t, reader, _ in self.readers if t == topic))
 
     def log(self, level: str, text: str) -> None:
         print(console_line(level, self.node.name, text), file=sys.stderr, flush=True)
